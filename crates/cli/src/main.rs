@@ -1,0 +1,37 @@
+//! `lcdepth`: simulate, solve and evaluate LC-lens depth-from-focus.
+//!
+//! Every subcommand lives in its own module. Errors print one line to stderr and exit with
+//! code 2; nothing half-written is left behind.
+
+mod optics;
+mod progress;
+
+use clap::{Parser, Subcommand};
+
+/// Simulator, synthetic-data generator and depth-from-focus toolkit for liquid-crystal lens
+/// depth sensors. Depth is z along the optical axis from the main lens, in metres.
+#[derive(Parser)]
+#[command(name = "lcdepth", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Print the lens system (image distance, focus, DOF, f-number, blur, Airy) and plot it.
+    Optics(optics::Args),
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Optics(a) => optics::run(a),
+    };
+    if let Err(e) = result {
+        // One line: the chain of causes joined by ": ".
+        let msg = format!("{e:#}").replace('\n', " ");
+        eprintln!("error: {msg}");
+        std::process::exit(2);
+    }
+}

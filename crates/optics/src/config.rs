@@ -1,0 +1,610 @@
+//! The camera configuration: a TOML file whose defaults are the seed paper's camera.
+//!
+//! Keys carry their units (`aperture_mm`, `exposure_ms`, `pixel_pitch_um`, `focus_from_m`).
+//! Unknown keys, contradictory settings (e.g. both focus and power endpoints) and unphysical
+//! values are errors that name the key. Everything is converted to SI once, by
+//! [`CameraConfig::build`].
+//!
+//! ```toml
+//! [lens]
+//! main_focal_length_mm = 25.0
+//! lc_to_main_mm = 5.5
+//! aperture_mm = 2.0
+//! base_focus_distance_m = 0.164   # or image_distance_mm = 29.496, not both
+//!
+//! [transient]
+//! direction = "pos_to_neg"        # or "neg_to_pos"
+//! model = "focus_linear"          # power_linear | exponential | logistic | measured
+//! focus_from_m = 0.096            # or p_from_dpt / p_to_dpt, not both
+//! focus_to_m = 0.366
+//!
+//! [capture]
+//! frame_count = 80
+//! exposure_ms = 10.0
+//! ```
+
+use crate::calibration::{self, FrameFocus};
+use crate::error::{OpticsError, Result};
+use crate::psf::{PsfSampling, PupilSpec};
+use crate::system::LensSystem;
+use crate::timing::CaptureTiming;
+use crate::transient::{AberrationModel, MeasuredCurve, SwitchDirection, Transient, TransientShape};
+use crate::units::{Diopters, Meters, Seconds};
+use crate::zernike::{self, ZernikeTerm};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// `[lens]`: the two thin lenses and the sensor distance.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LensConfig {
+    /// Focal length of the main lens (mm).
+    pub main_focal_length_mm: f64,
+    /// Distance from the main lens to the LC lens, which is in front of it (mm).
+    pub lc_to_main_mm: f64,
+    /// Diameter of the LC lens aperture, the system stop (mm).
+    pub aperture_mm: f64,
+    /// Depth in focus with the LC lens off (m); sets the sensor distance. Default 0.164.
+    pub base_focus_distance_m: Option<f64>,
+    /// Sensor distance behind the main lens (mm), instead of `base_focus_distance_m`.
+    pub image_distance_mm: Option<f64>,
+}
+
+impl Default for LensConfig {
+    fn default() -> Self {
+        Self {
+            main_focal_length_mm: 25.0,
+            lc_to_main_mm: 5.5,
+            aperture_mm: 2.0,
+            base_focus_distance_m: None,
+            image_distance_mm: None,
+        }
+    }
+}
+
+/// Transient curve model names, as written in the config.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TransientModel {
+    /// See [`TransientShape::FocusLinear`].
+    FocusLinear,
+    /// See [`TransientShape::PowerLinear`].
+    PowerLinear,
+    /// See [`TransientShape::Exponential`].
+    Exponential,
+    /// See [`TransientShape::Logistic`].
+    Logistic,
+    /// See [`TransientShape::Measured`]; needs `measured_csv`.
+    Measured,
+}
+
+/// `[transient]`: how the LC power changes during the switch.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TransientConfig {
+    /// Switching direction.
+    pub direction: SwitchDirection,
+    /// Curve model.
+    pub model: TransientModel,
+    /// Switching time (s); default 3.3 (pos_to_neg) or 1.7 (neg_to_pos).
+    pub duration_s: Option<f64>,
+    /// In-focus depth at the start of the switch (m). Default 0.096 / 0.366 by direction.
+    pub focus_from_m: Option<f64>,
+    /// In-focus depth at the end of the switch (m). Default 0.366 / 0.096 by direction.
+    pub focus_to_m: Option<f64>,
+    /// LC power at the start (m⁻¹), instead of `focus_from_m` (paper: 5.6 or −4.3).
+    pub p_from_dpt: Option<f64>,
+    /// LC power at the end (m⁻¹), instead of `focus_to_m`.
+    pub p_to_dpt: Option<f64>,
+    /// Rate k of the `exponential` model.
+    pub exponential_rate: f64,
+    /// Steepness k of the `logistic` model.
+    pub logistic_steepness: f64,
+    /// CSV of `t_s, p_lc_dpt[, rms_waves]` for the `measured` model (relative to the config).
+    pub measured_csv: Option<PathBuf>,
+    /// RMS wavefront error at the start state (waves). Paper: 0.087 (positive state).
+    pub rms_from_waves: f64,
+    /// RMS wavefront error at the end state (waves). Paper: 0.088 (negative state).
+    pub rms_to_waves: f64,
+    /// RMS wavefront error mid-switch (waves); the paper reports < 0.1 throughout.
+    pub rms_peak_waves: f64,
+    /// Wavelength at which the RMS values were measured (nm). Paper: 532.
+    pub aberration_wavelength_nm: f64,
+}
+
+impl Default for TransientConfig {
+    fn default() -> Self {
+        Self {
+            direction: SwitchDirection::PosToNeg,
+            model: TransientModel::FocusLinear,
+            duration_s: None,
+            focus_from_m: None,
+            focus_to_m: None,
+            p_from_dpt: None,
+            p_to_dpt: None,
+            exponential_rate: 3.0,
+            logistic_steepness: 10.0,
+            measured_csv: None,
+            rms_from_waves: 0.087,
+            rms_to_waves: 0.088,
+            rms_peak_waves: 0.095,
+            aberration_wavelength_nm: 532.0,
+        }
+    }
+}
+
+/// `[capture]`: the frame schedule.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CaptureConfig {
+    /// Frames in the stack.
+    pub frame_count: usize,
+    /// Frame rate (Hz); default: `frame_count` frames spread over the switch.
+    pub frame_rate_hz: Option<f64>,
+    /// Start of the first frame after the start of the switch (s); may be negative.
+    pub start_delay_s: f64,
+    /// Exposure time of each row (ms).
+    pub exposure_ms: f64,
+    /// Rolling-shutter row delay (µs); 0 is a global shutter.
+    pub line_time_us: f64,
+}
+
+impl Default for CaptureConfig {
+    fn default() -> Self {
+        Self {
+            frame_count: 80,
+            frame_rate_hz: None,
+            start_delay_s: 0.0,
+            exposure_ms: 10.0,
+            line_time_us: 0.0,
+        }
+    }
+}
+
+/// `[sensor]`: sensor geometry (MD-50T: 640×480, 2.2 µm).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SensorConfig {
+    /// Columns.
+    pub width_px: usize,
+    /// Rows.
+    pub height_px: usize,
+    /// Pixel pitch (µm), square pixels.
+    pub pixel_pitch_um: f64,
+}
+
+impl Default for SensorConfig {
+    fn default() -> Self {
+        Self { width_px: 640, height_px: 480, pixel_pitch_um: 2.2 }
+    }
+}
+
+/// `[psf]`: the in-focus diffraction/aberration PSF.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PsfConfig {
+    /// Apply diffraction and aberration.
+    pub enabled: bool,
+    /// Wavelength per colour channel (nm): R, G, B (a mono sensor uses the middle one).
+    pub wavelengths_nm: Vec<f64>,
+    /// Samples per pixel along each axis (odd).
+    pub oversample: usize,
+    /// Kernel half-size (pixels).
+    pub radius_px: usize,
+    /// Relative Zernike weights of the LC lens's residual aberration, scaled to the RMS of
+    /// the transient at each frame's time.
+    pub zernike: Vec<ZernikeTerm>,
+}
+
+impl Default for PsfConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            wavelengths_nm: vec![610.0, 550.0, 465.0],
+            oversample: 3,
+            radius_px: 12,
+            zernike: vec![
+                ZernikeTerm { noll: 11, weight: 1.0 },
+                ZernikeTerm { noll: 5, weight: 0.5 },
+                ZernikeTerm { noll: 6, weight: 0.5 },
+            ],
+        }
+    }
+}
+
+/// The whole camera configuration (every section optional in the file).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CameraConfig {
+    /// `[lens]`
+    pub lens: LensConfig,
+    /// `[transient]`
+    pub transient: TransientConfig,
+    /// `[capture]`
+    pub capture: CaptureConfig,
+    /// `[sensor]`
+    pub sensor: SensorConfig,
+    /// `[psf]`
+    pub psf: PsfConfig,
+}
+
+/// The built camera: every quantity in SI, validated.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Camera {
+    /// Lens system.
+    pub system: LensSystem,
+    /// LC transient.
+    pub transient: Transient,
+    /// Frame schedule.
+    pub timing: CaptureTiming,
+    /// Sensor columns.
+    pub width_px: usize,
+    /// Sensor rows.
+    pub height_px: usize,
+    /// Pixel pitch (m).
+    pub pixel_pitch: Meters,
+    /// PSF settings as configured.
+    pub psf: PsfConfig,
+}
+
+fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> OpticsError {
+    let line = e
+        .span()
+        .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
+    let msg = e.message().replace('\n', " ");
+    OpticsError::Config {
+        path: path.to_owned(),
+        message: match line {
+            Some(l) => format!("line {l}: {msg}"),
+            None => msg,
+        },
+    }
+}
+
+fn positive(key: &str, v: f64) -> Result<f64> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(OpticsError::invalid(key, format!("must be positive and finite, got {v}")))
+    }
+}
+
+impl CameraConfig {
+    /// Reads a TOML file (relative paths inside it resolve against its folder) and builds
+    /// nothing yet: call [`Self::build`].
+    pub fn from_toml_file(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| OpticsError::Config {
+            path: path.to_owned(),
+            message: format!("cannot read: {e}"),
+        })?;
+        Self::from_toml_str(&text, path)
+    }
+
+    /// Parses TOML text; `origin` names it in errors.
+    pub fn from_toml_str(text: &str, origin: &Path) -> Result<Self> {
+        toml::from_str(text).map_err(|e| toml_error(origin, text, &e))
+    }
+
+    /// The paper's camera driven by its stated LC power endpoints (+5.6 → −4.3 m⁻¹, linear in
+    /// power) rather than by its stated focus range: shows what the endpoints really focus.
+    pub fn paper_power_endpoints() -> Self {
+        let mut c = Self::default();
+        c.transient.p_from_dpt = Some(5.6);
+        c.transient.p_to_dpt = Some(-4.3);
+        c.transient.model = TransientModel::PowerLinear;
+        c
+    }
+
+    /// Builds the lens system alone.
+    pub fn lens_system(&self) -> Result<LensSystem> {
+        let l = &self.lens;
+        let f = Meters::from_mm(positive("lens.main_focal_length_mm", l.main_focal_length_mm)?);
+        let aperture = Meters::from_mm(positive("lens.aperture_mm", l.aperture_mm)?);
+        if !(l.lc_to_main_mm.is_finite() && l.lc_to_main_mm >= 0.0) {
+            return Err(OpticsError::invalid("lens.lc_to_main_mm", format!("must be ≥ 0, got {}", l.lc_to_main_mm)));
+        }
+        let d = Meters::from_mm(l.lc_to_main_mm);
+        match (l.base_focus_distance_m, l.image_distance_mm) {
+            (Some(_), Some(_)) => Err(OpticsError::invalid(
+                "lens.image_distance_mm",
+                "give either lens.base_focus_distance_m or lens.image_distance_mm, not both",
+            )),
+            (None, Some(v)) => {
+                let sys = LensSystem {
+                    main_power: f.recip(),
+                    lc_to_main: d,
+                    aperture,
+                    image_distance: Meters::from_mm(positive("lens.image_distance_mm", v)?),
+                };
+                sys.validate()?;
+                Ok(sys)
+            }
+            (u0, None) => {
+                let u0 = positive("lens.base_focus_distance_m", u0.unwrap_or(0.164))?;
+                if u0 <= d.0 {
+                    return Err(OpticsError::invalid(
+                        "lens.base_focus_distance_m",
+                        format!("{u0} m is not in front of the LC lens ({} m)", d.0),
+                    ));
+                }
+                LensSystem::from_focus_at_zero_lc(f, d, aperture, Meters(u0))
+            }
+        }
+    }
+
+    /// Builds and validates the camera. `base_dir` resolves relative paths (the config's
+    /// folder).
+    pub fn build(&self, base_dir: &Path) -> Result<Camera> {
+        let system = self.lens_system()?;
+        let transient = self.build_transient(&system, base_dir)?;
+        let s = &self.sensor;
+        if s.width_px == 0 || s.height_px == 0 || s.width_px > 65536 || s.height_px > 65536 {
+            return Err(OpticsError::invalid(
+                "sensor.width_px",
+                format!("sensor size {}×{} px is not in 1..=65536", s.width_px, s.height_px),
+            ));
+        }
+        let pitch = Meters::from_um(positive("sensor.pixel_pitch_um", s.pixel_pitch_um)?);
+        let c = &self.capture;
+        if c.frame_count == 0 {
+            return Err(OpticsError::invalid("capture.frame_count", "must be at least 1"));
+        }
+        let rate = match c.frame_rate_hz {
+            Some(r) => positive("capture.frame_rate_hz", r)?,
+            None => c.frame_count as f64 / transient.duration.0,
+        };
+        let timing = CaptureTiming {
+            frame_count: c.frame_count,
+            frame_interval: Seconds(1.0 / rate),
+            start: Seconds(c.start_delay_s),
+            exposure: Seconds::from_ms(c.exposure_ms),
+            line_time: Seconds::from_us(c.line_time_us),
+            rows: s.height_px,
+        };
+        timing.validate()?;
+        let p = &self.psf;
+        if p.wavelengths_nm.is_empty() {
+            return Err(OpticsError::invalid("psf.wavelengths_nm", "needs at least one wavelength"));
+        }
+        for &w in &p.wavelengths_nm {
+            positive("psf.wavelengths_nm", w)?;
+        }
+        if p.oversample == 0 || p.oversample % 2 == 0 {
+            return Err(OpticsError::invalid("psf.oversample", format!("must be odd, got {}", p.oversample)));
+        }
+        if let Some(t) = p.zernike.iter().find(|t| t.noll == 0 || !t.weight.is_finite()) {
+            return Err(OpticsError::invalid("psf.zernike", format!("bad term noll = {}, weight = {}", t.noll, t.weight)));
+        }
+        Ok(Camera {
+            system,
+            transient,
+            timing,
+            width_px: s.width_px,
+            height_px: s.height_px,
+            pixel_pitch: pitch,
+            psf: p.clone(),
+        })
+    }
+
+    fn build_transient(&self, system: &LensSystem, base_dir: &Path) -> Result<Transient> {
+        let t = &self.transient;
+        let focus_keys = t.focus_from_m.is_some() || t.focus_to_m.is_some();
+        let power_keys = t.p_from_dpt.is_some() || t.p_to_dpt.is_some();
+        if focus_keys && power_keys {
+            return Err(OpticsError::invalid(
+                "transient.p_from_dpt",
+                "give the endpoints either as focus distances (focus_from_m, focus_to_m) or as powers (p_from_dpt, p_to_dpt), not both",
+            ));
+        }
+        if t.model != TransientModel::Measured && t.measured_csv.is_some() {
+            return Err(OpticsError::invalid("transient.measured_csv", "is only used with model = \"measured\""));
+        }
+        let aberration = AberrationModel {
+            from_waves: non_negative("transient.rms_from_waves", t.rms_from_waves)?,
+            to_waves: non_negative("transient.rms_to_waves", t.rms_to_waves)?,
+            peak_waves: non_negative("transient.rms_peak_waves", t.rms_peak_waves)?,
+            wavelength_m: positive("transient.aberration_wavelength_nm", t.aberration_wavelength_nm)? * 1e-9,
+        };
+        let focus_of = |key: &str, p: f64| -> Result<Meters> {
+            if !p.is_finite() {
+                return Err(OpticsError::invalid(key, "must be finite"));
+            }
+            system.focus_distance(Diopters(p)).ok_or_else(|| {
+                OpticsError::invalid(
+                    key,
+                    format!("{p} m⁻¹ focuses no real object in front of the lens (the in-focus point would be virtual)"),
+                )
+            })
+        };
+        let power_of = |key: &str, u: f64| -> Result<Diopters> {
+            let u = positive(key, u)?;
+            if u <= system.lc_to_main.0 {
+                return Err(OpticsError::invalid(key, format!("{u} m is not in front of the LC lens")));
+            }
+            Ok(system.p_lc_for_focus(Meters(u)))
+        };
+
+        let (shape, p_from, p_to, duration) = if t.model == TransientModel::Measured {
+            if focus_keys || power_keys || t.duration_s.is_some() {
+                return Err(OpticsError::invalid(
+                    "transient.model",
+                    "a measured transient takes its endpoints and duration from the CSV; remove focus_*/p_*/duration_s",
+                ));
+            }
+            let rel = t.measured_csv.as_ref().ok_or_else(|| {
+                OpticsError::invalid("transient.measured_csv", "model = \"measured\" needs a CSV file")
+            })?;
+            let curve = MeasuredCurve::from_csv(&base_dir.join(rel))?;
+            let p0 = curve.p_lc_dpt[0];
+            let p1 = *curve.p_lc_dpt.last().unwrap_or(&p0);
+            let dur = *curve.t_s.last().unwrap_or(&0.0);
+            if dur <= 0.0 {
+                return Err(OpticsError::invalid("transient.measured_csv", "the last sample must be after t = 0"));
+            }
+            (TransientShape::Measured(curve), Diopters(p0), Diopters(p1), Seconds(dur))
+        } else {
+            let duration = Seconds(positive(
+                "transient.duration_s",
+                t.duration_s.unwrap_or(t.direction.paper_duration().0),
+            )?);
+            let (p_from, p_to) = if power_keys {
+                let p0 = t.p_from_dpt.ok_or_else(|| OpticsError::invalid("transient.p_from_dpt", "missing (p_to_dpt is given)"))?;
+                let p1 = t.p_to_dpt.ok_or_else(|| OpticsError::invalid("transient.p_to_dpt", "missing (p_from_dpt is given)"))?;
+                (Diopters(p0), Diopters(p1))
+            } else {
+                let (d0, d1) = match t.direction {
+                    SwitchDirection::PosToNeg => (0.096, 0.366),
+                    SwitchDirection::NegToPos => (0.366, 0.096),
+                };
+                if focus_keys && (t.focus_from_m.is_none() || t.focus_to_m.is_none()) {
+                    let missing = if t.focus_from_m.is_none() { "transient.focus_from_m" } else { "transient.focus_to_m" };
+                    return Err(OpticsError::invalid(missing, "missing (the other focus endpoint is given)"));
+                }
+                (
+                    power_of("transient.focus_from_m", t.focus_from_m.unwrap_or(d0))?,
+                    power_of("transient.focus_to_m", t.focus_to_m.unwrap_or(d1))?,
+                )
+            };
+            let shape = match t.model {
+                TransientModel::FocusLinear => TransientShape::FocusLinear,
+                TransientModel::PowerLinear => TransientShape::PowerLinear,
+                TransientModel::Exponential => TransientShape::Exponential {
+                    rate: positive("transient.exponential_rate", t.exponential_rate)?,
+                },
+                TransientModel::Logistic => TransientShape::Logistic {
+                    steepness: positive("transient.logistic_steepness", t.logistic_steepness)?,
+                },
+                TransientModel::Measured => unreachable!("handled above"),
+            };
+            (shape, p_from, p_to, duration)
+        };
+        let want_pos = match t.direction {
+            SwitchDirection::PosToNeg => p_from.0 > p_to.0,
+            SwitchDirection::NegToPos => p_from.0 < p_to.0,
+        };
+        if !want_pos {
+            return Err(OpticsError::invalid(
+                "transient.direction",
+                format!(
+                    "{:?} needs the LC power to {} ({} → {} m⁻¹)",
+                    t.direction,
+                    if t.direction == SwitchDirection::PosToNeg { "fall" } else { "rise" },
+                    p_from.0,
+                    p_to.0
+                ),
+            ));
+        }
+        let focus_from = focus_of(if power_keys { "transient.p_from_dpt" } else { "transient.focus_from_m" }, p_from.0)?;
+        let focus_to = focus_of(if power_keys { "transient.p_to_dpt" } else { "transient.focus_to_m" }, p_to.0)?;
+        Ok(Transient {
+            direction: t.direction,
+            duration,
+            p_from,
+            p_to,
+            focus_from,
+            focus_to,
+            shape,
+            aberration,
+            system: *system,
+        })
+    }
+}
+
+fn non_negative(key: &str, v: f64) -> Result<f64> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(OpticsError::invalid(key, format!("must be ≥ 0, got {v}")))
+    }
+}
+
+impl Camera {
+    /// The paper's camera with every default.
+    pub fn paper() -> Self {
+        CameraConfig::default().build(Path::new(".")).expect("defaults are valid")
+    }
+
+    /// Sensor size (m).
+    pub fn sensor_size(&self) -> glam::DVec2 {
+        glam::DVec2::new(self.width_px as f64, self.height_px as f64) * self.pixel_pitch.0
+    }
+
+    /// Per-frame calibration (reference time, power, exact and paper focus distance).
+    pub fn frame_calibration(&self) -> Vec<FrameFocus> {
+        calibration::calibrate(&self.system, &self.transient, &self.timing)
+    }
+
+    /// The exit pupil with the LC lens's residual aberration at time `t`, at wavelength λ.
+    /// The RMS is measured in waves at the transient's wavelength; a fixed optical path error
+    /// is `532/λ` times as many waves at λ (nm).
+    pub fn pupil_at(&self, t: Seconds, wavelength: Meters) -> Option<PupilSpec> {
+        let xp = self.system.exit_pupil()?;
+        let rms = self.transient.rms_aberration(t) * self.transient.aberration.wavelength_m / wavelength.0;
+        Some(PupilSpec {
+            diameter_m: xp.diameter.0,
+            distance_m: xp.distance_to_sensor.0,
+            wavelength_m: wavelength.0,
+            aberration: zernike::scale_to_rms(&self.psf.zernike, rms),
+            defocus_w020_waves: 0.0,
+        })
+    }
+
+    /// PSF sampling for this sensor.
+    pub fn psf_sampling(&self) -> PsfSampling {
+        PsfSampling {
+            pixel_pitch_m: self.pixel_pitch.0,
+            oversample: self.psf.oversample,
+            radius_px: self.psf.radius_px,
+            ..PsfSampling::default()
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn build(text: &str) -> Result<Camera> {
+        CameraConfig::from_toml_str(text, Path::new("lens.toml"))?.build(Path::new("."))
+    }
+
+    #[test]
+    fn defaults_are_the_paper_camera() {
+        let cam = build("").unwrap();
+        assert!((cam.system.image_distance.mm() - 29.496).abs() < 1e-3);
+        assert!((cam.transient.focus_from.0 - 0.096).abs() < 1e-12);
+        assert!((cam.transient.focus_to.0 - 0.366).abs() < 1e-12);
+        assert_eq!(cam.timing.frame_count, 80);
+        assert!((cam.timing.frame_interval.0 - 3.3 / 80.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn errors_name_the_key() {
+        let e = build("[lens]\naperture_mm = -2\n").unwrap_err().to_string();
+        assert!(e.starts_with("lens.aperture_mm"), "{e}");
+        let e = build("[lens]\naperture_mmm = 2\n").unwrap_err().to_string();
+        assert!(e.contains("aperture_mmm") && e.contains("line 2") && !e.contains('\n'), "{e}");
+        let e = build("[transient]\np_from_dpt = 5.6\np_to_dpt = -40\n").unwrap_err().to_string();
+        assert!(e.starts_with("transient.p_to_dpt"), "{e}");
+        let e = build("[transient]\np_from_dpt = 5.6\nfocus_to_m = 0.3\n").unwrap_err().to_string();
+        assert!(e.contains("not both"), "{e}");
+        let e = build("[lens]\nbase_focus_distance_m = 0.2\nimage_distance_mm = 29\n").unwrap_err().to_string();
+        assert!(e.starts_with("lens.image_distance_mm"), "{e}");
+        let e = build("[capture]\nexposure_ms = 100\n").unwrap_err().to_string();
+        assert!(e.starts_with("capture.exposure_ms"), "{e}");
+    }
+
+    #[test]
+    fn power_endpoints_focus_where_the_exact_system_says() {
+        let cam = CameraConfig::paper_power_endpoints().build(Path::new(".")).unwrap();
+        assert!((cam.transient.focus_from.cm() - 8.947).abs() < 1e-3);
+        assert!((cam.transient.focus_to.cm() - 50.32).abs() < 1e-2);
+    }
+
+    #[test]
+    fn config_roundtrips_through_toml() {
+        let c = CameraConfig::paper_power_endpoints();
+        let text = toml::to_string(&c).unwrap();
+        assert_eq!(CameraConfig::from_toml_str(&text, Path::new("x")).unwrap(), c);
+    }
+}

@@ -1,0 +1,47 @@
+//! # lcdepth-optics
+//!
+//! All the physics of an LC-lens depth sensor, each formula once, in SI units (metres,
+//! diopters = m⁻¹, seconds):
+//!
+//! - [`paper`]: the seed paper's eq. 1 (Gaussian formula), eq. 2 (combined power) and eq. 3
+//!   (depth of field, with the hyperfocal case explicit);
+//! - [`system`]: the exact paraxial two-element system (LC lens = stop, 5.5 mm in front of the
+//!   25 mm main lens, sensor at fixed v) by ray-transfer matrices: in-focus depth, its inverse,
+//!   blur diameter, chief-ray landing, slope-space refraction for the renderer;
+//! - [`transient`] and [`timing`]: P_LC(t) and the RMS aberration during the switch; the capture
+//!   schedule per frame and per row; [`calibration`]: frame → focus distance;
+//! - [`psf`] and [`zernike`]: diffraction/aberration PSF of the circular pupil by FFT;
+//! - [`config`]: the TOML camera configuration whose defaults are the paper's camera.
+//!
+//! **Depth** means z along the optical axis from the main lens, in metres.
+//!
+//! ```
+//! use lcdepth_optics::{LensSystem, Diopters};
+//! let sys = LensSystem::paper();
+//! let u = sys.focus_distance(Diopters(5.6)).unwrap();      // exact: 8.947 cm
+//! let u_paper = sys.paper_focus_distance(Diopters(5.6)).unwrap(); // eq. 1–2: 9.555 cm
+//! assert!((u.cm() - 8.947).abs() < 1e-3 && (u_paper.cm() - 9.555).abs() < 1e-3);
+//! assert!((sys.p_lc_for_focus(u).0 - 5.6).abs() < 1e-9);
+//! ```
+#![deny(missing_docs)]
+
+pub mod abcd;
+pub mod calibration;
+pub mod config;
+pub mod error;
+pub mod paper;
+pub mod psf;
+pub mod system;
+pub mod timing;
+pub mod transient;
+pub mod units;
+pub mod zernike;
+
+pub use calibration::FrameFocus;
+pub use config::{Camera, CameraConfig};
+pub use error::{OpticsError, Result};
+pub use paper::Dof;
+pub use system::{CameraRay, LensSystem, refract_thin_lens};
+pub use timing::{CaptureTiming, TimeWindow};
+pub use transient::{SwitchDirection, Transient, TransientShape};
+pub use units::{Diopters, Meters, Seconds};

@@ -1,0 +1,299 @@
+//! The LC lens's optical power while it switches between its positive and negative states.
+//!
+//! The seed paper measured P_LC(t) and the RMS aberration with a Mach–Zehnder interferometer
+//! (its Fig. 3) and derived the in-focus distance over time (Fig. 6): positive → negative takes
+//! ≈ 3.3 s and is "more uniform in distance", negative → positive ≈ 1.7 s, and the RMS
+//! aberration stays below 0.1 λ throughout. The curves here are **models fitted to those stated
+//! numbers, not digitised data**; a measured curve can be supplied as a CSV.
+//!
+//! Time `t` is in seconds from the start of the switch; before it the lens holds its start
+//! state, after `duration` its end state.
+
+use crate::error::{OpticsError, Result};
+use crate::system::LensSystem;
+use crate::units::{Diopters, Meters, Seconds};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Which way the LC lens switches.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SwitchDirection {
+    /// +5.6 → −4.3 m⁻¹ (near → far focus), ≈ 3.3 s.
+    PosToNeg,
+    /// −4.3 → +5.6 m⁻¹ (far → near focus), ≈ 1.7 s.
+    NegToPos,
+}
+
+impl SwitchDirection {
+    /// The paper's switching time for this direction.
+    pub fn paper_duration(self) -> Seconds {
+        match self {
+            Self::PosToNeg => Seconds(3.3),
+            Self::NegToPos => Seconds(1.7),
+        }
+    }
+}
+
+/// The shape of the power curve between the two end states, as a function of the normalised
+/// time `s = t/duration ∈ [0, 1]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "model", rename_all = "snake_case")]
+pub enum TransientShape {
+    /// In-focus depth linear in time, `u(s) = u0 + (u1 − u0)·s`, with P_LC(t) the exact power
+    /// that focuses u(s). Fits the paper's positive → negative switch best (DESIGN.md §2).
+    FocusLinear,
+    /// P_LC linear in time (equal diopter steps).
+    PowerLinear,
+    /// Exponential relaxation `g(s) = (1 − e^{−k·s})/(1 − e^{−k})` of P_LC.
+    Exponential {
+        /// Rate k (dimensionless; k = 3 reaches 95 % of an unnormalised relaxation at s = 1).
+        rate: f64,
+    },
+    /// Logistic `g(s) = (σ(k(s − ½)) − σ(−k/2))/(σ(k/2) − σ(−k/2))` of P_LC.
+    Logistic {
+        /// Steepness k (dimensionless).
+        steepness: f64,
+    },
+    /// A measured curve, monotone-cubic (PCHIP) interpolated.
+    Measured(MeasuredCurve),
+}
+
+/// A measured transient: samples `(t_s, p_lc_dpt[, rms_waves])`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MeasuredCurve {
+    /// Where it was read from, if from a file.
+    pub source: Option<PathBuf>,
+    /// Times (s), strictly increasing.
+    pub t_s: Vec<f64>,
+    /// LC power at each time (m⁻¹).
+    pub p_lc_dpt: Vec<f64>,
+    /// RMS wavefront error at each time (waves), if measured.
+    pub rms_waves: Option<Vec<f64>>,
+}
+
+impl MeasuredCurve {
+    /// Parses a CSV with columns `t_s, p_lc_dpt[, rms_waves]`; a header line and `#` comments
+    /// are allowed.
+    pub fn from_csv(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| OpticsError::Csv {
+            path: path.to_owned(),
+            line: 0,
+            message: format!("cannot read: {e}"),
+        })?;
+        Self::parse_csv(&text, Some(path))
+    }
+
+    /// Parses CSV text (see [`Self::from_csv`]).
+    pub fn parse_csv(text: &str, path: Option<&Path>) -> Result<Self> {
+        let err = |line: usize, message: String| OpticsError::Csv {
+            path: path.map(Path::to_owned).unwrap_or_else(|| PathBuf::from("<csv>")),
+            line,
+            message,
+        };
+        let (mut t, mut p, mut a) = (Vec::new(), Vec::new(), Vec::new());
+        let mut ncols = None;
+        for (i, raw) in text.lines().enumerate() {
+            let line = raw.split('#').next().unwrap_or("").trim();
+            if line.is_empty() {
+                continue;
+            }
+            let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+            let nums: std::result::Result<Vec<f64>, _> = fields.iter().map(|f| f.parse::<f64>()).collect();
+            let Ok(nums) = nums else {
+                if t.is_empty() && ncols.is_none() {
+                    ncols = Some(fields.len()); // header
+                    continue;
+                }
+                return Err(err(i + 1, format!("not a number in {line:?}")));
+            };
+            if !(2..=3).contains(&nums.len()) {
+                return Err(err(i + 1, format!("expected 2 or 3 columns (t_s, p_lc_dpt[, rms_waves]), got {}", nums.len())));
+            }
+            if let Some(n) = ncols.filter(|_| !t.is_empty()) {
+                if n != nums.len() {
+                    return Err(err(i + 1, format!("expected {n} columns like the lines before, got {}", nums.len())));
+                }
+            }
+            ncols = Some(nums.len());
+            if nums.iter().any(|v| !v.is_finite()) {
+                return Err(err(i + 1, "non-finite value".into()));
+            }
+            if let Some(&last) = t.last() {
+                if nums[0] <= last {
+                    return Err(err(i + 1, format!("times must increase strictly ({} after {last})", nums[0])));
+                }
+            }
+            t.push(nums[0]);
+            p.push(nums[1]);
+            if nums.len() == 3 {
+                a.push(nums[2]);
+            }
+        }
+        if t.len() < 2 {
+            return Err(err(0, "need at least two samples".into()));
+        }
+        let rms_waves = (!a.is_empty()).then_some(a);
+        Ok(Self { source: path.map(Path::to_owned), t_s: t, p_lc_dpt: p, rms_waves })
+    }
+}
+
+/// Monotone piecewise-cubic Hermite interpolation (Fritsch–Carlson / PCHIP), clamped outside.
+pub fn pchip(xs: &[f64], ys: &[f64], x: f64) -> f64 {
+    let n = xs.len();
+    if x <= xs[0] {
+        return ys[0];
+    }
+    if x >= xs[n - 1] {
+        return ys[n - 1];
+    }
+    let k = xs.partition_point(|&v| v <= x) - 1;
+    let h: Vec<f64> = xs.windows(2).map(|w| w[1] - w[0]).collect();
+    let delta: Vec<f64> = (0..n - 1).map(|i| (ys[i + 1] - ys[i]) / h[i]).collect();
+    let slope = |i: usize| -> f64 {
+        if n == 2 {
+            return delta[0];
+        }
+        if i == 0 || i == n - 1 {
+            // One-sided three-point estimate, shape-preserving (as in SciPy's PCHIP).
+            let (j, hs, ds) = if i == 0 { (0, (h[0], h[1]), (delta[0], delta[1])) } else { (n - 2, (h[n - 2], h[n - 3]), (delta[n - 2], delta[n - 3])) };
+            let _ = j;
+            let mut d = ((2.0 * hs.0 + hs.1) * ds.0 - hs.0 * ds.1) / (hs.0 + hs.1);
+            if d.signum() != ds.0.signum() {
+                d = 0.0;
+            } else if ds.0.signum() != ds.1.signum() && d.abs() > 3.0 * ds.0.abs() {
+                d = 3.0 * ds.0;
+            }
+            return d;
+        }
+        let (d0, d1) = (delta[i - 1], delta[i]);
+        if d0 * d1 <= 0.0 {
+            0.0
+        } else {
+            let (w1, w2) = (2.0 * h[i] + h[i - 1], h[i] + 2.0 * h[i - 1]);
+            (w1 + w2) / (w1 / d0 + w2 / d1)
+        }
+    };
+    let (m0, m1) = (slope(k), slope(k + 1));
+    let t = (x - xs[k]) / h[k];
+    let (t2, t3) = (t * t, t * t * t);
+    (2.0 * t3 - 3.0 * t2 + 1.0) * ys[k]
+        + (t3 - 2.0 * t2 + t) * h[k] * m0
+        + (-2.0 * t3 + 3.0 * t2) * ys[k + 1]
+        + (t3 - t2) * h[k] * m1
+}
+
+/// Residual RMS wavefront error over the switch: linear between the end states plus a bump
+/// `4s(1 − s)` that peaks at `peak_waves` mid-switch (the paper: "below 0.1 λ").
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct AberrationModel {
+    /// RMS at the start state (waves).
+    pub from_waves: f64,
+    /// RMS at the end state (waves).
+    pub to_waves: f64,
+    /// RMS mid-switch (waves); no bump when it is below the mean of the end states.
+    pub peak_waves: f64,
+    /// Wavelength the RMS was measured at (m); the paper used 532 nm.
+    pub wavelength_m: f64,
+}
+
+impl AberrationModel {
+    /// RMS (waves at `wavelength_m`) at normalised time `s`.
+    pub fn at(&self, s: f64) -> f64 {
+        let s = s.clamp(0.0, 1.0);
+        let lin = (1.0 - s) * self.from_waves + s * self.to_waves;
+        let bump = (self.peak_waves - 0.5 * (self.from_waves + self.to_waves)).max(0.0);
+        lin + bump * 4.0 * s * (1.0 - s)
+    }
+}
+
+/// A fully specified transient.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Transient {
+    /// Which way it switches.
+    pub direction: SwitchDirection,
+    /// Time from the start of the switch to its end (s).
+    pub duration: Seconds,
+    /// LC power before the switch (m⁻¹).
+    pub p_from: Diopters,
+    /// LC power after the switch (m⁻¹).
+    pub p_to: Diopters,
+    /// Exact in-focus depth before the switch (m).
+    pub focus_from: Meters,
+    /// Exact in-focus depth after the switch (m).
+    pub focus_to: Meters,
+    /// Curve shape.
+    pub shape: TransientShape,
+    /// RMS aberration over the switch.
+    pub aberration: AberrationModel,
+    /// The lens system it focuses (for focus-linear curves and depth conversion).
+    pub system: LensSystem,
+}
+
+impl Transient {
+    /// Normalised time `s = t/duration`, clamped to [0, 1].
+    pub fn progress(&self, t: Seconds) -> f64 {
+        (t.0 / self.duration.0).clamp(0.0, 1.0)
+    }
+
+    /// LC power at time `t`.
+    pub fn p_lc(&self, t: Seconds) -> Diopters {
+        let s = self.progress(t);
+        let lerp_p = |g: f64| Diopters(self.p_from.0 + (self.p_to.0 - self.p_from.0) * g);
+        match &self.shape {
+            TransientShape::FocusLinear => {
+                let u = self.focus_from.0 + (self.focus_to.0 - self.focus_from.0) * s;
+                self.system.p_lc_for_focus(Meters(u))
+            }
+            TransientShape::PowerLinear => lerp_p(s),
+            TransientShape::Exponential { rate } => lerp_p((1.0 - (-rate * s).exp()) / (1.0 - (-rate).exp())),
+            TransientShape::Logistic { steepness: k } => {
+                let sig = |x: f64| 1.0 / (1.0 + (-x).exp());
+                let (lo, hi) = (sig(-k / 2.0), sig(k / 2.0));
+                lerp_p((sig(k * (s - 0.5)) - lo) / (hi - lo))
+            }
+            TransientShape::Measured(c) => Diopters(pchip(&c.t_s, &c.p_lc_dpt, t.0)),
+        }
+    }
+
+    /// RMS wavefront error (waves at `aberration.wavelength_m`) at time `t`.
+    pub fn rms_aberration(&self, t: Seconds) -> f64 {
+        if let TransientShape::Measured(MeasuredCurve { t_s, rms_waves: Some(a), .. }) = &self.shape {
+            return pchip(t_s, a, t.0);
+        }
+        self.aberration.at(self.progress(t))
+    }
+
+    /// Exact in-focus depth at time `t`, `None` if the power focuses no real object.
+    pub fn focus_distance(&self, t: Seconds) -> Option<Meters> {
+        self.system.focus_distance(self.p_lc(t))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pchip_is_monotone_and_interpolates() {
+        let xs = [0.0, 1.0, 2.0, 3.0, 4.0];
+        let ys = [5.6, 5.0, 1.0, -4.0, -4.3];
+        for (x, y) in xs.iter().zip(ys) {
+            assert!((pchip(&xs, &ys, *x) - y).abs() < 1e-12);
+        }
+        let mut last = f64::INFINITY;
+        for i in 0..=400 {
+            let v = pchip(&xs, &ys, i as f64 / 100.0);
+            assert!(v <= last + 1e-12);
+            last = v;
+        }
+    }
+
+    #[test]
+    fn csv_errors_name_the_line() {
+        let e = MeasuredCurve::parse_csv("t_s,p_lc_dpt\n0,5.6\n0.5,x\n", None).unwrap_err();
+        assert!(e.to_string().contains(":3:"), "{e}");
+        let e = MeasuredCurve::parse_csv("0,5.6\n0,1\n", None).unwrap_err();
+        assert!(e.to_string().contains("increase"), "{e}");
+    }
+}
