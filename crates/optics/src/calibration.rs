@@ -26,14 +26,23 @@ pub struct FrameFocus {
 }
 
 /// Calibrates every frame of a capture.
-pub fn calibrate(system: &LensSystem, transient: &Transient, timing: &CaptureTiming) -> Vec<FrameFocus> {
+pub fn calibrate(
+    system: &LensSystem,
+    transient: &Transient,
+    timing: &CaptureTiming,
+) -> Vec<FrameFocus> {
     (0..timing.frame_count)
         .map(|i| frame_focus(system, transient, i, timing.frame_mid_time(i)))
         .collect()
 }
 
 /// Calibration of one frame at time `t`.
-pub fn frame_focus(system: &LensSystem, transient: &Transient, index: usize, t: Seconds) -> FrameFocus {
+pub fn frame_focus(
+    system: &LensSystem,
+    transient: &Transient,
+    index: usize,
+    t: Seconds,
+) -> FrameFocus {
     let p = transient.p_lc(t);
     FrameFocus {
         index,
@@ -41,7 +50,9 @@ pub fn frame_focus(system: &LensSystem, transient: &Transient, index: usize, t: 
         p_lc_dpt: p.0,
         total_power_dpt: system.total_power(p).0,
         focus_distance_m: system.focus_distance(p).map_or(f64::INFINITY, |m| m.0),
-        focus_distance_paper_m: system.paper_focus_distance(p).map_or(f64::INFINITY, |m| m.0),
+        focus_distance_paper_m: system
+            .paper_focus_distance(p)
+            .map_or(f64::INFINITY, |m| m.0),
         rms_aberration_waves: transient.rms_aberration(t),
     }
 }

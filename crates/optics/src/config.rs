@@ -28,7 +28,9 @@ use crate::error::{OpticsError, Result};
 use crate::psf::{PsfSampling, PupilSpec};
 use crate::system::LensSystem;
 use crate::timing::CaptureTiming;
-use crate::transient::{AberrationModel, MeasuredCurve, SwitchDirection, Transient, TransientShape};
+use crate::transient::{
+    AberrationModel, MeasuredCurve, SwitchDirection, Transient, TransientShape,
+};
 use crate::units::{Diopters, Meters, Seconds};
 use crate::zernike::{self, ZernikeTerm};
 use serde::{Deserialize, Serialize};
@@ -175,7 +177,11 @@ pub struct SensorConfig {
 
 impl Default for SensorConfig {
     fn default() -> Self {
-        Self { width_px: 640, height_px: 480, pixel_pitch_um: 2.2 }
+        Self {
+            width_px: 640,
+            height_px: 480,
+            pixel_pitch_um: 2.2,
+        }
     }
 }
 
@@ -204,9 +210,18 @@ impl Default for PsfConfig {
             oversample: 3,
             radius_px: 12,
             zernike: vec![
-                ZernikeTerm { noll: 11, weight: 1.0 },
-                ZernikeTerm { noll: 5, weight: 0.5 },
-                ZernikeTerm { noll: 6, weight: 0.5 },
+                ZernikeTerm {
+                    noll: 11,
+                    weight: 1.0,
+                },
+                ZernikeTerm {
+                    noll: 5,
+                    weight: 0.5,
+                },
+                ZernikeTerm {
+                    noll: 6,
+                    weight: 0.5,
+                },
             ],
         }
     }
@@ -265,7 +280,10 @@ fn positive(key: &str, v: f64) -> Result<f64> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {
-        Err(OpticsError::invalid(key, format!("must be positive and finite, got {v}")))
+        Err(OpticsError::invalid(
+            key,
+            format!("must be positive and finite, got {v}"),
+        ))
     }
 }
 
@@ -298,10 +316,16 @@ impl CameraConfig {
     /// Builds the lens system alone.
     pub fn lens_system(&self) -> Result<LensSystem> {
         let l = &self.lens;
-        let f = Meters::from_mm(positive("lens.main_focal_length_mm", l.main_focal_length_mm)?);
+        let f = Meters::from_mm(positive(
+            "lens.main_focal_length_mm",
+            l.main_focal_length_mm,
+        )?);
         let aperture = Meters::from_mm(positive("lens.aperture_mm", l.aperture_mm)?);
         if !(l.lc_to_main_mm.is_finite() && l.lc_to_main_mm >= 0.0) {
-            return Err(OpticsError::invalid("lens.lc_to_main_mm", format!("must be ≥ 0, got {}", l.lc_to_main_mm)));
+            return Err(OpticsError::invalid(
+                "lens.lc_to_main_mm",
+                format!("must be ≥ 0, got {}", l.lc_to_main_mm),
+            ));
         }
         let d = Meters::from_mm(l.lc_to_main_mm);
         match (l.base_focus_distance_m, l.image_distance_mm) {
@@ -341,13 +365,19 @@ impl CameraConfig {
         if s.width_px == 0 || s.height_px == 0 || s.width_px > 65536 || s.height_px > 65536 {
             return Err(OpticsError::invalid(
                 "sensor.width_px",
-                format!("sensor size {}×{} px is not in 1..=65536", s.width_px, s.height_px),
+                format!(
+                    "sensor size {}×{} px is not in 1..=65536",
+                    s.width_px, s.height_px
+                ),
             ));
         }
         let pitch = Meters::from_um(positive("sensor.pixel_pitch_um", s.pixel_pitch_um)?);
         let c = &self.capture;
         if c.frame_count == 0 {
-            return Err(OpticsError::invalid("capture.frame_count", "must be at least 1"));
+            return Err(OpticsError::invalid(
+                "capture.frame_count",
+                "must be at least 1",
+            ));
         }
         let rate = match c.frame_rate_hz {
             Some(r) => positive("capture.frame_rate_hz", r)?,
@@ -364,16 +394,29 @@ impl CameraConfig {
         timing.validate()?;
         let p = &self.psf;
         if p.wavelengths_nm.is_empty() {
-            return Err(OpticsError::invalid("psf.wavelengths_nm", "needs at least one wavelength"));
+            return Err(OpticsError::invalid(
+                "psf.wavelengths_nm",
+                "needs at least one wavelength",
+            ));
         }
         for &w in &p.wavelengths_nm {
             positive("psf.wavelengths_nm", w)?;
         }
         if p.oversample == 0 || p.oversample % 2 == 0 {
-            return Err(OpticsError::invalid("psf.oversample", format!("must be odd, got {}", p.oversample)));
+            return Err(OpticsError::invalid(
+                "psf.oversample",
+                format!("must be odd, got {}", p.oversample),
+            ));
         }
-        if let Some(t) = p.zernike.iter().find(|t| t.noll == 0 || !t.weight.is_finite()) {
-            return Err(OpticsError::invalid("psf.zernike", format!("bad term noll = {}, weight = {}", t.noll, t.weight)));
+        if let Some(t) = p
+            .zernike
+            .iter()
+            .find(|t| t.noll == 0 || !t.weight.is_finite())
+        {
+            return Err(OpticsError::invalid(
+                "psf.zernike",
+                format!("bad term noll = {}, weight = {}", t.noll, t.weight),
+            ));
         }
         Ok(Camera {
             system,
@@ -397,13 +440,19 @@ impl CameraConfig {
             ));
         }
         if t.model != TransientModel::Measured && t.measured_csv.is_some() {
-            return Err(OpticsError::invalid("transient.measured_csv", "is only used with model = \"measured\""));
+            return Err(OpticsError::invalid(
+                "transient.measured_csv",
+                "is only used with model = \"measured\"",
+            ));
         }
         let aberration = AberrationModel {
             from_waves: non_negative("transient.rms_from_waves", t.rms_from_waves)?,
             to_waves: non_negative("transient.rms_to_waves", t.rms_to_waves)?,
             peak_waves: non_negative("transient.rms_peak_waves", t.rms_peak_waves)?,
-            wavelength_m: positive("transient.aberration_wavelength_nm", t.aberration_wavelength_nm)? * 1e-9,
+            wavelength_m: positive(
+                "transient.aberration_wavelength_nm",
+                t.aberration_wavelength_nm,
+            )? * 1e-9,
         };
         let focus_of = |key: &str, p: f64| -> Result<Meters> {
             if !p.is_finite() {
@@ -419,7 +468,10 @@ impl CameraConfig {
         let power_of = |key: &str, u: f64| -> Result<Diopters> {
             let u = positive(key, u)?;
             if u <= system.lc_to_main.0 {
-                return Err(OpticsError::invalid(key, format!("{u} m is not in front of the LC lens")));
+                return Err(OpticsError::invalid(
+                    key,
+                    format!("{u} m is not in front of the LC lens"),
+                ));
             }
             Ok(system.p_lc_for_focus(Meters(u)))
         };
@@ -432,24 +484,39 @@ impl CameraConfig {
                 ));
             }
             let rel = t.measured_csv.as_ref().ok_or_else(|| {
-                OpticsError::invalid("transient.measured_csv", "model = \"measured\" needs a CSV file")
+                OpticsError::invalid(
+                    "transient.measured_csv",
+                    "model = \"measured\" needs a CSV file",
+                )
             })?;
             let curve = MeasuredCurve::from_csv(&base_dir.join(rel))?;
             let p0 = curve.p_lc_dpt[0];
             let p1 = *curve.p_lc_dpt.last().unwrap_or(&p0);
             let dur = *curve.t_s.last().unwrap_or(&0.0);
             if dur <= 0.0 {
-                return Err(OpticsError::invalid("transient.measured_csv", "the last sample must be after t = 0"));
+                return Err(OpticsError::invalid(
+                    "transient.measured_csv",
+                    "the last sample must be after t = 0",
+                ));
             }
-            (TransientShape::Measured(curve), Diopters(p0), Diopters(p1), Seconds(dur))
+            (
+                TransientShape::Measured(curve),
+                Diopters(p0),
+                Diopters(p1),
+                Seconds(dur),
+            )
         } else {
             let duration = Seconds(positive(
                 "transient.duration_s",
                 t.duration_s.unwrap_or(t.direction.paper_duration().0),
             )?);
             let (p_from, p_to) = if power_keys {
-                let p0 = t.p_from_dpt.ok_or_else(|| OpticsError::invalid("transient.p_from_dpt", "missing (p_to_dpt is given)"))?;
-                let p1 = t.p_to_dpt.ok_or_else(|| OpticsError::invalid("transient.p_to_dpt", "missing (p_from_dpt is given)"))?;
+                let p0 = t.p_from_dpt.ok_or_else(|| {
+                    OpticsError::invalid("transient.p_from_dpt", "missing (p_to_dpt is given)")
+                })?;
+                let p1 = t.p_to_dpt.ok_or_else(|| {
+                    OpticsError::invalid("transient.p_to_dpt", "missing (p_from_dpt is given)")
+                })?;
                 (Diopters(p0), Diopters(p1))
             } else {
                 let (d0, d1) = match t.direction {
@@ -457,8 +524,15 @@ impl CameraConfig {
                     SwitchDirection::NegToPos => (0.366, 0.096),
                 };
                 if focus_keys && (t.focus_from_m.is_none() || t.focus_to_m.is_none()) {
-                    let missing = if t.focus_from_m.is_none() { "transient.focus_from_m" } else { "transient.focus_to_m" };
-                    return Err(OpticsError::invalid(missing, "missing (the other focus endpoint is given)"));
+                    let missing = if t.focus_from_m.is_none() {
+                        "transient.focus_from_m"
+                    } else {
+                        "transient.focus_to_m"
+                    };
+                    return Err(OpticsError::invalid(
+                        missing,
+                        "missing (the other focus endpoint is given)",
+                    ));
                 }
                 (
                     power_of("transient.focus_from_m", t.focus_from_m.unwrap_or(d0))?,
@@ -488,14 +562,32 @@ impl CameraConfig {
                 format!(
                     "{:?} needs the LC power to {} ({} → {} m⁻¹)",
                     t.direction,
-                    if t.direction == SwitchDirection::PosToNeg { "fall" } else { "rise" },
+                    if t.direction == SwitchDirection::PosToNeg {
+                        "fall"
+                    } else {
+                        "rise"
+                    },
                     p_from.0,
                     p_to.0
                 ),
             ));
         }
-        let focus_from = focus_of(if power_keys { "transient.p_from_dpt" } else { "transient.focus_from_m" }, p_from.0)?;
-        let focus_to = focus_of(if power_keys { "transient.p_to_dpt" } else { "transient.focus_to_m" }, p_to.0)?;
+        let focus_from = focus_of(
+            if power_keys {
+                "transient.p_from_dpt"
+            } else {
+                "transient.focus_from_m"
+            },
+            p_from.0,
+        )?;
+        let focus_to = focus_of(
+            if power_keys {
+                "transient.p_to_dpt"
+            } else {
+                "transient.focus_to_m"
+            },
+            p_to.0,
+        )?;
         Ok(Transient {
             direction: t.direction,
             duration,
@@ -521,7 +613,9 @@ fn non_negative(key: &str, v: f64) -> Result<f64> {
 impl Camera {
     /// The paper's camera with every default.
     pub fn paper() -> Self {
-        CameraConfig::default().build(Path::new(".")).expect("defaults are valid")
+        CameraConfig::default()
+            .build(Path::new("."))
+            .expect("defaults are valid")
     }
 
     /// Sensor size (m).
@@ -539,7 +633,8 @@ impl Camera {
     /// is `532/λ` times as many waves at λ (nm).
     pub fn pupil_at(&self, t: Seconds, wavelength: Meters) -> Option<PupilSpec> {
         let xp = self.system.exit_pupil()?;
-        let rms = self.transient.rms_aberration(t) * self.transient.aberration.wavelength_m / wavelength.0;
+        let rms = self.transient.rms_aberration(t) * self.transient.aberration.wavelength_m
+            / wavelength.0;
         Some(PupilSpec {
             diameter_m: xp.diameter.0,
             distance_m: xp.distance_to_sensor.0,
@@ -583,20 +678,33 @@ mod tests {
         let e = build("[lens]\naperture_mm = -2\n").unwrap_err().to_string();
         assert!(e.starts_with("lens.aperture_mm"), "{e}");
         let e = build("[lens]\naperture_mmm = 2\n").unwrap_err().to_string();
-        assert!(e.contains("aperture_mmm") && e.contains("line 2") && !e.contains('\n'), "{e}");
-        let e = build("[transient]\np_from_dpt = 5.6\np_to_dpt = -40\n").unwrap_err().to_string();
+        assert!(
+            e.contains("aperture_mmm") && e.contains("line 2") && !e.contains('\n'),
+            "{e}"
+        );
+        let e = build("[transient]\np_from_dpt = 5.6\np_to_dpt = -40\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("transient.p_to_dpt"), "{e}");
-        let e = build("[transient]\np_from_dpt = 5.6\nfocus_to_m = 0.3\n").unwrap_err().to_string();
+        let e = build("[transient]\np_from_dpt = 5.6\nfocus_to_m = 0.3\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("not both"), "{e}");
-        let e = build("[lens]\nbase_focus_distance_m = 0.2\nimage_distance_mm = 29\n").unwrap_err().to_string();
+        let e = build("[lens]\nbase_focus_distance_m = 0.2\nimage_distance_mm = 29\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("lens.image_distance_mm"), "{e}");
-        let e = build("[capture]\nexposure_ms = 100\n").unwrap_err().to_string();
+        let e = build("[capture]\nexposure_ms = 100\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("capture.exposure_ms"), "{e}");
     }
 
     #[test]
     fn power_endpoints_focus_where_the_exact_system_says() {
-        let cam = CameraConfig::paper_power_endpoints().build(Path::new(".")).unwrap();
+        let cam = CameraConfig::paper_power_endpoints()
+            .build(Path::new("."))
+            .unwrap();
         assert!((cam.transient.focus_from.cm() - 8.947).abs() < 1e-3);
         assert!((cam.transient.focus_to.cm() - 50.32).abs() < 1e-2);
     }
@@ -605,6 +713,91 @@ mod tests {
     fn config_roundtrips_through_toml() {
         let c = CameraConfig::paper_power_endpoints();
         let text = toml::to_string(&c).unwrap();
-        assert_eq!(CameraConfig::from_toml_str(&text, Path::new("x")).unwrap(), c);
+        assert_eq!(
+            CameraConfig::from_toml_str(&text, Path::new("x")).unwrap(),
+            c
+        );
+    }
+
+    #[test]
+    fn every_model_reaches_its_endpoints_monotonically() {
+        for dir in ["pos_to_neg", "neg_to_pos"] {
+            for model in ["focus_linear", "power_linear", "exponential", "logistic"] {
+                let cam = build(&format!(
+                    "[transient]\ndirection = \"{dir}\"\nmodel = \"{model}\"\n"
+                ))
+                .unwrap();
+                let tr = &cam.transient;
+                let want = if dir == "pos_to_neg" { 3.3 } else { 1.7 };
+                assert!((tr.duration.0 - want).abs() < 1e-12);
+                assert!((tr.p_lc(Seconds(-1.0)).0 - tr.p_from.0).abs() < 1e-9);
+                assert!(
+                    (tr.p_lc(tr.duration).0 - tr.p_to.0).abs() < 1e-9,
+                    "{dir} {model}"
+                );
+                let (f0, f1) = (
+                    tr.focus_distance(Seconds(0.0)).unwrap().0,
+                    tr.focus_distance(tr.duration).unwrap().0,
+                );
+                let (a, b) = if dir == "pos_to_neg" {
+                    (0.096, 0.366)
+                } else {
+                    (0.366, 0.096)
+                };
+                assert!(
+                    (f0 - a).abs() < 1e-9 && (f1 - b).abs() < 1e-9,
+                    "{dir} {model}: {f0} {f1}"
+                );
+                let mut last = tr.p_lc(Seconds(0.0)).0;
+                for i in 1..=200 {
+                    let p = tr.p_lc(Seconds(tr.duration.0 * i as f64 / 200.0)).0;
+                    assert!(if dir == "pos_to_neg" {
+                        p <= last + 1e-12
+                    } else {
+                        p >= last - 1e-12
+                    });
+                    last = p;
+                }
+                for i in 0..=20 {
+                    let a = tr.rms_aberration(Seconds(tr.duration.0 * i as f64 / 20.0));
+                    assert!((0.087..0.1).contains(&a), "rms {a}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn focus_linear_steps_are_equal_in_distance() {
+        let cam = Camera::paper();
+        let cal = cam.frame_calibration();
+        assert_eq!(cal.len(), 80);
+        // Each frame's reference time is mid-exposure; equal time steps give equal depth steps:
+        // (0.366 − 0.096)/3.3 s × (3.3/80 s) = 3.375 mm per frame.
+        for w in cal.windows(2) {
+            let step = w[1].focus_distance_m - w[0].focus_distance_m;
+            assert!((step - 0.27 / 80.0).abs() < 1e-9, "{step}");
+            assert!(w[1].focus_distance_paper_m > w[0].focus_distance_paper_m);
+        }
+    }
+
+    #[test]
+    fn measured_csv_transient_is_used() {
+        let dir = std::env::temp_dir().join(format!("lcdepth-csv-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(
+            dir.join("m.csv"),
+            "t_s,p_lc_dpt,rms_waves\n0,5.6,0.087\n1.0,2.0,0.09\n2.0,-4.3,0.088\n",
+        )
+        .unwrap();
+        let cfg = CameraConfig::from_toml_str(
+            "[transient]\nmodel = \"measured\"\nmeasured_csv = \"m.csv\"\n",
+            Path::new("lens.toml"),
+        )
+        .unwrap();
+        let cam = cfg.build(&dir).unwrap();
+        assert!((cam.transient.duration.0 - 2.0).abs() < 1e-12);
+        assert!((cam.transient.p_lc(Seconds(1.0)).0 - 2.0).abs() < 1e-12);
+        assert!((cam.transient.rms_aberration(Seconds(1.0)) - 0.09).abs() < 1e-12);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

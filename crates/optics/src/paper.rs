@@ -17,7 +17,10 @@ pub fn image_distance(p: Diopters, u: Meters) -> Result<Meters> {
     if !(u.0.is_finite() && u.0 > 0.0) {
         return Err(OpticsError::invalid(
             "lens.base_focus_distance_m",
-            format!("the focus distance must be a positive finite depth, got {} m", u.0),
+            format!(
+                "the focus distance must be a positive finite depth, got {} m",
+                u.0
+            ),
         ));
     }
     let inv_v = p.0 - 1.0 / u.0;
@@ -102,7 +105,12 @@ impl LensSystem {
     /// Eq. 3 at the paper's in-focus distance for `p_lc`, with accepted blur `delta`.
     pub fn paper_dof(&self, p_lc: Diopters, delta: Meters) -> Option<Dof> {
         let u = self.paper_focus_distance(p_lc)?;
-        Some(depth_of_field(self.paper_f_number(p_lc), delta, u, self.total_power(p_lc)))
+        Some(depth_of_field(
+            self.paper_f_number(p_lc),
+            delta,
+            u,
+            self.total_power(p_lc),
+        ))
     }
 
     /// Blur diameter of the paper-equivalent thin lens (aperture D at the sensor distance v):

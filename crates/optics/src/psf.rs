@@ -83,7 +83,10 @@ impl SampledPsf {
     /// Intensity at sample offset (dx, dy) from the centre.
     pub fn at(&self, dx: isize, dy: isize) -> f64 {
         let n = 2 * self.half + 1;
-        let (x, y) = ((dx + self.half as isize) as usize, (dy + self.half as isize) as usize);
+        let (x, y) = (
+            (dx + self.half as isize) as usize,
+            (dy + self.half as isize) as usize,
+        );
         self.data[y * n + x]
     }
 }
@@ -124,7 +127,10 @@ fn validate(pupil: &PupilSpec, s: &PsfSampling) -> Result<()> {
         if v.is_finite() && v > 0.0 {
             Ok(())
         } else {
-            Err(OpticsError::invalid(k, format!("must be positive and finite, got {v}")))
+            Err(OpticsError::invalid(
+                k,
+                format!("must be positive and finite, got {v}"),
+            ))
         }
     };
     pos("psf.pupil_diameter", pupil.diameter_m)?;
@@ -132,11 +138,17 @@ fn validate(pupil: &PupilSpec, s: &PsfSampling) -> Result<()> {
     pos("psf.wavelengths_nm", pupil.wavelength_m)?;
     pos("sensor.pixel_pitch_um", s.pixel_pitch_m)?;
     if s.oversample == 0 || s.oversample % 2 == 0 {
-        return Err(OpticsError::invalid("psf.oversample", format!("must be odd, got {}", s.oversample)));
+        return Err(OpticsError::invalid(
+            "psf.oversample",
+            format!("must be odd, got {}", s.oversample),
+        ));
     }
     for t in &pupil.aberration {
         if t.noll == 0 || !t.weight.is_finite() {
-            return Err(OpticsError::invalid("psf.zernike", format!("bad term {t:?}")));
+            return Err(OpticsError::invalid(
+                "psf.zernike",
+                format!("bad term {t:?}"),
+            ));
         }
     }
     Ok(())
@@ -314,7 +326,11 @@ mod tests {
     fn aberration_free_psf_is_the_airy_pattern() {
         for lambda in [450e-9, 550e-9, 650e-9] {
             let p = pupil(lambda);
-            let s = PsfSampling { oversample: 5, radius_px: 8, ..Default::default() };
+            let s = PsfSampling {
+                oversample: 5,
+                radius_px: 8,
+                ..Default::default()
+            };
             let psf = sampled_psf(&p, &s).unwrap();
             // First minimum along +x, refined by a parabola through three samples.
             let prof: Vec<f64> = (0..psf.half as isize).map(|i| psf.at(i, 0)).collect();
@@ -325,13 +341,21 @@ mod tests {
             let off = 0.5 * (a - c) / (a - 2.0 * b + c);
             let r_zero = (k as f64 + off) * psf.spacing_m;
             let want = 1.22 * lambda * p.working_f_number();
-            assert!((r_zero / want - 1.0).abs() < 0.01, "λ {lambda}: zero at {r_zero} vs {want}");
+            assert!(
+                (r_zero / want - 1.0).abs() < 0.01,
+                "λ {lambda}: zero at {r_zero} vs {want}"
+            );
             // Whole profile against (2·J1(v)/v)², v = π·r/(λN).
             let peak = psf.at(0, 0);
             for (i, &val) in prof.iter().enumerate().skip(1) {
-                let v = std::f64::consts::PI * i as f64 * psf.spacing_m / (lambda * p.working_f_number());
+                let v = std::f64::consts::PI * i as f64 * psf.spacing_m
+                    / (lambda * p.working_f_number());
                 let airy = (2.0 * j1(v) / v).powi(2);
-                assert!((val / peak - airy).abs() < 0.01, "λ {lambda} r {i}: {} vs {airy}", val / peak);
+                assert!(
+                    (val / peak - airy).abs() < 0.01,
+                    "λ {lambda} r {i}: {} vs {airy}",
+                    val / peak
+                );
             }
         }
     }
@@ -341,16 +365,32 @@ mod tests {
         for rms in [0.02, 0.04, 0.06] {
             let mut p = pupil(550e-9);
             p.aberration = zernike::scale_to_rms(
-                &[ZernikeTerm { noll: 11, weight: 1.0 }, ZernikeTerm { noll: 5, weight: 0.6 }],
+                &[
+                    ZernikeTerm {
+                        noll: 11,
+                        weight: 1.0,
+                    },
+                    ZernikeTerm {
+                        noll: 5,
+                        weight: 0.6,
+                    },
+                ],
                 rms,
             );
             let psf = sampled_psf(&p, &PsfSampling::default()).unwrap();
             let want = (-(std::f64::consts::TAU * rms).powi(2)).exp();
-            assert!((psf.strehl - want).abs() < 0.01, "rms {rms}: {} vs {want}", psf.strehl);
+            assert!(
+                (psf.strehl - want).abs() < 0.01,
+                "rms {rms}: {} vs {want}",
+                psf.strehl
+            );
             // The sampled peak agrees with the on-axis Strehl too.
             let clean = sampled_psf(&pupil(550e-9), &PsfSampling::default()).unwrap();
             let peak_ratio = psf.at(0, 0) / clean.at(0, 0);
-            assert!((peak_ratio - want).abs() < 0.015, "peak ratio {peak_ratio} vs {want}");
+            assert!(
+                (peak_ratio - want).abs() < 0.015,
+                "peak ratio {peak_ratio} vs {want}"
+            );
         }
     }
 

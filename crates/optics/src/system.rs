@@ -108,21 +108,34 @@ impl LensSystem {
             if x.is_finite() && x > 0.0 {
                 Ok(())
             } else {
-                Err(OpticsError::invalid(key, format!("{what} must be a positive finite length, got {x} m")))
+                Err(OpticsError::invalid(
+                    key,
+                    format!("{what} must be a positive finite length, got {x} m"),
+                ))
             }
         };
         if !(self.main_power.0.is_finite() && self.main_power.0 > 0.0) {
             return Err(OpticsError::invalid(
                 "lens.main_focal_length_mm",
-                format!("the main lens must be converging, got P_main = {} m⁻¹", self.main_power.0),
+                format!(
+                    "the main lens must be converging, got P_main = {} m⁻¹",
+                    self.main_power.0
+                ),
             ));
         }
         pos("lens.aperture_mm", self.aperture.0, "the aperture diameter")?;
-        pos("lens.image_distance_mm", self.image_distance.0, "the image distance")?;
+        pos(
+            "lens.image_distance_mm",
+            self.image_distance.0,
+            "the image distance",
+        )?;
         if !(self.lc_to_main.0.is_finite() && self.lc_to_main.0 >= 0.0) {
             return Err(OpticsError::invalid(
                 "lens.lc_to_main_mm",
-                format!("the LC-to-main-lens distance must be ≥ 0, got {} m", self.lc_to_main.0),
+                format!(
+                    "the LC-to-main-lens distance must be ≥ 0, got {} m",
+                    self.lc_to_main.0
+                ),
             ));
         }
         if self.image_distance.0 * self.main_power.0 <= 1.0 {
@@ -306,7 +319,8 @@ mod tests {
         let sys = LensSystem::paper();
         assert_eq!(sig4(sys.image_scale_per_radian().mm()), 28.51);
         let fov = sys.field_of_view(DVec2::new(640.0 * 2.2e-6, 480.0 * 2.2e-6));
-        assert_eq!(sig4(fov.x.to_degrees()), 2.830);
+        // DESIGN.md §2 ✓ 2.83° × 2.12°, given to two decimals.
+        assert_eq!((fov.x.to_degrees() * 100.0).round() / 100.0, 2.83);
         assert_eq!((fov.y.to_degrees() * 100.0).round() / 100.0, 2.12);
     }
 
@@ -325,7 +339,11 @@ mod tests {
                 })
                 .collect();
             for h in &hits[1..] {
-                assert!((*h - hits[0]).length() < 1e-12, "P_LC {p:?}: {h:?} vs {:?}", hits[0]);
+                assert!(
+                    (*h - hits[0]).length() < 1e-12,
+                    "P_LC {p:?}: {h:?} vs {:?}",
+                    hits[0]
+                );
             }
         }
     }

@@ -49,13 +49,22 @@ impl CaptureTiming {
     /// Checks the schedule is realisable (errors name the config key).
     pub fn validate(&self) -> Result<()> {
         if self.frame_count == 0 {
-            return Err(OpticsError::invalid("capture.frame_count", "must be at least 1"));
+            return Err(OpticsError::invalid(
+                "capture.frame_count",
+                "must be at least 1",
+            ));
         }
         if !(self.frame_interval.0.is_finite() && self.frame_interval.0 > 0.0) {
-            return Err(OpticsError::invalid("capture.frame_rate_hz", "must give a positive frame interval"));
+            return Err(OpticsError::invalid(
+                "capture.frame_rate_hz",
+                "must give a positive frame interval",
+            ));
         }
         if !(self.exposure.0.is_finite() && self.exposure.0 > 0.0) {
-            return Err(OpticsError::invalid("capture.exposure_ms", "must be positive"));
+            return Err(OpticsError::invalid(
+                "capture.exposure_ms",
+                "must be positive",
+            ));
         }
         if self.exposure.0 > self.frame_interval.0 * (1.0 + 1e-9) {
             return Err(OpticsError::invalid(
@@ -83,15 +92,22 @@ impl CaptureTiming {
             ));
         }
         if !self.start.0.is_finite() {
-            return Err(OpticsError::invalid("capture.start_delay_s", "must be finite"));
+            return Err(OpticsError::invalid(
+                "capture.start_delay_s",
+                "must be finite",
+            ));
         }
         Ok(())
     }
 
     /// Exposure window of row `row` of frame `frame`.
     pub fn row_window(&self, frame: usize, row: usize) -> TimeWindow {
-        let start = self.start.0 + frame as f64 * self.frame_interval.0 + row as f64 * self.line_time.0;
-        TimeWindow { start: Seconds(start), end: Seconds(start + self.exposure.0) }
+        let start =
+            self.start.0 + frame as f64 * self.frame_interval.0 + row as f64 * self.line_time.0;
+        TimeWindow {
+            start: Seconds(start),
+            end: Seconds(start + self.exposure.0),
+        }
     }
 
     /// Exposure window of row 0 of frame `frame` (the whole frame for a global shutter).
@@ -124,7 +140,15 @@ mod tests {
         let w = t.row_window(2, 100);
         assert!((w.start.0 - (2.0 * 3.3 / 80.0 + 100.0 * 20e-6)).abs() < 1e-15);
         assert!((w.end.0 - w.start.0 - 0.01).abs() < 1e-15);
-        let bad = CaptureTiming { exposure: Seconds(0.1), ..t };
-        assert!(bad.validate().unwrap_err().to_string().starts_with("capture.exposure_ms"));
+        let bad = CaptureTiming {
+            exposure: Seconds(0.1),
+            ..t
+        };
+        assert!(
+            bad.validate()
+                .unwrap_err()
+                .to_string()
+                .starts_with("capture.exposure_ms")
+        );
     }
 }

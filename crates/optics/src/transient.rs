@@ -87,7 +87,9 @@ impl MeasuredCurve {
     /// Parses CSV text (see [`Self::from_csv`]).
     pub fn parse_csv(text: &str, path: Option<&Path>) -> Result<Self> {
         let err = |line: usize, message: String| OpticsError::Csv {
-            path: path.map(Path::to_owned).unwrap_or_else(|| PathBuf::from("<csv>")),
+            path: path
+                .map(Path::to_owned)
+                .unwrap_or_else(|| PathBuf::from("<csv>")),
             line,
             message,
         };
@@ -99,7 +101,8 @@ impl MeasuredCurve {
                 continue;
             }
             let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-            let nums: std::result::Result<Vec<f64>, _> = fields.iter().map(|f| f.parse::<f64>()).collect();
+            let nums: std::result::Result<Vec<f64>, _> =
+                fields.iter().map(|f| f.parse::<f64>()).collect();
             let Ok(nums) = nums else {
                 if t.is_empty() && ncols.is_none() {
                     ncols = Some(fields.len()); // header
@@ -108,11 +111,23 @@ impl MeasuredCurve {
                 return Err(err(i + 1, format!("not a number in {line:?}")));
             };
             if !(2..=3).contains(&nums.len()) {
-                return Err(err(i + 1, format!("expected 2 or 3 columns (t_s, p_lc_dpt[, rms_waves]), got {}", nums.len())));
+                return Err(err(
+                    i + 1,
+                    format!(
+                        "expected 2 or 3 columns (t_s, p_lc_dpt[, rms_waves]), got {}",
+                        nums.len()
+                    ),
+                ));
             }
             if let Some(n) = ncols.filter(|_| !t.is_empty()) {
                 if n != nums.len() {
-                    return Err(err(i + 1, format!("expected {n} columns like the lines before, got {}", nums.len())));
+                    return Err(err(
+                        i + 1,
+                        format!(
+                            "expected {n} columns like the lines before, got {}",
+                            nums.len()
+                        ),
+                    ));
                 }
             }
             ncols = Some(nums.len());
@@ -121,7 +136,10 @@ impl MeasuredCurve {
             }
             if let Some(&last) = t.last() {
                 if nums[0] <= last {
-                    return Err(err(i + 1, format!("times must increase strictly ({} after {last})", nums[0])));
+                    return Err(err(
+                        i + 1,
+                        format!("times must increase strictly ({} after {last})", nums[0]),
+                    ));
                 }
             }
             t.push(nums[0]);
@@ -134,7 +152,12 @@ impl MeasuredCurve {
             return Err(err(0, "need at least two samples".into()));
         }
         let rms_waves = (!a.is_empty()).then_some(a);
-        Ok(Self { source: path.map(Path::to_owned), t_s: t, p_lc_dpt: p, rms_waves })
+        Ok(Self {
+            source: path.map(Path::to_owned),
+            t_s: t,
+            p_lc_dpt: p,
+            rms_waves,
+        })
     }
 }
 
@@ -156,8 +179,11 @@ pub fn pchip(xs: &[f64], ys: &[f64], x: f64) -> f64 {
         }
         if i == 0 || i == n - 1 {
             // One-sided three-point estimate, shape-preserving (as in SciPy's PCHIP).
-            let (j, hs, ds) = if i == 0 { (0, (h[0], h[1]), (delta[0], delta[1])) } else { (n - 2, (h[n - 2], h[n - 3]), (delta[n - 2], delta[n - 3])) };
-            let _ = j;
+            let (hs, ds) = if i == 0 {
+                ((h[0], h[1]), (delta[0], delta[1]))
+            } else {
+                ((h[n - 2], h[n - 3]), (delta[n - 2], delta[n - 3]))
+            };
             let mut d = ((2.0 * hs.0 + hs.1) * ds.0 - hs.0 * ds.1) / (hs.0 + hs.1);
             if d.signum() != ds.0.signum() {
                 d = 0.0;
@@ -246,7 +272,9 @@ impl Transient {
                 self.system.p_lc_for_focus(Meters(u))
             }
             TransientShape::PowerLinear => lerp_p(s),
-            TransientShape::Exponential { rate } => lerp_p((1.0 - (-rate * s).exp()) / (1.0 - (-rate).exp())),
+            TransientShape::Exponential { rate } => {
+                lerp_p((1.0 - (-rate * s).exp()) / (1.0 - (-rate).exp()))
+            }
             TransientShape::Logistic { steepness: k } => {
                 let sig = |x: f64| 1.0 / (1.0 + (-x).exp());
                 let (lo, hi) = (sig(-k / 2.0), sig(k / 2.0));
@@ -258,7 +286,12 @@ impl Transient {
 
     /// RMS wavefront error (waves at `aberration.wavelength_m`) at time `t`.
     pub fn rms_aberration(&self, t: Seconds) -> f64 {
-        if let TransientShape::Measured(MeasuredCurve { t_s, rms_waves: Some(a), .. }) = &self.shape {
+        if let TransientShape::Measured(MeasuredCurve {
+            t_s,
+            rms_waves: Some(a),
+            ..
+        }) = &self.shape
+        {
             return pchip(t_s, a, t.0);
         }
         self.aberration.at(self.progress(t))

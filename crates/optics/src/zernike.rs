@@ -22,7 +22,11 @@ pub fn noll_to_nm(j: u32) -> (u32, i32) {
         n += 1;
     }
     let k = j - n * (n + 1) / 2 - 1;
-    let m_abs = if n % 2 == 0 { 2 * k.div_ceil(2) } else { 2 * (k / 2) + 1 };
+    let m_abs = if n % 2 == 0 {
+        2 * k.div_ceil(2)
+    } else {
+        2 * (k / 2) + 1
+    };
     let m = if m_abs == 0 {
         0
     } else if j % 2 == 0 {
@@ -75,14 +79,21 @@ pub fn scale_to_rms(weights: &[ZernikeTerm], rms_waves: f64) -> Vec<ZernikeTerm>
         .filter(|t| t.noll > 1)
         .map(|t| ZernikeTerm {
             noll: t.noll,
-            weight: if norm > 0.0 { t.weight * rms_waves / norm } else { 0.0 },
+            weight: if norm > 0.0 {
+                t.weight * rms_waves / norm
+            } else {
+                0.0
+            },
         })
         .collect()
 }
 
 /// Wavefront (waves) of a list of terms at (ρ, θ).
 pub fn wavefront(terms: &[ZernikeTerm], rho: f64, theta: f64) -> f64 {
-    terms.iter().map(|t| t.weight * zernike(t.noll, rho, theta)).sum()
+    terms
+        .iter()
+        .map(|t| t.weight * zernike(t.noll, rho, theta))
+        .sum()
 }
 
 #[cfg(test)]
@@ -91,8 +102,19 @@ mod tests {
 
     #[test]
     fn noll_ordering() {
-        let want = [(1, (0, 0)), (2, (1, 1)), (3, (1, -1)), (4, (2, 0)), (5, (2, -2)),
-            (6, (2, 2)), (7, (3, -1)), (8, (3, 1)), (9, (3, -3)), (10, (3, 3)), (11, (4, 0))];
+        let want = [
+            (1, (0, 0)),
+            (2, (1, 1)),
+            (3, (1, -1)),
+            (4, (2, 0)),
+            (5, (2, -2)),
+            (6, (2, 2)),
+            (7, (3, -1)),
+            (8, (3, 1)),
+            (9, (3, -3)),
+            (10, (3, 3)),
+            (11, (4, 0)),
+        ];
         for (j, nm) in want {
             assert_eq!(noll_to_nm(j), nm, "j = {j}");
         }
@@ -112,7 +134,8 @@ mod tests {
                 area += w;
                 for a in 1..12u32 {
                     for b in a..12u32 {
-                        acc[a as usize][b as usize] += w * zernike(a, rho, th) * zernike(b, rho, th);
+                        acc[a as usize][b as usize] +=
+                            w * zernike(a, rho, th) * zernike(b, rho, th);
                     }
                 }
             }
