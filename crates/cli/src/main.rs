@@ -4,6 +4,7 @@
 //! code 2; nothing half-written is left behind.
 
 mod optics;
+mod plot;
 mod progress;
 
 use clap::{Parser, Subcommand};

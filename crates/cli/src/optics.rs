@@ -1,7 +1,12 @@
-//! `lcdepth optics`: the lens system at a glance.
+//! `lcdepth optics`: the lens system at a glance, as a table, JSON or plots.
 
-use anyhow::Result;
-use std::path::PathBuf;
+use crate::plot::{Chart, PALETTE, Series, write_chart};
+use anyhow::{Context, Result};
+use lcdepth_optics::config::{CameraConfig, TransientModel};
+use lcdepth_optics::transient::SwitchDirection;
+use lcdepth_optics::{Camera, Diopters, Dof, Meters, Seconds};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
 
 /// Arguments of `lcdepth optics`.
 #[derive(clap::Args)]
@@ -13,11 +18,467 @@ pub struct Args {
     #[arg(long)]
     json: bool,
     /// Write plots (PNG and SVG) into this folder.
-    #[arg(long)]
+    #[arg(long, value_name = "DIR")]
     plot: Option<PathBuf>,
 }
 
+/// The paper's three LC states (m⁻¹): positive, off, negative.
+const STATES_DPT: [f64; 3] = [5.6, 0.0, -4.3];
+
+#[derive(Serialize)]
+struct State {
+    p_lc_dpt: f64,
+    total_power_dpt: f64,
+    focus_paper_m: Option<f64>,
+    focus_exact_m: Option<f64>,
+    /// Eq. 3; `null` with `dof_infinite = true` when the far limit is at infinity.
+    dof_m: Option<f64>,
+    dof_infinite: bool,
+    f_number: f64,
+    /// Exact limits where the blur is one pixel.
+    near_limit_exact_m: Option<f64>,
+    far_limit_exact_m: Option<f64>,
+}
+
+#[derive(Serialize)]
+struct Report {
+    image_distance_m: f64,
+    states: Vec<State>,
+    /// 2.44·λ·v/D at `wavelength_m` (the paper-equivalent thin lens).
+    airy_diameter_m: f64,
+    /// 2.44·λ·N_w with the exact exit pupil.
+    airy_diameter_exact_m: Option<f64>,
+    wavelength_m: f64,
+    blur_per_diopter_m: f64,
+    blur_per_diopter_paper_m: f64,
+    image_scale_m_per_rad: f64,
+    field_of_view_deg: [f64; 2],
+    exit_pupil_diameter_m: Option<f64>,
+    exit_pupil_z_m: Option<f64>,
+    working_f_number: Option<f64>,
+    pixel_pitch_m: f64,
+}
+
+fn load(config: Option<&Path>) -> Result<(CameraConfig, Camera)> {
+    let (cfg, base) = match config {
+        Some(p) => (
+            CameraConfig::from_toml_file(p)?,
+            p.parent().map(Path::to_owned).unwrap_or_default(),
+        ),
+        None => (CameraConfig::default(), PathBuf::from(".")),
+    };
+    let cam = cfg.build(&base).with_context(|| {
+        config.map_or_else(|| "default camera".to_owned(), |p| p.display().to_string())
+    })?;
+    Ok((cfg, cam))
+}
+
+fn report(cam: &Camera) -> Report {
+    let sys = &cam.system;
+    let delta = cam.pixel_pitch;
+    let lambda = Meters(550e-9);
+    let states = STATES_DPT
+        .iter()
+        .map(|&p| {
+            let p = Diopters(p);
+            let dof = sys.paper_dof(p, delta);
+            let lim = sys.focus_limits(p, delta);
+            State {
+                p_lc_dpt: p.0,
+                total_power_dpt: sys.total_power(p).0,
+                focus_paper_m: sys.paper_focus_distance(p).map(|m| m.0),
+                focus_exact_m: sys.focus_distance(p).map(|m| m.0),
+                dof_m: match dof {
+                    Some(Dof::Finite(m)) => Some(m.0),
+                    _ => None,
+                },
+                dof_infinite: matches!(dof, Some(Dof::Infinite)),
+                f_number: sys.paper_f_number(p),
+                near_limit_exact_m: lim.map(|l| l.near.0),
+                far_limit_exact_m: lim.and_then(|l| l.far.map(|f| f.0)),
+            }
+        })
+        .collect();
+    let xp = sys.exit_pupil();
+    let fov = sys.field_of_view(cam.sensor_size());
+    Report {
+        image_distance_m: sys.image_distance.0,
+        states,
+        airy_diameter_m: sys.paper_airy_diameter(lambda).0,
+        airy_diameter_exact_m: sys.airy_diameter(lambda).map(|m| m.0),
+        wavelength_m: lambda.0,
+        blur_per_diopter_m: sys.blur_per_diopter().0,
+        blur_per_diopter_paper_m: sys.paper_blur_per_diopter().0,
+        image_scale_m_per_rad: sys.image_scale_per_radian().0,
+        field_of_view_deg: [fov.x.to_degrees(), fov.y.to_degrees()],
+        exit_pupil_diameter_m: xp.map(|x| x.diameter.0),
+        exit_pupil_z_m: xp.map(|x| x.z.0),
+        working_f_number: xp.map(|x| x.working_f_number()),
+        pixel_pitch_m: cam.pixel_pitch.0,
+    }
+}
+
+fn cm(x: Option<f64>) -> String {
+    x.map_or_else(|| "none".to_owned(), |v| format!("{:.3}", v * 100.0))
+}
+
+fn print_table(cam: &Camera, r: &Report) {
+    let sys = &cam.system;
+    println!("lcdepth optics: depth = z along the optical axis from the main lens");
+    println!(
+        "main lens f = {:.3} mm, LC lens {:.3} mm in front of it, stop D = {:.3} mm, pixel {:.2} µm",
+        sys.main_power.recip().mm(),
+        sys.lc_to_main.mm(),
+        sys.aperture.mm(),
+        cam.pixel_pitch.um()
+    );
+    println!(
+        "image distance v            {:.3} mm",
+        r.image_distance_m * 1e3
+    );
+    println!(
+        "image scale (chief ray)     {:.3} mm/rad, field of view {:.2}° × {:.2}°",
+        r.image_scale_m_per_rad * 1e3,
+        r.field_of_view_deg[0],
+        r.field_of_view_deg[1]
+    );
+    if let (Some(d), Some(z), Some(n)) = (
+        r.exit_pupil_diameter_m,
+        r.exit_pupil_z_m,
+        r.working_f_number,
+    ) {
+        println!(
+            "exit pupil                  {:.3} mm at z = {:+.3} mm, working f-number {:.2}",
+            d * 1e3,
+            z * 1e3,
+            n
+        );
+    }
+    println!(
+        "blur per diopter            {:.2} µm (exact, D·S.b), {:.2} µm (paper, D·v)",
+        r.blur_per_diopter_m * 1e6,
+        r.blur_per_diopter_paper_m * 1e6
+    );
+    println!(
+        "Airy diameter at {:.0} nm    {:.2} µm (2.44·λ·v/D), {} µm (exact exit pupil)",
+        r.wavelength_m * 1e9,
+        r.airy_diameter_m * 1e6,
+        r.airy_diameter_exact_m
+            .map_or("n/a".into(), |v| format!("{:.2}", v * 1e6))
+    );
+    println!();
+    println!(
+        "{:>10} {:>9} {:>15} {:>15} {:>12} {:>9} {:>22}",
+        "P_LC m⁻¹",
+        "P m⁻¹",
+        "focus eq.1–2 cm",
+        "focus exact cm",
+        "DOF eq.3 cm",
+        "F eq.3",
+        "exact 1-px limits cm"
+    );
+    for s in &r.states {
+        let dof = if s.dof_infinite {
+            "∞".to_owned()
+        } else {
+            cm(s.dof_m)
+        };
+        let lim = format!(
+            "{} – {}",
+            cm(s.near_limit_exact_m),
+            s.far_limit_exact_m.map_or("∞".into(), |f| cm(Some(f)))
+        );
+        println!(
+            "{:>10.2} {:>9.3} {:>15} {:>15} {:>12} {:>9.2} {:>22}",
+            s.p_lc_dpt,
+            s.total_power_dpt,
+            cm(s.focus_paper_m),
+            cm(s.focus_exact_m),
+            dof,
+            s.f_number,
+            lim
+        );
+    }
+}
+
 /// Runs the subcommand.
-pub fn run(_args: Args) -> Result<()> {
+pub fn run(args: Args) -> Result<()> {
+    let (cfg, cam) = load(args.config.as_deref())?;
+    let r = report(&cam);
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    } else {
+        print_table(&cam, &r);
+    }
+    if let Some(dir) = &args.plot {
+        std::fs::create_dir_all(dir).with_context(|| format!("{}", dir.display()))?;
+        plots(&cfg, &cam, dir, args.config.as_deref())?;
+        if !args.json {
+            println!("\nplots written to {}", dir.display());
+        }
+    }
+    Ok(())
+}
+
+fn transient_for(
+    cfg: &CameraConfig,
+    dir: SwitchDirection,
+    model: Option<TransientModel>,
+    base: &Path,
+) -> Result<Camera> {
+    let mut c = cfg.clone();
+    if c.transient.direction != dir {
+        // Reverse the endpoints and use the paper's duration for the other direction.
+        c.transient.direction = dir;
+        std::mem::swap(&mut c.transient.focus_from_m, &mut c.transient.focus_to_m);
+        std::mem::swap(&mut c.transient.p_from_dpt, &mut c.transient.p_to_dpt);
+        std::mem::swap(
+            &mut c.transient.rms_from_waves,
+            &mut c.transient.rms_to_waves,
+        );
+        c.transient.duration_s = None;
+    }
+    if let Some(m) = model {
+        c.transient.model = m;
+    }
+    Ok(c.build(base)?)
+}
+
+fn plots(cfg: &CameraConfig, cam: &Camera, dir: &Path, config: Option<&Path>) -> Result<()> {
+    let base = config
+        .and_then(Path::parent)
+        .map(Path::to_owned)
+        .unwrap_or_else(|| PathBuf::from("."));
+    let measured = cfg.transient.model == TransientModel::Measured;
+    let dirs = [SwitchDirection::PosToNeg, SwitchDirection::NegToPos];
+    let label = |d: SwitchDirection| match d {
+        SwitchDirection::PosToNeg => "positive → negative",
+        SwitchDirection::NegToPos => "negative → positive",
+    };
+    let n = 300;
+    let mut power = Vec::new();
+    let mut focus = Vec::new();
+    let mut rms = Vec::new();
+    for (k, &d) in dirs.iter().enumerate() {
+        let c = if measured {
+            cam.clone()
+        } else {
+            transient_for(cfg, d, None, &base)?
+        };
+        let tr = &c.transient;
+        let t_end = tr.duration.0 * 1.15;
+        let ts: Vec<f64> = (0..=n)
+            .map(|i| -0.1 * tr.duration.0 + (t_end + 0.1 * tr.duration.0) * i as f64 / n as f64)
+            .collect();
+        power.push(Series {
+            name: format!("{} ({:.1} s)", label(d), tr.duration.0),
+            points: ts.iter().map(|&t| (t, tr.p_lc(Seconds(t)).0)).collect(),
+            color: PALETTE[k],
+            dashed: false,
+        });
+        focus.push(Series {
+            name: format!("{}: exact system", label(d)),
+            points: ts
+                .iter()
+                .map(|&t| {
+                    (
+                        t,
+                        c.system
+                            .focus_distance(tr.p_lc(Seconds(t)))
+                            .map_or(f64::NAN, |m| m.cm()),
+                    )
+                })
+                .collect(),
+            color: PALETTE[k],
+            dashed: false,
+        });
+        focus.push(Series {
+            name: format!("{}: eq. 1–2", label(d)),
+            points: ts
+                .iter()
+                .map(|&t| {
+                    (
+                        t,
+                        c.system
+                            .paper_focus_distance(tr.p_lc(Seconds(t)))
+                            .map_or(f64::NAN, |m| m.cm()),
+                    )
+                })
+                .collect(),
+            color: PALETTE[k],
+            dashed: true,
+        });
+        rms.push(Series {
+            name: label(d).to_owned(),
+            points: ts
+                .iter()
+                .map(|&t| (t, tr.rms_aberration(Seconds(t))))
+                .collect(),
+            color: PALETTE[k],
+            dashed: false,
+        });
+        if measured {
+            break;
+        }
+    }
+    write_chart(
+        dir,
+        "lc_power_vs_time",
+        &Chart {
+            title: "LC lens power during switching (cf. paper Fig. 3)".into(),
+            x_label: "time since the switch started (s)".into(),
+            y_label: "P_LC (m⁻¹)".into(),
+            series: power,
+        },
+    )?;
+    write_chart(
+        dir,
+        "lc_rms_vs_time",
+        &Chart {
+            title: "LC lens RMS wavefront error during switching (model)".into(),
+            x_label: "time since the switch started (s)".into(),
+            y_label: "RMS aberration (waves)".into(),
+            series: rms,
+        },
+    )?;
+    write_chart(
+        dir,
+        "focus_vs_time",
+        &Chart {
+            title: "In-focus distance during switching (cf. paper Fig. 6)".into(),
+            x_label: "time since the switch started (s)".into(),
+            y_label: "in-focus depth (cm)".into(),
+            series: focus,
+        },
+    )?;
+    if !measured {
+        let models = [
+            (TransientModel::FocusLinear, "focus-linear"),
+            (TransientModel::PowerLinear, "power-linear"),
+            (TransientModel::Exponential, "exponential"),
+            (TransientModel::Logistic, "logistic"),
+        ];
+        let mut series = Vec::new();
+        for (k, (m, name)) in models.iter().enumerate() {
+            let c = transient_for(cfg, SwitchDirection::PosToNeg, Some(*m), &base)?;
+            let tr = &c.transient;
+            series.push(Series {
+                name: (*name).to_owned(),
+                points: (0..=n)
+                    .map(|i| {
+                        let t = tr.duration.0 * i as f64 / n as f64;
+                        (
+                            t,
+                            tr.focus_distance(Seconds(t)).map_or(f64::NAN, |m| m.cm()),
+                        )
+                    })
+                    .collect(),
+                color: PALETTE[k],
+                dashed: false,
+            });
+        }
+        write_chart(
+            dir,
+            "focus_vs_time_models",
+            &Chart {
+                title: "Transient models, positive → negative".into(),
+                x_label: "time since the switch started (s)".into(),
+                y_label: "in-focus depth (cm)".into(),
+                series,
+            },
+        )?;
+    }
+    // Fig. 5 analogue: focus distance and DOF against LC power.
+    let sys = &cam.system;
+    let ps: Vec<f64> = (0..=n).map(|i| -4.3 + 9.9 * i as f64 / n as f64).collect();
+    let f_exact: Vec<(f64, f64)> = ps
+        .iter()
+        .map(|&p| {
+            (
+                p,
+                sys.focus_distance(Diopters(p)).map_or(f64::NAN, |m| m.cm()),
+            )
+        })
+        .collect();
+    let f_paper: Vec<(f64, f64)> = ps
+        .iter()
+        .map(|&p| {
+            (
+                p,
+                sys.paper_focus_distance(Diopters(p))
+                    .map_or(f64::NAN, |m| m.cm()),
+            )
+        })
+        .collect();
+    write_chart(
+        dir,
+        "focus_vs_power",
+        &Chart {
+            title: "In-focus distance against LC power (cf. paper Fig. 5)".into(),
+            x_label: "P_LC (m⁻¹)".into(),
+            y_label: "in-focus depth (cm)".into(),
+            series: vec![
+                Series {
+                    name: "exact two-lens system".into(),
+                    points: f_exact,
+                    color: PALETTE[0],
+                    dashed: false,
+                },
+                Series {
+                    name: "paper eq. 1–2".into(),
+                    points: f_paper,
+                    color: PALETTE[1],
+                    dashed: true,
+                },
+            ],
+        },
+    )?;
+    let dof_paper: Vec<(f64, f64)> = ps
+        .iter()
+        .map(|&p| {
+            (
+                p,
+                sys.paper_dof(Diopters(p), cam.pixel_pitch)
+                    .map_or(f64::NAN, |d| d.meters() * 100.0),
+            )
+        })
+        .collect();
+    let dof_exact: Vec<(f64, f64)> = ps
+        .iter()
+        .map(|&p| {
+            let v = sys
+                .focus_limits(Diopters(p), cam.pixel_pitch)
+                .map_or(f64::NAN, |l| {
+                    l.far.map_or(f64::NAN, |f| (f.0 - l.near.0) * 100.0)
+                });
+            (p, v)
+        })
+        .collect();
+    write_chart(
+        dir,
+        "dof_vs_power",
+        &Chart {
+            title: format!(
+                "Depth of field against LC power (δ = {:.1} µm)",
+                cam.pixel_pitch.um()
+            ),
+            x_label: "P_LC (m⁻¹)".into(),
+            y_label: "depth of field (cm)".into(),
+            series: vec![
+                Series {
+                    name: "paper eq. 3 at the eq. 1–2 focus".into(),
+                    points: dof_paper,
+                    color: PALETTE[1],
+                    dashed: true,
+                },
+                Series {
+                    name: "exact system, blur ≤ δ".into(),
+                    points: dof_exact,
+                    color: PALETTE[0],
+                    dashed: false,
+                },
+            ],
+        },
+    )?;
     Ok(())
 }

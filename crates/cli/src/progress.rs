@@ -20,15 +20,24 @@ impl Progress {
         let bar = std::io::stderr().is_terminal().then(|| {
             let b = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
             b.set_style(
-                ProgressStyle::with_template("{prefix:>10} [{bar:40.cyan/blue}] {pos}/{len} {msg} ({elapsed}, ETA {eta})")
-                    .expect("valid template")
-                    .progress_chars("=> "),
+                ProgressStyle::with_template(
+                    "{prefix:>10} [{bar:40.cyan/blue}] {pos}/{len} {msg} ({elapsed}, ETA {eta})",
+                )
+                .expect("valid template")
+                .progress_chars("=> "),
             );
             b.set_prefix(label.to_owned());
             b
         });
         let now = Instant::now();
-        Self { bar, label: label.to_owned(), total, done: 0, start: now, last_log: now }
+        Self {
+            bar,
+            label: label.to_owned(),
+            total,
+            done: 0,
+            start: now,
+            last_log: now,
+        }
     }
 
     /// Marks one more step done, with an optional message.
@@ -41,11 +50,17 @@ impl Progress {
             }
             None => {
                 let now = Instant::now();
-                if self.done == self.total || now - self.last_log >= Duration::from_secs(2) || self.done == 1 {
+                if self.done == self.total
+                    || now - self.last_log >= Duration::from_secs(2)
+                    || self.done == 1
+                {
                     self.last_log = now;
                     let el = (now - self.start).as_secs_f64();
                     let eta = el / self.done as f64 * (self.total - self.done) as f64;
-                    eprintln!("{}: {}/{} {} ({:.1} s elapsed, ETA {:.1} s)", self.label, self.done, self.total, msg, el, eta);
+                    eprintln!(
+                        "{}: {}/{} {} ({:.1} s elapsed, ETA {:.1} s)",
+                        self.label, self.done, self.total, msg, el, eta
+                    );
                 }
             }
         }
