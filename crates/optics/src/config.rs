@@ -26,6 +26,7 @@
 use crate::calibration::{self, FrameFocus};
 use crate::error::{OpticsError, Result};
 use crate::psf::{PsfSampling, PupilSpec};
+use crate::sensor::{ColorMode, SensorModel};
 use crate::system::LensSystem;
 use crate::timing::CaptureTiming;
 use crate::transient::{
@@ -50,6 +51,9 @@ pub struct LensConfig {
     pub base_focus_distance_m: Option<f64>,
     /// Sensor distance behind the main lens (mm), instead of `base_focus_distance_m`.
     pub image_distance_mm: Option<f64>,
+    /// A polariser passes only the extraordinary polarisation, which the LC lens focuses.
+    /// Without one, the ordinary half of the light sees P_LC = 0 (an unfocused second image).
+    pub polarizer: bool,
 }
 
 impl Default for LensConfig {
@@ -60,6 +64,7 @@ impl Default for LensConfig {
             aperture_mm: 2.0,
             base_focus_distance_m: None,
             image_distance_mm: None,
+            polarizer: true,
         }
     }
 }
@@ -163,7 +168,12 @@ impl Default for CaptureConfig {
     }
 }
 
-/// `[sensor]`: sensor geometry (MD-50T: 640×480, 2.2 µm).
+/// `[sensor]`: sensor geometry (MD-50T: 640×480, 2.2 µm) and its radiometric and noise model.
+///
+/// The radiometric defaults are **assumptions** for an MD-50T-like small-pixel CMOS sensor (the
+/// paper gives only its resolution and pixel size): quantum efficiency 0.6, full well 6000 e⁻,
+/// read noise 2.5 e⁻, dark current 5 e⁻/s, PRNU 1 %, DSNU 1 e⁻, 8-bit output whose full
+/// scale is the full well.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SensorConfig {
@@ -173,6 +183,30 @@ pub struct SensorConfig {
     pub height_px: usize,
     /// Pixel pitch (µm), square pixels.
     pub pixel_pitch_um: f64,
+    /// Quantum efficiency (electrons per photon).
+    pub quantum_efficiency: f64,
+    /// Full-well capacity (e⁻).
+    pub full_well_e: f64,
+    /// Read noise (e⁻ RMS).
+    pub read_noise_e: f64,
+    /// Conversion gain (DN/e⁻); default: the full well maps to full scale above the black level.
+    pub gain_dn_per_e: Option<f64>,
+    /// Output bits per sample (8, 10, 12 or 16 are usual).
+    pub bit_depth: u32,
+    /// Black level (DN).
+    pub black_level_dn: f64,
+    /// Dark current (e⁻/s).
+    pub dark_current_e_per_s: f64,
+    /// Photo-response non-uniformity (% RMS).
+    pub prnu_percent: f64,
+    /// Dark-signal non-uniformity (e⁻ RMS).
+    pub dsnu_e: f64,
+    /// Output gamma (1 = linear).
+    pub gamma: f64,
+    /// Temporal noise on (shot, dark, read).
+    pub noise: bool,
+    /// Colour layout.
+    pub color: ColorMode,
 }
 
 impl Default for SensorConfig {
@@ -181,7 +215,51 @@ impl Default for SensorConfig {
             width_px: 640,
             height_px: 480,
             pixel_pitch_um: 2.2,
+            quantum_efficiency: 0.6,
+            full_well_e: 6000.0,
+            read_noise_e: 2.5,
+            gain_dn_per_e: None,
+            bit_depth: 8,
+            black_level_dn: 0.0,
+            dark_current_e_per_s: 5.0,
+            prnu_percent: 1.0,
+            dsnu_e: 1.0,
+            gamma: 1.0,
+            noise: true,
+            color: ColorMode::Rgb,
         }
+    }
+}
+
+impl SensorConfig {
+    /// The sensor model in physical units, validated.
+    pub fn model(&self) -> Result<SensorModel> {
+        if !(1..=16).contains(&self.bit_depth) {
+            return Err(OpticsError::invalid(
+                "sensor.bit_depth",
+                format!("must be 1..=16, got {}", self.bit_depth),
+            ));
+        }
+        let max = ((1u64 << self.bit_depth) - 1) as f64;
+        let gain = match self.gain_dn_per_e {
+            Some(g) => g,
+            None => (max - self.black_level_dn) / self.full_well_e,
+        };
+        let m = SensorModel {
+            quantum_efficiency: self.quantum_efficiency,
+            full_well_e: self.full_well_e,
+            read_noise_e: self.read_noise_e,
+            gain_dn_per_e: gain,
+            bit_depth: self.bit_depth,
+            black_level_dn: self.black_level_dn,
+            dark_current_e_per_s: self.dark_current_e_per_s,
+            prnu: self.prnu_percent / 100.0,
+            dsnu_e: self.dsnu_e,
+            gamma: self.gamma,
+            noise: self.noise,
+        };
+        m.validate()?;
+        Ok(m)
     }
 }
 
@@ -260,6 +338,12 @@ pub struct Camera {
     pub pixel_pitch: Meters,
     /// PSF settings as configured.
     pub psf: PsfConfig,
+    /// Sensor radiometry and noise.
+    pub sensor: SensorModel,
+    /// Colour layout of the sensor.
+    pub color: ColorMode,
+    /// Polariser in front of the LC lens.
+    pub polarizer: bool,
 }
 
 fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> OpticsError {
@@ -426,6 +510,9 @@ impl CameraConfig {
             height_px: s.height_px,
             pixel_pitch: pitch,
             psf: p.clone(),
+            sensor: s.model()?,
+            color: s.color,
+            polarizer: self.lens.polarizer,
         })
     }
 

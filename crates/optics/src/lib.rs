@@ -11,6 +11,7 @@
 //! - [`transient`] and [`timing`]: P_LC(t) and the RMS aberration during the switch; the capture
 //!   schedule per frame and per row; [`calibration`]: frame → focus distance;
 //! - [`psf`] and [`zernike`]: diffraction/aberration PSF of the circular pupil by FFT;
+//! - [`sensor`]: radiometry and the EMVA 1288 sensor noise model;
 //! - [`config`]: the TOML camera configuration whose defaults are the paper's camera.
 //!
 //! **Depth** means z along the optical axis from the main lens, in metres.
@@ -31,6 +32,7 @@ pub mod config;
 pub mod error;
 pub mod paper;
 pub mod psf;
+pub mod sensor;
 pub mod system;
 pub mod timing;
 pub mod transient;
