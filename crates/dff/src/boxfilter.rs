@@ -1,0 +1,338 @@
+//! O(N) box filters.
+//!
+//! Two kinds of window are used in the pipeline:
+//!
+//! * [`BoxFilter`]: the guided filter's windows, **clipped** at the image border (He's
+//!   `boxfilter.m` convention): `mean_r(X)(x) = Σ_{window ∩ image} X / N_r(x)` with
+//!   `N_r(x)` the number of pixels of the clipped window. Running sums with f64 accumulators,
+//!   processed in fixed bands of [`BAND_ROWS`] rows that run in parallel; the band partition does
+//!   not depend on the thread count, so results are bit-identical for any number of threads.
+//! * [`mean_replicate`]: small focus-measure windows (e.g. the paper's 3×3 mean, eq. 4) with
+//!   **replicated** border pixels, summed directly.
+
+use rayon::prelude::*;
+
+/// Rows per parallel band of [`BoxFilter::run`]. Fixed, so that results do not depend on the
+/// number of threads.
+pub const BAND_ROWS: usize = 16;
+
+/// Box filter over square windows of radius `radius` (side 2r+1), clipped at the border.
+#[derive(Debug, Clone)]
+pub struct BoxFilter {
+    width: usize,
+    height: usize,
+    radius: usize,
+    nx: Vec<f64>,
+    ny: Vec<f64>,
+}
+
+fn counts(len: usize, r: usize) -> Vec<f64> {
+    (0..len)
+        .map(|i| {
+            let lo = i.saturating_sub(r);
+            let hi = (i + r).min(len - 1);
+            (hi - lo + 1) as f64
+        })
+        .collect()
+}
+
+impl BoxFilter {
+    /// A filter for `width`×`height` planes (both ≥ 1) and window radius `radius`.
+    pub fn new(width: usize, height: usize, radius: usize) -> Self {
+        assert!(width > 0 && height > 0, "box filter on an empty image");
+        Self {
+            width,
+            height,
+            radius,
+            nx: counts(width, radius),
+            ny: counts(height, radius),
+        }
+    }
+
+    /// Plane width.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Plane height.
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// Window radius.
+    pub fn radius(&self) -> usize {
+        self.radius
+    }
+
+    /// `N_r` at pixel (x, y): the number of pixels in the clipped window.
+    pub fn count(&self, x: usize, y: usize) -> f64 {
+        self.nx[x] * self.ny[y]
+    }
+
+    /// `N_r` for every pixel, row-major.
+    pub fn count_plane(&self) -> Vec<f32> {
+        let mut out = Vec::with_capacity(self.width * self.height);
+        for y in 0..self.height {
+            for x in 0..self.width {
+                out.push(self.count(x, y) as f32);
+            }
+        }
+        out
+    }
+
+    /// Window mean of one plane.
+    pub fn mean(&self, src: &[f32], dst: &mut [f32]) {
+        self.run([src], |v| [v[0] as f64], [dst], |_, m, _| [m[0] as f32]);
+    }
+
+    /// The fused kernel behind every box-filter stage.
+    ///
+    /// For each pixel, `derive` maps the `NI` input values to `NA` quantities; their clipped
+    /// window means (f64) are handed to `finish(index, means, N_r)`, which returns the `NO`
+    /// output values for that pixel. Deriving products on the fly (e.g. I·p) saves whole
+    /// temporary planes.
+    pub fn run<const NI: usize, const NA: usize, const NO: usize, D, F>(
+        &self,
+        inputs: [&[f32]; NI],
+        derive: D,
+        outputs: [&mut [f32]; NO],
+        finish: F,
+    ) where
+        D: Fn(&[f32; NI]) -> [f64; NA] + Sync,
+        F: Fn(usize, &[f64; NA], f64) -> [f32; NO] + Sync,
+    {
+        let (w, h) = (self.width, self.height);
+        for s in &inputs {
+            assert_eq!(s.len(), w * h, "box filter input size");
+        }
+        let mut iters = outputs.map(|o| {
+            assert_eq!(o.len(), w * h, "box filter output size");
+            o.chunks_mut(BAND_ROWS * w)
+        });
+        let n_bands = h.div_ceil(BAND_ROWS);
+        let mut bands: Vec<(usize, [&mut [f32]; NO])> = Vec::with_capacity(n_bands);
+        for b in 0..n_bands {
+            bands.push((b, iters.each_mut().map(|it| it.next().expect("band count"))));
+        }
+        bands.into_par_iter().for_each(|(b, outs)| {
+            let y0 = b * BAND_ROWS;
+            let y1 = (y0 + BAND_ROWS).min(h);
+            self.band(y0, y1, &inputs, &derive, outs, &finish);
+        });
+    }
+
+    fn band<const NI: usize, const NA: usize, const NO: usize, D, F>(
+        &self,
+        y0: usize,
+        y1: usize,
+        inputs: &[&[f32]; NI],
+        derive: &D,
+        outs: [&mut [f32]; NO],
+        finish: &F,
+    ) where
+        D: Fn(&[f32; NI]) -> [f64; NA],
+        F: Fn(usize, &[f64; NA], f64) -> [f32; NO],
+    {
+        let (w, h, r) = (self.width, self.height, self.radius);
+        let fetch = |i: usize| -> [f64; NA] { derive(&inputs.map(|s| s[i])) };
+        // colsum[x] = Σ over rows [y-r, y+r] ∩ [0, h) of the derived quantities at column x.
+        let mut colsum = vec![[0.0f64; NA]; w];
+        for yy in y0.saturating_sub(r)..=(y0 + r).min(h - 1) {
+            let row = yy * w;
+            for (x, c) in colsum.iter_mut().enumerate() {
+                let v = fetch(row + x);
+                for j in 0..NA {
+                    c[j] += v[j];
+                }
+            }
+        }
+        for y in y0..y1 {
+            if y > y0 {
+                let add = y + r;
+                let sub = y.checked_sub(r + 1);
+                match (add < h, sub) {
+                    (true, Some(s)) => {
+                        for (x, c) in colsum.iter_mut().enumerate() {
+                            let va = fetch(add * w + x);
+                            let vs = fetch(s * w + x);
+                            for j in 0..NA {
+                                c[j] += va[j] - vs[j];
+                            }
+                        }
+                    }
+                    (true, None) => {
+                        for (x, c) in colsum.iter_mut().enumerate() {
+                            let va = fetch(add * w + x);
+                            for j in 0..NA {
+                                c[j] += va[j];
+                            }
+                        }
+                    }
+                    (false, Some(s)) => {
+                        for (x, c) in colsum.iter_mut().enumerate() {
+                            let vs = fetch(s * w + x);
+                            for j in 0..NA {
+                                c[j] -= vs[j];
+                            }
+                        }
+                    }
+                    (false, None) => {}
+                }
+            }
+            // Horizontal running sum over the column sums.
+            let mut s = [0.0f64; NA];
+            for c in &colsum[..=r.min(w - 1)] {
+                for j in 0..NA {
+                    s[j] += c[j];
+                }
+            }
+            let ny = self.ny[y];
+            let inv_ny = 1.0 / ny;
+            let orow = (y - y0) * w;
+            for x in 0..w {
+                let n = self.nx[x] * ny;
+                let inv = inv_ny / self.nx[x];
+                let mut m = [0.0f64; NA];
+                for j in 0..NA {
+                    m[j] = s[j] * inv;
+                }
+                let o = finish(y * w + x, &m, n);
+                for k in 0..NO {
+                    outs[k][orow + x] = o[k];
+                }
+                let a = x + r + 1;
+                if a < w {
+                    for j in 0..NA {
+                        s[j] += colsum[a][j];
+                    }
+                }
+                if x >= r {
+                    for j in 0..NA {
+                        s[j] -= colsum[x - r][j];
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Mean over (2r+1)² windows with replicated border pixels, summed directly (for small r).
+/// `tmp` is scratch of the same size.
+pub fn mean_replicate(
+    src: &[f32],
+    width: usize,
+    height: usize,
+    r: usize,
+    dst: &mut [f32],
+    tmp: &mut Vec<f32>,
+) {
+    let (w, h) = (width, height);
+    assert_eq!(src.len(), w * h);
+    assert_eq!(dst.len(), w * h);
+    if r == 0 {
+        dst.copy_from_slice(src);
+        return;
+    }
+    tmp.resize(w * h, 0.0);
+    let inv = 1.0 / (2 * r + 1) as f32;
+    // Horizontal pass into tmp.
+    for y in 0..h {
+        let row = &src[y * w..(y + 1) * w];
+        let out = &mut tmp[y * w..(y + 1) * w];
+        for (x, o) in out.iter_mut().enumerate() {
+            let mut s = 0.0f32;
+            for u in 0..=2 * r {
+                let xx = (x + u).saturating_sub(r).min(w - 1);
+                s += row[xx];
+            }
+            *o = s;
+        }
+    }
+    // Vertical pass into dst.
+    for y in 0..h {
+        let out = &mut dst[y * w..(y + 1) * w];
+        out.fill(0.0);
+        for v in 0..=2 * r {
+            let yy = (y + v).saturating_sub(r).min(h - 1);
+            let row = &tmp[yy * w..(yy + 1) * w];
+            for (o, &t) in out.iter_mut().zip(row) {
+                *o += t;
+            }
+        }
+        for o in out.iter_mut() {
+            *o *= inv * inv;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plane(w: usize, h: usize, seed: u32) -> Vec<f32> {
+        (0..w * h)
+            .map(|i| {
+                let v = (i as u32)
+                    .wrapping_mul(2654435761)
+                    .wrapping_add(seed.wrapping_mul(40503));
+                ((v >> 8) % 1000) as f32 / 1000.0
+            })
+            .collect()
+    }
+
+    #[test]
+    fn clipped_box_mean_matches_naive_sum() {
+        for &(w, h, r) in &[
+            (37usize, 41usize, 3usize),
+            (5, 70, 4),
+            (50, 3, 10),
+            (1, 1, 2),
+            (20, 33, 0),
+        ] {
+            let src = plane(w, h, 7);
+            let bf = BoxFilter::new(w, h, r);
+            let mut dst = vec![0.0; w * h];
+            bf.mean(&src, &mut dst);
+            for y in 0..h {
+                for x in 0..w {
+                    let (mut s, mut n) = (0.0f64, 0usize);
+                    for yy in y.saturating_sub(r)..=(y + r).min(h - 1) {
+                        for xx in x.saturating_sub(r)..=(x + r).min(w - 1) {
+                            s += src[yy * w + xx] as f64;
+                            n += 1;
+                        }
+                    }
+                    assert_eq!(bf.count(x, y), n as f64);
+                    assert!(
+                        (dst[y * w + x] as f64 - s / n as f64).abs() < 1e-6,
+                        "{w}x{h} r{r} at {x},{y}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn replicate_mean_matches_naive_sum() {
+        let (w, h) = (13, 9);
+        let src = plane(w, h, 3);
+        for r in 0..3 {
+            let mut dst = vec![0.0; w * h];
+            mean_replicate(&src, w, h, r, &mut dst, &mut Vec::new());
+            for y in 0..h as isize {
+                for x in 0..w as isize {
+                    let mut s = 0.0f64;
+                    for v in -(r as isize)..=r as isize {
+                        for u in -(r as isize)..=r as isize {
+                            let xx = (x + u).clamp(0, w as isize - 1) as usize;
+                            let yy = (y + v).clamp(0, h as isize - 1) as usize;
+                            s += src[yy * w + xx] as f64;
+                        }
+                    }
+                    let m = s / ((2 * r + 1) * (2 * r + 1)) as f64;
+                    assert!((dst[y as usize * w + x as usize] as f64 - m).abs() < 1e-5);
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,313 @@
+//! Focus measures behind one interface, so that sweeps can compare them.
+//!
+//! Every measure maps a gray frame in 8-bit units (0–255, fractional for 16-bit sources) to a
+//! focus plane of the same size; larger = sharper. Borders are replicated. Formulas follow
+//! Pertuz, Puig & Garcia, Pattern Recognition 46(5):1415–1432 (2013) and their `fmeasure.m`
+//! (TENG, GLVA, LAPV), Nayar & Nakagawa 1994 / Xiao et al. 2023 eq. 4–5 (MLAP with thresholds)
+//! and Jeon et al., IEEE TIP 2019 / `RDFCalcFoc.m` (RDF).
+
+use crate::boxfilter::mean_replicate;
+use serde::{Deserialize, Serialize};
+
+/// A focus measure and its parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum FocusMeasure {
+    /// Modified Laplacian `|2I − I(x−1) − I(x+1)| + |2I − I(y−1) − I(y+1)|` (eq. 5), set to 0
+    /// outside `[t1, t2]` (8-bit units), then averaged over a (2r+1)² window (eq. 4).
+    Mlap {
+        /// Lower threshold T1 (8-bit units).
+        t1: f32,
+        /// Upper threshold T2 (8-bit units).
+        t2: f32,
+        /// Window radius r.
+        window_radius: usize,
+    },
+    /// Ring difference filter, Jeon et al. (in, gap, out) = (1, 2, 2): 48·I minus the sum over
+    /// a 48-pixel ring (radii ≈ 2–4 px), absolute value, then a (2r+1)² mean (r = 0 in the
+    /// original code, which leaves the smoothing to the aggregation stage).
+    Rdf {
+        /// Window radius r of the optional mean.
+        window_radius: usize,
+    },
+    /// Tenengrad: `mean_W(Gx² + Gy²)` with 3×3 Sobel gradients.
+    Teng {
+        /// Window radius r.
+        window_radius: usize,
+    },
+    /// Gray-level variance: `mean_W(localVar_W(I))`.
+    Glva {
+        /// Window radius r.
+        window_radius: usize,
+    },
+    /// Variance of Laplacian: `localVar_W(I ∗ L_α)` with MATLAB's `fspecial('laplacian', 0.2)`.
+    Lapv {
+        /// Window radius r.
+        window_radius: usize,
+    },
+}
+
+impl FocusMeasure {
+    /// The paper's measure: MLAP with T1 = 20, T2 = 230 and a 3×3 mean (Xiao et al. §4).
+    pub fn paper() -> Self {
+        Self::Mlap {
+            t1: 20.0,
+            t2: 230.0,
+            window_radius: 1,
+        }
+    }
+
+    /// A measure by its short name (`mlap`, `rdf`, `teng`, `glva`, `lapv`) with default
+    /// parameters: the paper's for MLAP, r = 0 for RDF (as in Jeon's code), r = 1 otherwise (the
+    /// same 3×3 window as the paper, so sweeps compare operators at equal support).
+    pub fn by_name(name: &str) -> Option<Self> {
+        Some(match name {
+            "mlap" => Self::paper(),
+            "rdf" => Self::Rdf { window_radius: 0 },
+            "teng" => Self::Teng { window_radius: 1 },
+            "glva" => Self::Glva { window_radius: 1 },
+            "lapv" => Self::Lapv { window_radius: 1 },
+            _ => return None,
+        })
+    }
+
+    /// Short name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Mlap { .. } => "mlap",
+            Self::Rdf { .. } => "rdf",
+            Self::Teng { .. } => "teng",
+            Self::Glva { .. } => "glva",
+            Self::Lapv { .. } => "lapv",
+        }
+    }
+
+    /// Computes the focus plane of `gray` (`width`×`height`, 8-bit units) into `out`.
+    /// `scratch` holds reusable temporaries.
+    pub fn compute(
+        &self,
+        gray: &[f32],
+        width: usize,
+        height: usize,
+        out: &mut [f32],
+        scratch: &mut FocusScratch,
+    ) {
+        let (w, h) = (width, height);
+        assert!(gray.len() == w * h && out.len() == w * h);
+        let FocusScratch { a, b, c } = scratch;
+        a.resize(w * h, 0.0);
+        match *self {
+            Self::Mlap {
+                t1,
+                t2,
+                window_radius,
+            } => {
+                for y in 0..h {
+                    let up = y.saturating_sub(1) * w;
+                    let dn = (y + 1).min(h - 1) * w;
+                    let row = y * w;
+                    for x in 0..w {
+                        let l = row + x.saturating_sub(1);
+                        let r = row + (x + 1).min(w - 1);
+                        let c2 = 2.0 * gray[row + x];
+                        let ml = (c2 - gray[l] - gray[r]).abs()
+                            + (c2 - gray[up + x] - gray[dn + x]).abs();
+                        a[row + x] = if ml >= t1 && ml <= t2 { ml } else { 0.0 };
+                    }
+                }
+                mean_replicate(a, w, h, window_radius, out, b);
+            }
+            Self::Rdf { window_radius } => {
+                let ring = rdf_ring();
+                let centre = ring.len() as f32;
+                for y in 0..h {
+                    for x in 0..w {
+                        let mut s = 0.0f32;
+                        for &(u, v) in &ring {
+                            let xx = (x as isize + u).clamp(0, w as isize - 1) as usize;
+                            let yy = (y as isize + v).clamp(0, h as isize - 1) as usize;
+                            s += gray[yy * w + xx];
+                        }
+                        a[y * w + x] = (centre * gray[y * w + x] - s).abs();
+                    }
+                }
+                mean_replicate(a, w, h, window_radius, out, b);
+            }
+            Self::Teng { window_radius } => {
+                let px = |x: isize, y: isize| -> f32 {
+                    gray[(y.clamp(0, h as isize - 1) as usize) * w
+                        + x.clamp(0, w as isize - 1) as usize]
+                };
+                for y in 0..h as isize {
+                    for x in 0..w as isize {
+                        let gx = (px(x + 1, y - 1) + 2.0 * px(x + 1, y) + px(x + 1, y + 1))
+                            - (px(x - 1, y - 1) + 2.0 * px(x - 1, y) + px(x - 1, y + 1));
+                        let gy = (px(x - 1, y + 1) + 2.0 * px(x, y + 1) + px(x + 1, y + 1))
+                            - (px(x - 1, y - 1) + 2.0 * px(x, y - 1) + px(x + 1, y - 1));
+                        a[y as usize * w + x as usize] = gx * gx + gy * gy;
+                    }
+                }
+                mean_replicate(a, w, h, window_radius, out, b);
+            }
+            Self::Glva { window_radius } => {
+                local_variance(gray, w, h, window_radius, a, b, c);
+                let tmp = std::mem::take(b);
+                let mut tmp = tmp;
+                mean_replicate(a, w, h, window_radius, out, &mut tmp);
+                *b = tmp;
+            }
+            Self::Lapv { window_radius } => {
+                // fspecial('laplacian', 0.2) = [1/6 2/3 1/6; 2/3 -10/3 2/3; 1/6 2/3 1/6].
+                let (k_corner, k_edge, k_centre) = (1.0 / 6.0, 2.0 / 3.0, -10.0 / 3.0);
+                c.resize(w * h, 0.0);
+                for y in 0..h {
+                    let up = y.saturating_sub(1) * w;
+                    let dn = (y + 1).min(h - 1) * w;
+                    let row = y * w;
+                    for x in 0..w {
+                        let l = x.saturating_sub(1);
+                        let r = (x + 1).min(w - 1);
+                        let corners = gray[up + l] + gray[up + r] + gray[dn + l] + gray[dn + r];
+                        let edges = gray[up + x] + gray[dn + x] + gray[row + l] + gray[row + r];
+                        c[row + x] = k_corner * corners + k_edge * edges + k_centre * gray[row + x];
+                    }
+                }
+                let lap = std::mem::take(c);
+                local_variance(&lap, w, h, window_radius, out, a, b);
+                *c = lap;
+            }
+        }
+    }
+}
+
+impl Default for FocusMeasure {
+    fn default() -> Self {
+        Self::paper()
+    }
+}
+
+/// Reusable temporaries for [`FocusMeasure::compute`].
+#[derive(Debug, Default)]
+pub struct FocusScratch {
+    a: Vec<f32>,
+    b: Vec<f32>,
+    c: Vec<f32>,
+}
+
+/// `mean_W(X²) − mean_W(X)²` (population variance) into `out`, using `t1`, `t2` as scratch.
+fn local_variance(
+    src: &[f32],
+    w: usize,
+    h: usize,
+    r: usize,
+    out: &mut [f32],
+    t1: &mut Vec<f32>,
+    t2: &mut Vec<f32>,
+) {
+    t1.resize(w * h, 0.0);
+    let mut sq: Vec<f32> = src.iter().map(|v| v * v).collect();
+    mean_replicate(src, w, h, r, t1, t2);
+    let mean = std::mem::take(t1);
+    mean_replicate(&sq, w, h, r, out, t2);
+    for (o, m) in out.iter_mut().zip(&mean) {
+        *o = (*o - m * m).max(0.0);
+    }
+    *t1 = mean;
+    sq.clear();
+}
+
+/// Offsets of the RDF ring for (in, gap, out) = (1, 2, 2): the support of a radius-4 disk minus
+/// that of a radius-2 disk, where a pixel belongs to a disk of radius R iff its unit square meets
+/// the open disk (MATLAB `fspecial('disk', R)` support).
+pub fn rdf_ring() -> Vec<(isize, isize)> {
+    let in_disk = |u: isize, v: isize, rad: f64| {
+        let du = (u.abs() as f64 - 0.5).max(0.0);
+        let dv = (v.abs() as f64 - 0.5).max(0.0);
+        (du * du + dv * dv).sqrt() < rad
+    };
+    let mut ring = Vec::new();
+    for v in -4isize..=4 {
+        for u in -4isize..=4 {
+            if in_disk(u, v, 4.0) && !in_disk(u, v, 2.0) {
+                ring.push((u, v));
+            }
+        }
+    }
+    ring
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rdf_ring_is_the_published_kernel() {
+        // Jeon et al.'s 9×9 kernel (reference/dff-algorithms.md §2.1): rows of ring pixels.
+        let expected = [
+            "..XXXXX..",
+            ".XXXXXXX.",
+            "XXX...XXX",
+            "XX.....XX",
+            "XX.....XX",
+            "XX.....XX",
+            "XXX...XXX",
+            ".XXXXXXX.",
+            "..XXXXX..",
+        ];
+        let ring = rdf_ring();
+        assert_eq!(ring.len(), 48);
+        for (v, row) in expected.iter().enumerate() {
+            for (u, ch) in row.chars().enumerate() {
+                let on = ring.contains(&(u as isize - 4, v as isize - 4));
+                assert_eq!(on, ch == 'X', "({u},{v})");
+            }
+        }
+    }
+
+    #[test]
+    fn mlap_matches_hand_computed_values() {
+        // 5×5 image, a single bright pixel of 100 at the centre on 0.
+        let (w, h) = (5, 5);
+        let mut g = vec![0.0f32; w * h];
+        g[12] = 100.0;
+        let mut out = vec![0.0; w * h];
+        let m = FocusMeasure::Mlap {
+            t1: 20.0,
+            t2: 500.0,
+            window_radius: 0,
+        };
+        m.compute(&g, w, h, &mut out, &mut FocusScratch::default());
+        assert_eq!(out[12], 400.0); // |200| + |200|
+        assert_eq!(out[11], 100.0); // |0 − 0 − 100|
+        assert_eq!(out[6], 0.0);
+        // The paper's upper threshold 230 removes the centre response.
+        FocusMeasure::paper().compute(&g, w, h, &mut out, &mut FocusScratch::default());
+        // Window of pixel (1,2): ML is 100 at (2,1), (1,2), (2,3); the centre (400) is cut.
+        assert!((out[11] - 300.0 / 9.0).abs() < 1e-4, "{}", out[11]);
+    }
+
+    #[test]
+    fn every_measure_prefers_the_sharper_image() {
+        let (w, h) = (32, 32);
+        let sharp: Vec<f32> = (0..w * h)
+            .map(|i| {
+                if ((i % w) / 2 + (i / w) / 2) % 2 == 0 {
+                    90.0
+                } else {
+                    160.0
+                }
+            })
+            .collect();
+        // A 3-tap horizontal+vertical blur of it.
+        let mut blurred = vec![0.0; w * h];
+        mean_replicate(&sharp, w, h, 1, &mut blurred, &mut Vec::new());
+        for name in ["mlap", "rdf", "teng", "glva", "lapv"] {
+            let m = FocusMeasure::by_name(name).expect("known measure");
+            let (mut fs, mut fb) = (vec![0.0; w * h], vec![0.0; w * h]);
+            m.compute(&sharp, w, h, &mut fs, &mut FocusScratch::default());
+            m.compute(&blurred, w, h, &mut fb, &mut FocusScratch::default());
+            let (ss, sb): (f32, f32) = (fs.iter().sum(), fb.iter().sum());
+            assert!(ss > sb, "{name}: sharp {ss} vs blurred {sb}");
+        }
+    }
+}

@@ -1,0 +1,564 @@
+//! The streaming depth-from-focus pipeline.
+//!
+//! Per frame i (frames in parallel, in chunks of one frame per thread): focus measure FM^i,
+//! guided filter FM_c^i = GF(I^i, FM^i), then an immediate fold into per-pixel running state:
+//! the WTA winners of FM (eq. 6) and FM_c (eq. 8), the FM_c values of the winner's two
+//! neighbouring frames (for Gaussian interpolation), the two largest local maxima of the FM_c
+//! curve (for the confidence), and the winning frame's pixel (the AIF, eq. 9). Frames are folded
+//! in index order with strict `>`, so ties go to the lowest index and the result does not depend
+//! on the chunking or the thread count. No K×H×W volume is ever held.
+
+use crate::DffError;
+use crate::focus::{FocusMeasure, FocusScratch};
+use crate::frame::{Channels, FocusCalibration, Frame, FrameSource};
+use crate::guided::{GfScratch, GuideKind, GuidedFilter, GuidedFilterParams};
+use crate::tseng::{self, Features, RefineParams, RefineStats};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// Everything the solver needs to know besides the frames.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DffParams {
+    /// Focus measure.
+    pub measure: FocusMeasure,
+    /// Guided-filter cost aggregation of each FM^i with its own frame as guide; `None` skips it
+    /// (then D_c = D).
+    pub aggregation: Option<GuidedFilterParams>,
+    /// Sub-frame depth by Gaussian interpolation of the aggregated focus curve.
+    pub subframe: bool,
+    /// Spatial-consistency refinement; `None` stops after the AIF.
+    pub refine: Option<RefineParams>,
+}
+
+impl DffParams {
+    /// The paper's pipeline (Xiao et al. 2023 §4, Fig. 8): MLAP with T1 = 20, T2 = 230 and a
+    /// 3×3 mean, WTA, guided-filter aggregation (r = 10, ε = 1e-3, gray guide = the frame), WTA,
+    /// AIF, then the (reconstructed) Tseng–Wang refinement of D_c.
+    pub fn paper() -> Self {
+        Self {
+            measure: FocusMeasure::paper(),
+            aggregation: Some(GuidedFilterParams::paper()),
+            subframe: false,
+            refine: Some(RefineParams::default()),
+        }
+    }
+
+    /// The paper's pipeline plus sub-frame Gaussian interpolation, which feeds a continuous
+    /// depth into the refinement.
+    pub fn refined() -> Self {
+        Self {
+            subframe: true,
+            ..Self::paper()
+        }
+    }
+}
+
+impl Default for DffParams {
+    fn default() -> Self {
+        Self::paper()
+    }
+}
+
+/// Progress reports of [`solve`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SolveEvent {
+    /// `done` of `total` frames folded.
+    Frame {
+        /// Frames done.
+        done: usize,
+        /// All frames.
+        total: usize,
+    },
+    /// Refinement iteration `iteration` of at most `max`.
+    Refine {
+        /// Iterations done.
+        iteration: usize,
+        /// Iteration limit.
+        max: usize,
+    },
+}
+
+/// Wall-clock time per stage.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Timing {
+    /// Reading frames, focus measure, aggregation, WTA and AIF.
+    pub frames_s: f64,
+    /// Interpolation and confidence.
+    pub finish_s: f64,
+    /// Spatial-consistency refinement.
+    pub refine_s: f64,
+}
+
+/// The solver's output. Depth is z along the optical axis (m), via the frame → focus-distance
+/// calibration, and also as a (fractional) frame index.
+#[derive(Debug, Clone)]
+pub struct DepthResult {
+    /// Columns.
+    pub width: usize,
+    /// Rows.
+    pub height: usize,
+    /// D: WTA of the raw focus measure (eq. 6), frame index per pixel.
+    pub label_initial: Vec<u16>,
+    /// D_c: WTA of the aggregated focus measure (eq. 8), frame index per pixel.
+    pub label_aggregated: Vec<u16>,
+    /// Sub-frame index from Gaussian interpolation of the aggregated focus curve (if enabled).
+    pub index_subframe: Option<Vec<f32>>,
+    /// Final depth as a fractional frame index (D_c, or interpolated, or refined).
+    pub depth_index: Vec<f32>,
+    /// Final depth (m).
+    pub depth_m: Vec<f32>,
+    /// Confidence in [0, 1] per pixel.
+    pub confidence: Vec<f32>,
+    /// All-in-focus image (eq. 9), 8-bit units, in the stack's channel layout.
+    pub aif: Frame,
+    /// Refinement statistics (if it ran).
+    pub refine: Option<RefineStats>,
+    /// Time per stage.
+    pub timing: Timing,
+}
+
+/// Per-pixel running state of the fold.
+#[derive(Debug, Clone, Copy)]
+struct PixelState {
+    d0_best: f32,
+    best: f32,
+    left: f32,
+    right: f32,
+    lm1: f32,
+    lm2: f32,
+    prev1: f32,
+    prev2: f32,
+    d0_idx: u16,
+    idx: u16,
+}
+
+impl PixelState {
+    const INIT: Self = Self {
+        d0_best: f32::NEG_INFINITY,
+        best: f32::NEG_INFINITY,
+        left: f32::NAN,
+        right: f32::NAN,
+        lm1: f32::NEG_INFINITY,
+        lm2: f32::NEG_INFINITY,
+        prev1: f32::NAN,
+        prev2: f32::NAN,
+        d0_idx: 0,
+        idx: 0,
+    };
+
+    #[inline]
+    fn push_local_max(&mut self, v: f32) {
+        if v > self.lm1 {
+            self.lm2 = self.lm1;
+            self.lm1 = v;
+        } else if v > self.lm2 {
+            self.lm2 = v;
+        }
+    }
+}
+
+/// Working buffers of one in-flight frame.
+#[derive(Default)]
+struct Lane {
+    frame: Option<Frame>,
+    gray: Vec<f32>,
+    guide: [Vec<f32>; 3],
+    fm: Vec<f32>,
+    q: Vec<f32>,
+    fs: FocusScratch,
+    gs: GfScratch,
+}
+
+struct Setup<'a> {
+    source: &'a dyn FrameSource,
+    params: &'a DffParams,
+    gf: Option<GuidedFilter>,
+    width: usize,
+    height: usize,
+    channels: Channels,
+}
+
+impl Lane {
+    fn process(&mut self, s: &Setup<'_>, index: usize) -> Result<(), DffError> {
+        let (w, h) = (s.width, s.height);
+        let frame = s.source.load(index)?;
+        if frame.width != w || frame.height != h {
+            return Err(DffError::FrameSize {
+                what: s.source.describe(index),
+                index,
+                width: frame.width,
+                height: frame.height,
+                expected_width: w,
+                expected_height: h,
+            });
+        }
+        let frame = frame.to_channels(s.channels);
+        frame.gray_into(&mut self.gray);
+        self.fm.resize(w * h, 0.0);
+        s.params
+            .measure
+            .compute(&self.gray, w, h, &mut self.fm, &mut self.fs);
+        self.q.resize(w * h, 0.0);
+        match &s.gf {
+            None => self.q.copy_from_slice(&self.fm),
+            Some(gf) => {
+                let color =
+                    gf.params().guide == GuideKind::Color && frame.channels == Channels::Rgb;
+                if color {
+                    for (c, g) in self.guide.iter_mut().enumerate() {
+                        g.clear();
+                        g.extend(
+                            frame
+                                .data
+                                .iter()
+                                .skip(c)
+                                .step_by(3)
+                                .map(|v| v * (1.0 / 255.0)),
+                        );
+                    }
+                    let [r, g, b] = &self.guide;
+                    gf.filter_color([r, g, b], &self.fm, &mut self.q, &mut self.gs);
+                } else {
+                    let g = &mut self.guide[0];
+                    g.clear();
+                    g.extend(self.gray.iter().map(|v| v * (1.0 / 255.0)));
+                    gf.filter_gray(g, &self.fm, &mut self.q, &mut self.gs);
+                }
+                // Running sums leave rounding residue (~1e-12 of the local magnitudes) where the
+                // input is exactly zero; left alone, WTA would rank frames by that residue.
+                let floor = self.fm.iter().fold(0.0f32, |a, &v| a.max(v.abs())) * 1e-6;
+                for v in self.q.iter_mut() {
+                    if v.abs() < floor {
+                        *v = 0.0;
+                    }
+                }
+            }
+        }
+        self.frame = Some(frame);
+        Ok(())
+    }
+}
+
+/// Rows per parallel chunk of the fold (any value gives the same result).
+const FOLD_ROWS: usize = 32;
+
+fn fold(
+    state: &mut [PixelState],
+    aif: &mut [f32],
+    lane: &Lane,
+    index: usize,
+    width: usize,
+    nc: usize,
+) {
+    let frame = lane.frame.as_ref().expect("processed lane");
+    let i = index as u16;
+    let chunk = FOLD_ROWS * width;
+    state
+        .par_chunks_mut(chunk)
+        .zip(aif.par_chunks_mut(chunk * nc))
+        .enumerate()
+        .for_each(|(c, (st, ai))| {
+            let base = c * chunk;
+            for (k, s) in st.iter_mut().enumerate() {
+                let p = base + k;
+                let fm = lane.fm[p];
+                if index == 0 || fm > s.d0_best {
+                    s.d0_best = fm;
+                    s.d0_idx = i;
+                }
+                let q = lane.q[p];
+                if index >= 1 {
+                    // Is frame index-1 a local maximum of the FM_c curve?
+                    if (index == 1 || s.prev1 > s.prev2) && s.prev1 >= q {
+                        let v = s.prev1;
+                        s.push_local_max(v);
+                    }
+                    if s.idx == i - 1 {
+                        s.right = q;
+                    }
+                }
+                if index == 0 || q > s.best {
+                    s.best = q;
+                    s.idx = i;
+                    s.left = s.prev1;
+                    s.right = f32::NAN;
+                    ai[k * nc..(k + 1) * nc].copy_from_slice(&frame.data[p * nc..(p + 1) * nc]);
+                }
+                s.prev2 = s.prev1;
+                s.prev1 = q;
+            }
+        });
+}
+
+/// Gaussian fit through three samples (x_i, F_i) of a focus curve (Nayar & Nakagawa 1994;
+/// non-uniform spacing as in Pertuz's `gauss3P`): returns the peak position μ, or `None` if the
+/// log-curve is not concave.
+pub fn gaussian_peak(x: [f64; 3], f: [f64; 3]) -> Option<f64> {
+    if f.iter().any(|v| !(*v > 0.0)) {
+        return None;
+    }
+    // Centre on x2 for conditioning.
+    let (x1, x3) = (x[0] - x[1], x[2] - x[1]);
+    let y = f.map(f64::ln);
+    let (y1, y2, y3) = (y[0], y[1], y[2]);
+    // y = a + b·x + c·x² through (x1,y1), (0,y2), (x3,y3).
+    let den = x1 * x3 * (x1 - x3);
+    if den == 0.0 {
+        return None;
+    }
+    let c = ((y1 - y2) * x3 - (y3 - y2) * x1) / den;
+    let b = ((y3 - y2) * x1 * x1 - (y1 - y2) * x3 * x3) / den;
+    if !(c < 0.0) {
+        return None;
+    }
+    let mu = -b / (2.0 * c) + x[1];
+    mu.is_finite().then_some(mu)
+}
+
+/// Runs the pipeline on `source` with one focus distance per frame in `calibration`.
+pub fn solve(
+    source: &dyn FrameSource,
+    calibration: &FocusCalibration,
+    params: &DffParams,
+    progress: &mut dyn FnMut(SolveEvent),
+) -> Result<DepthResult, DffError> {
+    let k = source.len();
+    if k < 3 {
+        return Err(DffError::TooFewFrames {
+            what: "stack".into(),
+            count: k,
+            min: 3,
+        });
+    }
+    if k > u16::MAX as usize {
+        return Err(DffError::param(
+            "frames",
+            format!("{k} frames, at most {} supported", u16::MAX),
+        ));
+    }
+    if calibration.len() != k {
+        return Err(DffError::Focus {
+            what: "focus distances".into(),
+            message: format!("{} distances for {k} frames", calibration.len()),
+        });
+    }
+    let (width, height) = source.size();
+    if width == 0 || height == 0 {
+        return Err(DffError::param("frames", "empty frame size"));
+    }
+    if let Some(g) = &params.aggregation {
+        if !(g.eps > 0.0 && g.eps.is_finite()) {
+            return Err(DffError::param(
+                "gf eps",
+                format!("{} must be finite and > 0", g.eps),
+            ));
+        }
+    }
+    if let Some(r) = &params.refine {
+        if !(r.eps > 0.0 && r.eps.is_finite() && r.lambda >= 0.0 && r.lambda.is_finite()) {
+            return Err(DffError::param(
+                "refine",
+                "eps must be > 0 and lambda ≥ 0, both finite",
+            ));
+        }
+    }
+    let t0 = Instant::now();
+    let channels = source.channels();
+    let nc = channels.count();
+    let setup = Setup {
+        source,
+        params,
+        gf: params
+            .aggregation
+            .map(|g| GuidedFilter::new(width, height, g)),
+        width,
+        height,
+        channels,
+    };
+    let len = width * height;
+    let mut state = vec![PixelState::INIT; len];
+    let mut aif = vec![0.0f32; len * nc];
+    let lanes_n = rayon::current_num_threads().clamp(1, k);
+    let mut lanes: Vec<Lane> = (0..lanes_n).map(|_| Lane::default()).collect();
+    let mut start = 0;
+    while start < k {
+        let n = lanes_n.min(k - start);
+        let results: Vec<Result<(), DffError>> = lanes[..n]
+            .par_iter_mut()
+            .enumerate()
+            .map(|(j, lane)| lane.process(&setup, start + j))
+            .collect();
+        for r in results {
+            r?;
+        }
+        for (j, lane) in lanes[..n].iter().enumerate() {
+            fold(&mut state, &mut aif, lane, start + j, width, nc);
+            progress(SolveEvent::Frame {
+                done: start + j + 1,
+                total: k,
+            });
+        }
+        start += n;
+    }
+    drop(lanes);
+    // The last frame may be a local maximum.
+    state.par_iter_mut().for_each(|s| {
+        if s.prev1 > s.prev2 {
+            let v = s.prev1;
+            s.push_local_max(v);
+        }
+    });
+    let frames_s = t0.elapsed().as_secs_f64();
+
+    // Interpolation, curvature and confidence.
+    let t1 = Instant::now();
+    let verg = calibration.vergence_dpt();
+    let per_px: Vec<(f32, f32)> = state
+        .par_iter()
+        .map(|s| {
+            let m = s.idx as usize;
+            let f0 = s.best as f64;
+            if !(f0 > 0.0) {
+                return (m as f32, 0.0);
+            }
+            let floor = f0 * 1e-3;
+            let l0 = f0.ln();
+            let side = |v: f32| (v as f64).max(floor).ln();
+            if m == 0 || m == k - 1 {
+                let nb = if m == 0 { s.right } else { s.left };
+                return (m as f32, (2.0 * (l0 - side(nb))) as f32);
+            }
+            let (fl, fr) = ((s.left as f64).max(floor), (s.right as f64).max(floor));
+            let curv = 2.0 * l0 - fl.ln() - fr.ln();
+            let mut t = m as f64;
+            if params.subframe {
+                if let Some(mu) = gaussian_peak([verg[m - 1], verg[m], verg[m + 1]], [fl, f0, fr]) {
+                    // Keep the peak between the two neighbouring frames.
+                    t = if (mu - verg[m]) * (verg[m - 1] - verg[m]) > 0.0 {
+                        calibration.index_between(mu, m, m - 1)
+                    } else {
+                        calibration.index_between(mu, m, m + 1)
+                    };
+                }
+            }
+            (t as f32, curv as f32)
+        })
+        .collect();
+    let mut curvs: Vec<f32> = per_px
+        .iter()
+        .map(|p| p.1)
+        .filter(|c| *c > 0.0 && c.is_finite())
+        .collect();
+    let kappa = if curvs.is_empty() {
+        1.0
+    } else {
+        let mid = curvs.len() / 2;
+        *curvs.select_nth_unstable_by(mid, f32::total_cmp).1
+    };
+    let confidence: Vec<f32> = state
+        .par_iter()
+        .zip(per_px.par_iter())
+        .map(|(s, &(_, curv))| {
+            if !(s.best > 0.0) || !(s.lm1 > 0.0) {
+                return 0.0;
+            }
+            let ratio = (1.0 - s.lm2.max(0.0) / s.lm1).clamp(0.0, 1.0);
+            (curv / kappa).clamp(0.0, 1.0) * ratio
+        })
+        .collect();
+    let label_initial: Vec<u16> = state.iter().map(|s| s.d0_idx).collect();
+    let label_aggregated: Vec<u16> = state.iter().map(|s| s.idx).collect();
+    drop(state);
+    let index_subframe: Option<Vec<f32>> = params
+        .subframe
+        .then(|| per_px.iter().map(|p| p.0).collect());
+    drop(per_px);
+    let d0: Vec<f32> = match &index_subframe {
+        Some(t) => t.clone(),
+        None => label_aggregated.iter().map(|&i| i as f32).collect(),
+    };
+    let aif = Frame {
+        width,
+        height,
+        channels,
+        data: aif,
+    };
+    let finish_s = t1.elapsed().as_secs_f64();
+
+    let t2 = Instant::now();
+    let (depth_index, refine) = match &params.refine {
+        None => (d0, None),
+        Some(rp) => {
+            let planes: Vec<Vec<f32>> = if rp.guide == GuideKind::Color && channels == Channels::Rgb
+            {
+                (0..3)
+                    .map(|c| {
+                        aif.data
+                            .iter()
+                            .skip(c)
+                            .step_by(3)
+                            .map(|v| v / 255.0)
+                            .collect()
+                    })
+                    .collect()
+            } else {
+                let mut g = Vec::new();
+                aif.gray_into(&mut g);
+                vec![g.iter().map(|v| v / 255.0).collect()]
+            };
+            let feats = if planes.len() == 3 {
+                Features::Color([&planes[0], &planes[1], &planes[2]])
+            } else {
+                Features::Gray(&planes[0])
+            };
+            let max = rp.max_iterations;
+            let (d, stats) = tseng::refine(width, height, feats, &d0, &confidence, rp, &mut |it| {
+                progress(SolveEvent::Refine { iteration: it, max })
+            });
+            let hi = (k - 1) as f32;
+            (
+                d.into_iter().map(|v| v.clamp(0.0, hi)).collect(),
+                Some(stats),
+            )
+        }
+    };
+    let depth_m: Vec<f32> = depth_index
+        .par_iter()
+        .map(|&t| calibration.depth_at(t as f64) as f32)
+        .collect();
+    let refine_s = t2.elapsed().as_secs_f64();
+    Ok(DepthResult {
+        width,
+        height,
+        label_initial,
+        label_aggregated,
+        index_subframe,
+        depth_index,
+        depth_m,
+        confidence,
+        aif,
+        refine,
+        timing: Timing {
+            frames_s,
+            finish_s,
+            refine_s,
+        },
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gaussian_peak_recovers_a_sampled_gaussian_with_uneven_spacing() {
+        let (mu, sigma) = (3.37, 1.3);
+        let g = |x: f64| 5.0 * (-(x - mu) * (x - mu) / (2.0 * sigma * sigma)).exp();
+        for xs in [[2.5, 3.1, 4.4], [3.0, 4.0, 5.0], [1.0, 3.6, 3.9]] {
+            let est = gaussian_peak(xs, xs.map(g)).expect("concave");
+            assert!((est - mu).abs() < 1e-9, "{xs:?}: {est}");
+        }
+        assert_eq!(gaussian_peak([1.0, 2.0, 3.0], [1.0, 0.5, 1.0]), None);
+    }
+}

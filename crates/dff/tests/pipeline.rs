@@ -1,0 +1,250 @@
+//! End-to-end checks of the solver on stacks synthesised here from a texture and a known depth
+//! map with an analytic depth-dependent blur (no renderer involved).
+
+use lcdepth_dff::synth::{BlurModel, render_stack, texture};
+use lcdepth_dff::{
+    DepthResult, DffParams, FocusCalibration, Frame, MemoryStack, RefineParams, solve,
+};
+
+const MODEL: BlurModel = BlurModel {
+    sigma_px_per_dpt: 1.1,
+    sigma0_px: 0.3,
+};
+
+/// Focus distances with deliberately uneven vergence steps (0.55–0.95 dpt).
+fn focus_distances() -> Vec<f64> {
+    let mut v = 10.0f64;
+    let mut out = Vec::new();
+    for i in 0..12 {
+        out.push(1.0 / v);
+        v -= 0.55 + 0.4 * ((i * 7 % 5) as f64 / 4.0);
+    }
+    out
+}
+
+fn stack(w: usize, h: usize, tex: &[f32], depth: &[f64], focus: &[f64]) -> MemoryStack {
+    let frames = render_stack(tex, w, h, depth, focus, MODEL)
+        .iter()
+        .map(|f| Frame::from_gray_u8(w, h, f))
+        .collect();
+    MemoryStack { frames }
+}
+
+fn run(s: &MemoryStack, focus: &[f64], params: &DffParams) -> DepthResult {
+    let cal = FocusCalibration::new(focus.to_vec(), "test").expect("valid focus distances");
+    solve(s, &cal, params, &mut |_| {}).expect("solve")
+}
+
+/// True fractional frame index of depth z: linear in vergence between neighbouring frames.
+fn true_index(focus: &[f64], z: f64) -> f64 {
+    let v = 1.0 / z;
+    for i in 0..focus.len() - 1 {
+        let (a, b) = (1.0 / focus[i], 1.0 / focus[i + 1]);
+        if (v - a) * (v - b) <= 0.0 {
+            return i as f64 + (v - a) / (b - a);
+        }
+    }
+    panic!("depth outside the sweep");
+}
+
+/// Four quadrants, each a plane at the given depth; returns the depth map and a mask of pixels
+/// at least `margin` from a quadrant boundary.
+fn quadrants(w: usize, h: usize, z: [f64; 4], margin: usize) -> (Vec<f64>, Vec<bool>) {
+    let mut d = vec![0.0; w * h];
+    let mut m = vec![false; w * h];
+    for y in 0..h {
+        for x in 0..w {
+            let q = (x >= w / 2) as usize + 2 * (y >= h / 2) as usize;
+            d[y * w + x] = z[q];
+            let dx = (x as isize - w as isize / 2)
+                .unsigned_abs()
+                .min((x as isize - w as isize / 2 + 1).unsigned_abs());
+            let dy = (y as isize - h as isize / 2)
+                .unsigned_abs()
+                .min((y as isize - h as isize / 2 + 1).unsigned_abs());
+            m[y * w + x] = dx >= margin && dy >= margin;
+        }
+    }
+    (d, m)
+}
+
+#[test]
+fn wta_recovers_the_true_frame_index_on_textured_regions() {
+    let (w, h) = (64, 64);
+    let focus = focus_distances();
+    let labels = [2usize, 5, 7, 10];
+    let (depth, mask) = quadrants(w, h, labels.map(|i| focus[i]), 8);
+    let tex = texture(w, h, 11);
+    let s = stack(w, h, &tex, &depth, &focus);
+    let mut p = DffParams::paper();
+    p.refine = None;
+    p.aggregation.as_mut().expect("paper aggregates").radius = 4;
+    let r = run(&s, &focus, &p);
+    let (mut n, mut ok0, mut okc) = (0, 0, 0);
+    for i in 0..w * h {
+        if !mask[i] {
+            continue;
+        }
+        let q = (i % w >= w / 2) as usize + 2 * (i / w >= h / 2) as usize;
+        n += 1;
+        ok0 += (r.label_initial[i] as usize == labels[q]) as usize;
+        okc += (r.label_aggregated[i] as usize == labels[q]) as usize;
+        if r.label_aggregated[i] as usize == labels[q] {
+            assert_eq!(r.depth_m[i] as f64, focus[labels[q]] as f32 as f64);
+        }
+    }
+    let (f0, fc) = (ok0 as f64 / n as f64, okc as f64 / n as f64);
+    eprintln!("exact labels: D {:.4}, D_c {:.4} of {n}", f0, fc);
+    assert!(f0 > 0.97, "initial WTA exact on {f0}");
+    assert_eq!(
+        okc, n,
+        "aggregated WTA must be exact on every textured interior pixel ({fc})"
+    );
+}
+
+#[test]
+fn gaussian_interpolation_recovers_continuous_depth_within_a_fifth_of_a_frame() {
+    let (w, h) = (64, 64);
+    let focus = focus_distances();
+    // Depths between frames, at fractional indices 2.3, 4.5, 6.75, 8.15 (uneven spacing).
+    let ts = [2.3, 4.5, 6.75, 8.15];
+    let z = ts.map(|t: f64| {
+        let i = t.floor() as usize;
+        let f = t - i as f64;
+        1.0 / ((1.0 - f) / focus[i] + f / focus[i + 1])
+    });
+    let (depth, mask) = quadrants(w, h, z, 8);
+    let tex = texture(w, h, 5);
+    let s = stack(w, h, &tex, &depth, &focus);
+    let mut p = DffParams::refined();
+    p.refine = None;
+    p.aggregation.as_mut().expect("aggregates").radius = 4;
+    let r = run(&s, &focus, &p);
+    let sub = r.index_subframe.as_ref().expect("sub-frame index");
+    let mut errs = Vec::new();
+    let mut errs_wta = Vec::new();
+    for i in 0..w * h {
+        if mask[i] {
+            let t = true_index(&focus, depth[i]);
+            errs.push((sub[i] as f64 - t).abs());
+            errs_wta.push((r.label_aggregated[i] as f64 - t).abs());
+        }
+    }
+    let mean = errs.iter().sum::<f64>() / errs.len() as f64;
+    let mean_wta = errs_wta.iter().sum::<f64>() / errs.len() as f64;
+    errs.sort_by(f64::total_cmp);
+    let p95 = errs[errs.len() * 95 / 100];
+    eprintln!(
+        "sub-frame |error|: mean {mean:.3}, p95 {p95:.3}, max {:.3} frames; WTA mean {mean_wta:.3}",
+        errs.last().unwrap_or(&0.0)
+    );
+    assert!(p95 < 0.2, "95% of pixels within 0.2 frames: p95 = {p95}");
+    assert!(mean < 0.5 * mean_wta, "interpolation must beat integer WTA");
+    // Depth in metres follows from the index through the calibration.
+    for i in (0..w * h).step_by(97) {
+        let t = sub[i] as f64;
+        let j = (t.floor() as usize).min(focus.len() - 2);
+        let f = t - j as f64;
+        let zt = 1.0 / ((1.0 - f) / focus[j] + f / focus[j + 1]);
+        assert!((r.depth_m[i] as f64 - zt).abs() < 1e-5 * zt);
+    }
+}
+
+#[test]
+fn parallel_and_serial_give_identical_bits() {
+    let (w, h) = (48, 40);
+    let focus = focus_distances();
+    let (depth, _) = quadrants(w, h, [focus[1], focus[4], focus[6], focus[9]], 0);
+    let tex = texture(w, h, 3);
+    let s = stack(w, h, &tex, &depth, &focus);
+    let p = DffParams::refined();
+    let pool = |n| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .expect("pool")
+    };
+    let a = pool(1).install(|| run(&s, &focus, &p));
+    let b = pool(3).install(|| run(&s, &focus, &p));
+    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(a.label_initial, b.label_initial);
+    assert_eq!(a.label_aggregated, b.label_aggregated);
+    assert_eq!(bits(&a.depth_index), bits(&b.depth_index));
+    assert_eq!(bits(&a.depth_m), bits(&b.depth_m));
+    assert_eq!(bits(&a.confidence), bits(&b.confidence));
+    assert_eq!(bits(&a.aif.data), bits(&b.aif.data));
+    assert_eq!(
+        a.refine.map(|s| s.iterations),
+        b.refine.map(|s| s.iterations)
+    );
+    assert!(a.refine.expect("refined").iterations > 0);
+}
+
+#[test]
+fn refinement_reduces_error_where_texture_is_missing() {
+    let (w, h) = (112, 112);
+    let focus = focus_distances();
+    // Two planes (left/right halves) with untextured discs of radius 22 px inside each.
+    let zl = focus[3];
+    let zr = focus[8];
+    let mut depth = vec![0.0; w * h];
+    let mut tex = texture(w, h, 21);
+    let mut flat = vec![false; w * h];
+    for y in 0..h {
+        for x in 0..w {
+            let i = y * w + x;
+            depth[i] = if x < w / 2 { zl } else { zr };
+            for (cx, cy) in [(28.0, 56.0), (84.0, 56.0)] {
+                let (dx, dy) = (x as f64 - cx, y as f64 - cy);
+                if dx * dx + dy * dy < 22.0 * 22.0 {
+                    tex[i] = 128.0;
+                    flat[i] = true;
+                }
+            }
+        }
+    }
+    let s = stack(w, h, &tex, &depth, &focus);
+    let mut p = DffParams::paper();
+    p.refine = None;
+    p.aggregation.as_mut().expect("aggregates").radius = 5;
+    let before = run(&s, &focus, &p);
+    p.refine = Some(RefineParams::default());
+    let after = run(&s, &focus, &p);
+    let truth: Vec<f64> = depth.iter().map(|&z| true_index(&focus, z)).collect();
+    let rms = |d: &[f32], sel: &dyn Fn(usize) -> bool| {
+        let (mut s, mut n) = (0.0, 0);
+        for i in 0..w * h {
+            if sel(i) {
+                s += (d[i] as f64 - truth[i]).powi(2);
+                n += 1;
+            }
+        }
+        (s / n as f64).sqrt()
+    };
+    let all = |_: usize| true;
+    let in_flat = |i: usize| flat[i];
+    let (b_all, a_all) = (
+        rms(&before.depth_index, &all),
+        rms(&after.depth_index, &all),
+    );
+    let (b_flat, a_flat) = (
+        rms(&before.depth_index, &in_flat),
+        rms(&after.depth_index, &in_flat),
+    );
+    eprintln!(
+        "RMS error (frames): whole image {b_all:.3} → {a_all:.3}; untextured discs {b_flat:.3} → {a_flat:.3}; {:?}",
+        after.refine
+    );
+    assert!(
+        b_flat > 1.0,
+        "the untextured discs must defeat plain DFF for this test to mean anything"
+    );
+    assert!(
+        a_flat < 0.5 * b_flat,
+        "refinement must at least halve the error inside the untextured discs"
+    );
+    assert!(
+        a_all < b_all,
+        "refinement must reduce the whole-image error"
+    );
+}
