@@ -29,6 +29,7 @@
 pub mod abcd;
 pub mod calibration;
 pub mod config;
+pub mod defocus;
 pub mod error;
 pub mod paper;
 pub mod psf;
