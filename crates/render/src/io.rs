@@ -16,7 +16,10 @@ pub struct IoError {
 impl IoError {
     /// Builds an error for `path`.
     pub fn new(path: &Path, message: impl std::fmt::Display) -> Self {
-        Self { path: path.to_owned(), message: message.to_string() }
+        Self {
+            path: path.to_owned(),
+            message: message.to_string(),
+        }
     }
 }
 
@@ -35,8 +38,15 @@ pub struct DepthMap {
 pub fn write_depth_exr(path: &Path, depth: &DepthMap) -> Result<(), IoError> {
     use exr::prelude::*;
     if depth.data.len() != depth.width * depth.height {
-        return Err(IoError::new(path, format!(
-            "depth map has {} values for {}×{} pixels", depth.data.len(), depth.width, depth.height)));
+        return Err(IoError::new(
+            path,
+            format!(
+                "depth map has {} values for {}×{} pixels",
+                depth.data.len(),
+                depth.width,
+                depth.height
+            ),
+        ));
     }
     let channel = AnyChannel::new("Z", FlatSamples::F32(depth.data.clone()));
     let layer = Layer::new(
@@ -71,7 +81,11 @@ pub fn read_depth_exr(path: &Path) -> Result<DepthMap, IoError> {
         .find(|c| c.name.to_string() == "Z")
         .ok_or_else(|| IoError::new(path, "no channel named \"Z\""))?;
     let data: Vec<f32> = ch.sample_data.values_as_f32().collect();
-    Ok(DepthMap { width: size.0, height: size.1, data })
+    Ok(DepthMap {
+        width: size.0,
+        height: size.1,
+        data,
+    })
 }
 
 /// A folder written under a temporary name and renamed into place by [`StagingDir::commit`].
@@ -92,14 +106,21 @@ impl StagingDir {
             .ok_or_else(|| IoError::new(target, "output path has no folder name"))?
             .to_string_lossy()
             .into_owned();
-        let parent = target.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        let parent = target
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
         std::fs::create_dir_all(parent).map_err(|e| IoError::new(parent, e))?;
         let tmp = parent.join(format!(".{name}.partial-{}", std::process::id()));
         if tmp.exists() {
             std::fs::remove_dir_all(&tmp).map_err(|e| IoError::new(&tmp, e))?;
         }
         std::fs::create_dir_all(&tmp).map_err(|e| IoError::new(&tmp, e))?;
-        Ok(Self { tmp, target: target.to_owned(), committed: false })
+        Ok(Self {
+            tmp,
+            target: target.to_owned(),
+            committed: false,
+        })
     }
 
     /// The temporary folder to write into.
@@ -149,7 +170,11 @@ mod tests {
     fn depth_exr_roundtrips_including_infinity() {
         let dir = std::env::temp_dir().join(format!("lcdepth-io-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let d = DepthMap { width: 3, height: 2, data: vec![0.1, 0.15, f32::INFINITY, 0.2, 0.25, 0.3] };
+        let d = DepthMap {
+            width: 3,
+            height: 2,
+            data: vec![0.1, 0.15, f32::INFINITY, 0.2, 0.25, 0.3],
+        };
         let p = dir.join("depth.exr");
         write_depth_exr(&p, &d).unwrap();
         assert_eq!(read_depth_exr(&p).unwrap(), d);

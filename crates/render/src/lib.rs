@@ -3,6 +3,52 @@
 //! glTF 2.0 scenes rendered through the exact two-lens LC camera of [`lcdepth_optics`] into
 //! focal stacks with ground-truth depth (z along the optical axis, metres) and all-in-focus
 //! images.
+//!
+//! The pipeline, one module per stage:
+//! - [`load_gltf`] ([`gltf_load`]): `.gltf`/`.glb` → [`Scene`] (world-space triangles,
+//!   materials, linear textures, lights, ambient dome, camera nodes) with its [`bvh::Accel`]
+//!   (obvhs CWBVH, built once);
+//! - [`camera`]: pose and pixel → film mapping; rays come from the optics crate's
+//!   `trace_from_sensor` (thin main lens + thin LC lens, exact slope-space refraction);
+//! - [`sampler`]: Owen-scrambled Sobol' over pixel × aperture × time, a pure function of
+//!   (seed, frame, pixel, sample);
+//! - [`shading`]: diffuse/unlit/emissive, punctual lights with shadow rays, ambient;
+//! - [`film`]: a frame → linear [`film::RadianceImage`]; AIF (pinhole) and depth;
+//! - [`sensor`]: image formation, radiance → 8-bit (ideal sensor for now);
+//! - [`stack`]: the stack folder on disk (docs/stack-format.md).
+//!
+//! ```no_run
+//! use lcdepth_render::{stack::{render_stack, RenderOptions, StackJob}};
+//! use lcdepth_optics::CameraConfig;
+//! use std::path::Path;
+//! let cfg = CameraConfig::default();
+//! let opts = RenderOptions { spp: 16, ..RenderOptions::default() };
+//! let job = StackJob { scene_path: Path::new("scene.gltf"), camera_config: &cfg,
+//!                      config_dir: Path::new("."), options: &opts, out: Path::new("stack") };
+//! render_stack(&job, |_| {}).unwrap();
+//! ```
 #![deny(missing_docs)]
 
+pub mod bvh;
+pub mod camera;
+pub mod error;
+pub mod film;
+pub mod gltf_build;
+pub mod gltf_load;
 pub mod io;
+pub mod sampler;
+pub mod scene;
+pub mod sensor;
+pub mod shading;
+pub mod stack;
+pub mod texture;
+pub mod uri;
+
+pub use camera::{CameraPose, RenderCamera};
+pub use error::{RenderError, Result};
+pub use film::{FrameRenderer, RadianceImage, SampleSettings};
+pub use gltf_load::load_gltf;
+pub use scene::Scene;
+pub use sensor::IdealSensor;
+pub use shading::ShadingSettings;
+pub use stack::{RenderOptions, StackJob, StackManifest, render_stack};

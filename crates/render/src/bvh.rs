@@ -1,0 +1,182 @@
+//! Ray–scene intersection: an obvhs compressed-wide BVH (CWBVH) built once per scene, with
+//! a brute-force reference for tests. Focus changes only change camera rays, never the BVH.
+
+use crate::scene::Triangle;
+use glam::{DVec3, Vec3A};
+use obvhs::{
+    BvhBuildParams,
+    cwbvh::{CwBvh, builder::build_cwbvh_from_tris},
+    ray::{Ray, RayHit},
+    triangle::Triangle as BvhTriangle,
+};
+use std::time::Duration;
+
+/// The closest hit of a ray.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Hit {
+    /// Index of the triangle in the scene's order.
+    pub triangle: usize,
+    /// Ray parameter (distance along the unit direction, m), recomputed in f64.
+    pub t: f64,
+    /// Barycentric coordinates of the hit (weights of vertices 1 and 2).
+    pub b1: f64,
+    /// See `b1`.
+    pub b2: f64,
+}
+
+/// The acceleration structure.
+#[derive(Debug)]
+pub struct Accel {
+    bvh: Option<CwBvh>,
+    /// Scene index of each BVH-order triangle.
+    order: Vec<u32>,
+    /// Scene-order triangles in f64, for the exact hit recomputation.
+    tris64: Vec<[DVec3; 3]>,
+}
+
+/// Möller–Trumbore in f64, two-sided. Returns (t, b1, b2) for t in (tmin, tmax).
+#[inline]
+pub fn intersect_triangle(
+    o: DVec3,
+    d: DVec3,
+    p: &[DVec3; 3],
+    tmin: f64,
+    tmax: f64,
+) -> Option<(f64, f64, f64)> {
+    let e1 = p[1] - p[0];
+    let e2 = p[2] - p[0];
+    let pv = d.cross(e2);
+    let det = e1.dot(pv);
+    if det == 0.0 || !det.is_finite() {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let s = o - p[0];
+    let b1 = s.dot(pv) * inv;
+    if !(0.0..=1.0).contains(&b1) {
+        return None;
+    }
+    let q = s.cross(e1);
+    let b2 = d.dot(q) * inv;
+    if b2 < 0.0 || b1 + b2 > 1.0 {
+        return None;
+    }
+    let t = e2.dot(q) * inv;
+    (t > tmin && t < tmax).then_some((t, b1, b2))
+}
+
+impl Accel {
+    /// Builds the CWBVH (obvhs "medium" preset: no triangle splitting).
+    pub fn build(triangles: &[Triangle]) -> Self {
+        let tris: Vec<BvhTriangle> = triangles
+            .iter()
+            .map(|t| BvhTriangle {
+                v0: t.p[0].into(),
+                v1: t.p[1].into(),
+                v2: t.p[2].into(),
+            })
+            .collect();
+        let tris64 = triangles
+            .iter()
+            .map(|t| t.p.map(|v| v.as_dvec3()))
+            .collect();
+        if tris.is_empty() {
+            return Self {
+                bvh: None,
+                order: Vec::new(),
+                tris64,
+            };
+        }
+        let bvh = build_cwbvh_from_tris(
+            &tris,
+            BvhBuildParams::medium_build(),
+            &mut Duration::default(),
+        );
+        let order = bvh.primitive_indices.clone();
+        Self {
+            bvh: Some(bvh),
+            order,
+            tris64,
+        }
+    }
+
+    /// Number of triangles.
+    pub fn len(&self) -> usize {
+        self.tris64.len()
+    }
+
+    /// Whether there are no triangles.
+    pub fn is_empty(&self) -> bool {
+        self.tris64.is_empty()
+    }
+
+    /// Closest hit with `tmin < t < tmax` along the unit direction `d`. The BVH is
+    /// traversed in f32; every candidate triangle is intersected in f64 (exact t and
+    /// barycentrics, watertight enough at shared edges for the scenes here).
+    pub fn closest(&self, o: DVec3, d: DVec3, tmin: f64, tmax: f64) -> Option<Hit> {
+        let bvh = self.bvh.as_ref()?;
+        let ray = Ray::new(
+            Vec3A::from(o.as_vec3()),
+            Vec3A::from(d.as_vec3()),
+            tmin as f32,
+            tmax.min(f32::MAX as f64) as f32,
+        );
+        let mut hit = RayHit::none();
+        let mut best: Option<Hit> = None;
+        bvh.ray_traverse(ray, &mut hit, |_, id| {
+            let tri = self.order[id] as usize;
+            let limit = best.map_or(tmax, |b| b.t);
+            match intersect_triangle(o, d, &self.tris64[tri], tmin, limit) {
+                Some((t, b1, b2)) => {
+                    best = Some(Hit {
+                        triangle: tri,
+                        t,
+                        b1,
+                        b2,
+                    });
+                    // Round up so that f32 culling never drops a candidate that is closer in f64.
+                    (t as f32).next_up()
+                }
+                None => f32::INFINITY,
+            }
+        });
+        best
+    }
+
+    /// Whether anything lies on the segment `tmin < t < tmax`.
+    pub fn occluded(&self, o: DVec3, d: DVec3, tmin: f64, tmax: f64) -> bool {
+        let Some(bvh) = self.bvh.as_ref() else {
+            return false;
+        };
+        let ray = Ray::new(
+            Vec3A::from(o.as_vec3()),
+            Vec3A::from(d.as_vec3()),
+            tmin as f32,
+            (tmax as f32).next_up(),
+        );
+        !bvh.ray_traverse_miss(ray, |_, id| {
+            match intersect_triangle(o, d, &self.tris64[self.order[id] as usize], tmin, tmax) {
+                Some((t, _, _)) => (t as f32).min(ray.tmax),
+                None => f32::INFINITY,
+            }
+        })
+    }
+
+    /// Brute-force closest hit over every triangle (the reference for tests).
+    pub fn closest_brute_force(&self, o: DVec3, d: DVec3, tmin: f64, tmax: f64) -> Option<Hit> {
+        let mut best: Option<Hit> = None;
+        for (i, p) in self.tris64.iter().enumerate() {
+            if let Some((t, b1, b2)) =
+                intersect_triangle(o, d, p, tmin, best.map_or(tmax, |b| b.t.min(tmax)))
+            {
+                best = Some(Hit {
+                    triangle: i,
+                    t,
+                    b1,
+                    b2,
+                });
+            }
+        }
+        best
+    }
+}

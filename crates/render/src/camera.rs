@@ -1,0 +1,189 @@
+//! The LC-lens camera in the scene: the optics crate's exact two-lens system, a pose, and the
+//! mapping from pixels to sensor (film) positions.
+//!
+//! Camera frame (the optics crate's): main lens at the origin, +z into the scene, sensor at
+//! z = −v. The pose maps camera +z to the viewing direction (glTF cameras look down their
+//! local −Z), camera +y to the up axis and camera +x to the right. A real lens inverts the
+//! image; the film mapping undoes that, so saved images are upright: scene up is the top row,
+//! scene right is the right column.
+
+use crate::error::{RenderError, Result};
+use crate::scene::Scene;
+use glam::{DMat3, DVec2, DVec3};
+use lcdepth_optics::{Camera, CameraRay, Diopters};
+
+/// Where the camera is and how it is oriented.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CameraPose {
+    /// Position of the main lens in the world (m).
+    pub position: DVec3,
+    /// World directions of the camera's +x (right), +y (up) and +z (forward, into the scene)
+    /// axes, as the columns of a matrix.
+    pub world_from_camera: DMat3,
+}
+
+impl Default for CameraPose {
+    /// At the world origin looking down −Z with +Y up (the glTF camera convention): a surface
+    /// at world z = −0.15 has depth 0.15 m.
+    fn default() -> Self {
+        Self {
+            position: DVec3::ZERO,
+            world_from_camera: DMat3::from_cols(DVec3::X, DVec3::Y, DVec3::NEG_Z),
+        }
+    }
+}
+
+impl CameraPose {
+    /// The pose of a glTF camera node: its origin, its +X right, +Y up and −Z forward (scale
+    /// removed, axes re-orthogonalised).
+    pub fn from_node(world_from_node: glam::DMat4) -> Option<Self> {
+        let position = world_from_node.transform_point3(DVec3::ZERO);
+        let fwd = (-world_from_node.transform_vector3(DVec3::Z)).normalize_or_zero();
+        let up0 = world_from_node.transform_vector3(DVec3::Y);
+        let right = fwd.cross(up0).normalize_or_zero();
+        let up = right.cross(fwd);
+        (fwd != DVec3::ZERO && right != DVec3::ZERO && position.is_finite()).then(|| Self {
+            position,
+            world_from_camera: DMat3::from_cols(right, up, fwd),
+        })
+    }
+
+    /// Picks the pose named by `camera_node` (node name, or `#N` for node index N) among the
+    /// scene's camera nodes; the default pose when `None`.
+    pub fn select(scene: &Scene, camera_node: Option<&str>) -> Result<Self> {
+        let Some(want) = camera_node else {
+            return Ok(Self::default());
+        };
+        let found = scene.cameras.iter().find(|c| match want.strip_prefix('#') {
+            Some(num) => num.parse::<usize>().ok() == Some(c.node),
+            None => c.name == want,
+        });
+        let list: Vec<String> = scene
+            .cameras
+            .iter()
+            .map(|c| format!("#{} '{}'", c.node, c.name))
+            .collect();
+        let c = found.ok_or_else(|| RenderError::Option {
+            key: "camera_node",
+            message: format!(
+                "no camera node {want:?} in the scene (camera nodes: {})",
+                if list.is_empty() {
+                    "none".to_string()
+                } else {
+                    list.join(", ")
+                }
+            ),
+        })?;
+        Self::from_node(c.world_from_node).ok_or_else(|| RenderError::Option {
+            key: "camera_node",
+            message: format!("camera node {want:?} has a degenerate transform"),
+        })
+    }
+
+    /// A camera-frame point in world coordinates.
+    #[inline]
+    pub fn point_to_world(&self, p: DVec3) -> DVec3 {
+        self.position + self.world_from_camera * p
+    }
+
+    /// A camera-frame direction in world coordinates.
+    #[inline]
+    pub fn dir_to_world(&self, d: DVec3) -> DVec3 {
+        self.world_from_camera * d
+    }
+
+    /// Depth (camera-frame z, m) of a world point.
+    #[inline]
+    pub fn depth_of(&self, p: DVec3) -> f64 {
+        (p - self.position).dot(self.world_from_camera.z_axis)
+    }
+}
+
+/// The optics camera with its pose.
+#[derive(Debug, Clone)]
+pub struct RenderCamera {
+    /// Lens system, transient, timing, sensor.
+    pub optics: Camera,
+    /// Pose in the scene.
+    pub pose: CameraPose,
+}
+
+/// A ray in world space.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WorldRay {
+    /// Origin (m), on the LC lens plane.
+    pub origin: DVec3,
+    /// Unit direction.
+    pub direction: DVec3,
+    /// The camera-frame ray it came from.
+    pub camera: CameraRay,
+}
+
+impl RenderCamera {
+    /// Sensor (film) position of a point of pixel (col, row), at fractional offset `(sx, sy)`
+    /// ∈ [0, 1)² from the pixel's top-left corner. Column grows to the right (scene +x) and
+    /// row downwards (scene −y); the lens inverts the image, so the film point is the negated
+    /// image-plane position.
+    #[inline]
+    pub fn film_point(&self, col: f64, row: f64) -> DVec2 {
+        let pitch = self.optics.pixel_pitch.0;
+        let w = self.optics.width_px as f64;
+        let h = self.optics.height_px as f64;
+        let x = (col - 0.5 * w) * pitch;
+        let y = (0.5 * h - row) * pitch;
+        -DVec2::new(x, y)
+    }
+
+    /// Traces sensor point `p_film` through stop point `p_stop` (m, camera frame) with LC power
+    /// `p_lc` and returns the world ray.
+    #[inline]
+    pub fn ray(&self, p_film: DVec2, p_stop: DVec2, p_lc: Diopters) -> WorldRay {
+        let r = self.optics.system.trace_from_sensor(p_film, p_stop, p_lc);
+        WorldRay {
+            origin: self.pose.point_to_world(r.origin),
+            direction: self.pose.dir_to_world(r.direction).normalize(),
+            camera: r,
+        }
+    }
+
+    /// Radius of the stop (m).
+    pub fn stop_radius(&self) -> f64 {
+        0.5 * self.optics.system.aperture.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn film_mapping_is_upright_and_centred() {
+        let cam = RenderCamera {
+            optics: Camera::paper(),
+            pose: CameraPose::default(),
+        };
+        // Pixel centre of the top-right pixel sees scene +x, +y: chief ray slopes positive.
+        let (w, h) = (cam.optics.width_px as f64, cam.optics.height_px as f64);
+        let r = cam.ray(cam.film_point(w - 0.5, 0.5), DVec2::ZERO, Diopters(0.0));
+        assert!(r.camera.direction.x > 0.0 && r.camera.direction.y > 0.0);
+        // World: right = +X, up = +Y, forward = −Z.
+        assert!(r.direction.x > 0.0 && r.direction.y > 0.0 && r.direction.z < 0.0);
+        // The image centre is on the axis.
+        let c = cam.ray(cam.film_point(0.5 * w, 0.5 * h), DVec2::ZERO, Diopters(0.0));
+        assert!((c.direction - DVec3::NEG_Z).length() < 1e-15);
+        assert_eq!(cam.pose.depth_of(DVec3::new(0.3, -0.2, -0.15)), 0.15);
+    }
+
+    #[test]
+    fn pose_from_a_rotated_node() {
+        // A node turned 90° about +Y looks down world −X.
+        let m = glam::DMat4::from_rotation_translation(
+            glam::DQuat::from_rotation_y(std::f64::consts::FRAC_PI_2),
+            DVec3::new(1.0, 2.0, 3.0),
+        );
+        let p = CameraPose::from_node(m).unwrap();
+        assert!((p.world_from_camera.z_axis - DVec3::NEG_X).length() < 1e-12);
+        assert!((p.world_from_camera.y_axis - DVec3::Y).length() < 1e-12);
+        assert!((p.depth_of(DVec3::new(0.5, 2.0, 3.0)) - 0.5).abs() < 1e-12);
+    }
+}

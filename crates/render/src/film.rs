@@ -1,0 +1,162 @@
+//! Rendering one frame: every pixel integrates radiance over its area, the 2 mm stop and its
+//! row's exposure window, through the exact two-lens camera. The result is a linear
+//! [`RadianceImage`] (the image-formation stage turns it into sensor values, see
+//! [`crate::sensor`]).
+//!
+//! Rows are rendered in parallel with rayon; each pixel's value is a pure function of
+//! (seed, frame, pixel), so the image does not depend on the thread count.
+
+use crate::camera::RenderCamera;
+use crate::io::DepthMap;
+use crate::sampler::{Dim, PixelSampler, concentric_disk};
+use crate::scene::Scene;
+use crate::shading::{ShadingSettings, radiance};
+use glam::{DVec2, DVec3, Vec3};
+use lcdepth_optics::Diopters;
+use rayon::prelude::*;
+
+/// A linear RGB image: mean scene radiance over each pixel's area, the aperture and the
+/// exposure. Proportional to sensor irradiance (the paraxial system has no vignetting).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RadianceImage {
+    /// Columns.
+    pub width: usize,
+    /// Rows (row 0 = top of the upright image).
+    pub height: usize,
+    /// Linear radiance per pixel, row-major.
+    pub data: Vec<Vec3>,
+}
+
+impl RadianceImage {
+    /// Radiance at (col, row).
+    pub fn at(&self, col: usize, row: usize) -> Vec3 {
+        self.data[row * self.width + col]
+    }
+
+    /// Mean of the three channels per pixel.
+    pub fn luminance_mean(&self) -> Vec<f64> {
+        self.data
+            .iter()
+            .map(|v| (v.x as f64 + v.y as f64 + v.z as f64) / 3.0)
+            .collect()
+    }
+}
+
+/// Sampling settings of a render.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampleSettings {
+    /// Samples per pixel (pixel × aperture × time), also used for the all-in-focus image.
+    pub spp: u32,
+    /// Seed of every random number.
+    pub seed: u64,
+}
+
+/// Sampler key used for the all-in-focus image (distinct from every frame index).
+const AIF_FRAME_KEY: u64 = 1 << 40;
+
+/// Renders frames, the all-in-focus image and the depth map of one scene through one camera.
+#[derive(Debug, Clone, Copy)]
+pub struct FrameRenderer<'a> {
+    /// The scene.
+    pub scene: &'a Scene,
+    /// The camera.
+    pub camera: &'a RenderCamera,
+    /// Sampling.
+    pub sampling: SampleSettings,
+    /// Shading.
+    pub shading: ShadingSettings,
+}
+
+impl FrameRenderer<'_> {
+    /// Mean radiance of pixel (col, row) of frame `frame`.
+    pub fn pixel(&self, frame: usize, col: usize, row: usize) -> Vec3 {
+        let cam = self.camera;
+        let sampler = PixelSampler::new(self.sampling.seed, frame as u64, col as u32, row as u32);
+        let window = cam.optics.timing.row_window(frame, row);
+        let r_stop = cam.stop_radius();
+        let mut sum = DVec3::ZERO;
+        for i in 0..self.sampling.spp {
+            let (sx, sy) = sampler.get_2d(Dim::Film, i);
+            let (ax, ay) = sampler.get_2d(Dim::Aperture, i);
+            let ut = sampler.get_1d(Dim::Time, i);
+            let p_film = cam.film_point(col as f64 + sx, row as f64 + sy);
+            let (dx, dy) = concentric_disk(ax, ay);
+            let p_stop = DVec2::new(dx, dy) * r_stop;
+            let p_lc = cam.optics.transient.p_lc(window.lerp(ut));
+            let ray = cam.ray(p_film, p_stop, p_lc);
+            sum += radiance(self.scene, &self.shading, ray.origin, ray.direction).as_dvec3();
+        }
+        (sum / self.sampling.spp as f64).as_vec3()
+    }
+
+    /// Mean radiance of pixel (col, row) through a pinhole at the centre of the stop (chief
+    /// rays only: everything in focus).
+    pub fn pixel_pinhole(&self, col: usize, row: usize) -> Vec3 {
+        let cam = self.camera;
+        let sampler = PixelSampler::new(self.sampling.seed, AIF_FRAME_KEY, col as u32, row as u32);
+        let mut sum = DVec3::ZERO;
+        for i in 0..self.sampling.spp {
+            let (sx, sy) = sampler.get_2d(Dim::Film, i);
+            let p_film = cam.film_point(col as f64 + sx, row as f64 + sy);
+            // The LC lens does not bend a ray through its centre: any power gives the same ray.
+            let ray = cam.ray(p_film, DVec2::ZERO, Diopters(0.0));
+            sum += radiance(self.scene, &self.shading, ray.origin, ray.direction).as_dvec3();
+        }
+        (sum / self.sampling.spp as f64).as_vec3()
+    }
+
+    fn image(&self, f: impl Fn(usize, usize) -> Vec3 + Sync) -> RadianceImage {
+        let (w, h) = (self.camera.optics.width_px, self.camera.optics.height_px);
+        let mut data = vec![Vec3::ZERO; w * h];
+        data.par_chunks_mut(w).enumerate().for_each(|(row, out)| {
+            for (col, px) in out.iter_mut().enumerate() {
+                *px = f(col, row);
+            }
+        });
+        RadianceImage {
+            width: w,
+            height: h,
+            data,
+        }
+    }
+
+    /// Renders frame `frame` (its rows' exposure windows from the capture timing).
+    pub fn frame(&self, frame: usize) -> RadianceImage {
+        self.image(|c, r| self.pixel(frame, c, r))
+    }
+
+    /// Renders the all-in-focus image (pinhole through the same sensor).
+    pub fn all_in_focus(&self) -> RadianceImage {
+        self.image(|c, r| self.pixel_pinhole(c, r))
+    }
+
+    /// Depth of the first surface on the chief ray through each pixel centre: camera-frame z
+    /// (m), +∞ where the ray hits nothing.
+    pub fn depth(&self) -> DepthMap {
+        let cam = self.camera;
+        let (w, h) = (cam.optics.width_px, cam.optics.height_px);
+        let mut data = vec![f32::INFINITY; w * h];
+        data.par_chunks_mut(w).enumerate().for_each(|(row, out)| {
+            for (col, z) in out.iter_mut().enumerate() {
+                let ray = cam.ray(
+                    cam.film_point(col as f64 + 0.5, row as f64 + 0.5),
+                    DVec2::ZERO,
+                    Diopters(0.0),
+                );
+                if let Some(hit) =
+                    self.scene
+                        .accel
+                        .closest(ray.origin, ray.direction, 0.0, f64::INFINITY)
+                {
+                    // In the camera frame the ray starts on the LC plane: z = d + t·dir_z.
+                    *z = (ray.camera.origin.z + hit.t * ray.camera.direction.z) as f32;
+                }
+            }
+        });
+        DepthMap {
+            width: w,
+            height: h,
+            data,
+        }
+    }
+}

@@ -1,0 +1,736 @@
+//! glTF 2.0 loading (`.gltf` with external or data-URI buffers and images, `.glb`).
+//!
+//! The JSON is parsed and validated by the `gltf` crate; buffers and images are resolved
+//! here, so that external files are confined to the scene's folder (see [`crate::uri`]).
+//! Every problem becomes a one-line [`RenderError::Scene`] naming the file and the element.
+
+use crate::error::{RenderError, Result};
+use crate::scene::{CameraNode, Light, LightKind, Material, Scene, Triangle, TriangleAttributes};
+use crate::texture::{Image, TextureRef, UvTransform, Wrap};
+use crate::uri::{Resolved, resolve};
+use glam::{DMat3, DMat4, DVec2, DVec3, Vec2, Vec3, Vec4};
+use gltf::mesh::Mode;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// Limits on decoded images: larger ones are rejected before decoding.
+pub const MAX_IMAGE_SIDE: u32 = 16384;
+/// Limit on the decoded size of one image (bytes).
+pub const MAX_IMAGE_BYTES: u64 = 1 << 30;
+/// Limit on the triangles of one scene.
+pub const MAX_TRIANGLES: usize = 50_000_000;
+
+fn named(kind: &str, index: usize, name: Option<&str>) -> String {
+    match name {
+        Some(n) if !n.is_empty() => format!("{kind} {index} '{n}'"),
+        _ => format!("{kind} {index}"),
+    }
+}
+
+struct Loader<'a> {
+    path: &'a Path,
+    base_dir: PathBuf,
+    doc: &'a gltf::Document,
+    buffers: Vec<Vec<u8>>,
+    /// glTF image index → index in `images`.
+    image_map: HashMap<usize, usize>,
+    images: Vec<Image>,
+    /// glTF material index → index in `materials`.
+    material_map: HashMap<usize, u32>,
+    materials: Vec<Material>,
+    triangles: Vec<Triangle>,
+    attributes: Vec<TriangleAttributes>,
+    lights: Vec<Light>,
+    cameras: Vec<CameraNode>,
+}
+
+impl<'a> Loader<'a> {
+    fn err(&self, element: impl Into<String>, message: impl std::fmt::Display) -> RenderError {
+        RenderError::scene(self.path, element, message)
+    }
+
+    fn read_external(&self, element: &str, uri: &str) -> Result<(Vec<u8>, String)> {
+        match resolve(uri, &self.base_dir).map_err(|m| self.err(element, m))? {
+            Resolved::Data { mime, bytes } => Ok((bytes, mime)),
+            Resolved::File(p) => {
+                let bytes = std::fs::read(&p)
+                    .map_err(|e| self.err(element, format!("cannot read {}: {e}", p.display())))?;
+                Ok((bytes, String::new()))
+            }
+        }
+    }
+
+    fn load_buffers(&mut self, blob: Option<Vec<u8>>) -> Result<()> {
+        let mut blob = blob;
+        for b in self.doc.buffers() {
+            let el = match b.source() {
+                gltf::buffer::Source::Uri(u) if !u.starts_with("data:") => {
+                    format!("buffer {} '{u}'", b.index())
+                }
+                _ => named("buffer", b.index(), b.name()),
+            };
+            let data = match b.source() {
+                gltf::buffer::Source::Bin => blob.take().ok_or_else(|| {
+                    self.err(&el, "refers to the GLB binary chunk, which is missing")
+                })?,
+                gltf::buffer::Source::Uri(uri) => self.read_external(&el, uri)?.0,
+            };
+            if data.len() < b.length() {
+                return Err(self.err(
+                    &el,
+                    format!("has {} bytes but byteLength is {}", data.len(), b.length()),
+                ));
+            }
+            self.buffers.push(data);
+        }
+        for v in self.doc.views() {
+            let end = v.offset().checked_add(v.length());
+            if end.is_none_or(|e| e > v.buffer().length()) {
+                return Err(self.err(
+                    named("bufferView", v.index(), v.name()),
+                    format!(
+                        "bytes {}..{} lie outside buffer {} ({} bytes)",
+                        v.offset(),
+                        v.offset().saturating_add(v.length()),
+                        v.buffer().index(),
+                        v.buffer().length()
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn image(&mut self, img: gltf::Image<'_>) -> Result<usize> {
+        if let Some(&i) = self.image_map.get(&img.index()) {
+            return Ok(i);
+        }
+        let el = match img.source() {
+            gltf::image::Source::Uri { uri, .. } if !uri.starts_with("data:") => {
+                format!("image {} '{uri}'", img.index())
+            }
+            _ => named("image", img.index(), img.name()),
+        };
+        let bytes: Vec<u8> = match img.source() {
+            gltf::image::Source::View { view, .. } => {
+                let buf = &self.buffers[view.buffer().index()];
+                buf[view.offset()..view.offset() + view.length()].to_vec()
+            }
+            gltf::image::Source::Uri { uri, .. } => self.read_external(&el, uri)?.0,
+        };
+        let decoded = decode_image(&bytes).map_err(|m| self.err(&el, m))?;
+        let idx = self.images.len();
+        self.images.push(decoded);
+        self.image_map.insert(img.index(), idx);
+        Ok(idx)
+    }
+
+    fn texture_ref(
+        &mut self,
+        tex: gltf::Texture<'_>,
+        tex_coord: u32,
+        tt: Option<gltf::texture::TextureTransform<'_>>,
+        owner: &str,
+    ) -> Result<TextureRef> {
+        let image = self.image(tex.source()).map_err(|e| match e {
+            RenderError::Scene {
+                path,
+                element,
+                message,
+            } => RenderError::Scene {
+                path,
+                element: format!("{owner}: texture {}: {element}", tex.index()),
+                message,
+            },
+            e => e,
+        })?;
+        let sampler = tex.sampler();
+        let wrap = |m: gltf::texture::WrappingMode| match m {
+            gltf::texture::WrappingMode::ClampToEdge => Wrap::Clamp,
+            gltf::texture::WrappingMode::MirroredRepeat => Wrap::Mirror,
+            gltf::texture::WrappingMode::Repeat => Wrap::Repeat,
+        };
+        let (mut transform, mut tex_coord) = (UvTransform::default(), tex_coord);
+        if let Some(t) = tt {
+            let o = t.offset();
+            let s = t.scale();
+            transform = UvTransform {
+                offset: DVec2::new(o[0] as f64, o[1] as f64),
+                rotation: t.rotation() as f64,
+                scale: DVec2::new(s[0] as f64, s[1] as f64),
+            };
+            if let Some(c) = t.tex_coord() {
+                tex_coord = c;
+            }
+            if !(transform.offset.is_finite()
+                && transform.rotation.is_finite()
+                && transform.scale.is_finite())
+            {
+                return Err(self.err(owner, "KHR_texture_transform has non-finite values"));
+            }
+        }
+        if tex_coord > 1 {
+            return Err(self.err(owner, format!("texture uses TEXCOORD_{tex_coord}; only TEXCOORD_0 and TEXCOORD_1 are supported")));
+        }
+        Ok(TextureRef {
+            image,
+            tex_coord,
+            transform,
+            wrap_s: wrap(sampler.wrap_s()),
+            wrap_t: wrap(sampler.wrap_t()),
+            nearest: sampler.mag_filter() == Some(gltf::texture::MagFilter::Nearest),
+        })
+    }
+
+    fn material(&mut self, m: gltf::Material<'_>) -> Result<u32> {
+        let Some(gi) = m.index() else {
+            return Ok(u32::MAX); // the default material, appended at the end
+        };
+        if let Some(&i) = self.material_map.get(&gi) {
+            return Ok(i);
+        }
+        let el = named("material", gi, m.name());
+        let pbr = m.pbr_metallic_roughness();
+        let base_color = Vec4::from_array(pbr.base_color_factor());
+        let base_color_texture = match pbr.base_color_texture() {
+            Some(info) => Some(self.texture_ref(
+                info.texture(),
+                info.tex_coord(),
+                info.texture_transform(),
+                &el,
+            )?),
+            None => None,
+        };
+        let strength = m.emissive_strength().unwrap_or(1.0);
+        let emissive = Vec3::from_array(m.emissive_factor()) * strength;
+        let emissive_texture = match m.emissive_texture() {
+            Some(info) => Some(self.texture_ref(
+                info.texture(),
+                info.tex_coord(),
+                info.texture_transform(),
+                &el,
+            )?),
+            None => None,
+        };
+        if !(base_color.is_finite() && emissive.is_finite()) {
+            return Err(self.err(&el, "non-finite colour factor"));
+        }
+        let idx = self.materials.len() as u32;
+        self.materials.push(Material {
+            name: m.name().unwrap_or("").to_string(),
+            base_color,
+            base_color_texture,
+            emissive,
+            emissive_texture,
+            unlit: m.unlit(),
+        });
+        self.material_map.insert(gi, idx);
+        Ok(idx)
+    }
+
+    fn node(
+        &mut self,
+        node: gltf::Node<'_>,
+        parent: DMat4,
+        visiting: &mut Vec<bool>,
+    ) -> Result<()> {
+        let el = named("node", node.index(), node.name());
+        if visiting[node.index()] {
+            return Err(self.err(
+                &el,
+                "appears twice in the node hierarchy (a cycle or a node with two parents)",
+            ));
+        }
+        visiting[node.index()] = true;
+        let local = glam::Mat4::from_cols_array_2d(&node.transform().matrix()).as_dmat4();
+        let world = parent * local;
+        if !world.is_finite() {
+            return Err(self.err(&el, "transform is not finite"));
+        }
+        if let Some(mesh) = node.mesh() {
+            self.mesh(&el, mesh, world)?;
+        }
+        if let Some(light) = node.light() {
+            self.light(&el, light, world)?;
+        }
+        if node.camera().is_some() {
+            self.cameras.push(CameraNode {
+                node: node.index(),
+                name: node.name().unwrap_or("").to_string(),
+                world_from_node: world,
+            });
+        }
+        for child in node.children() {
+            self.node(child, world, visiting)?;
+        }
+        Ok(())
+    }
+
+    fn light(
+        &mut self,
+        node_el: &str,
+        light: gltf::khr_lights_punctual::Light<'_>,
+        world: DMat4,
+    ) -> Result<()> {
+        use gltf::khr_lights_punctual::Kind;
+        let el = format!("{node_el}: {}", named("light", light.index(), light.name()));
+        let position = world.transform_point3(DVec3::ZERO);
+        let axis = world.transform_vector3(DVec3::NEG_Z).normalize_or_zero();
+        let c = light.color();
+        let intensity =
+            DVec3::new(c[0] as f64, c[1] as f64, c[2] as f64) * light.intensity() as f64;
+        if !intensity.is_finite() || intensity.min_element() < 0.0 {
+            return Err(self.err(&el, "colour × intensity must be finite and non-negative"));
+        }
+        let needs_axis = !matches!(light.kind(), Kind::Point);
+        if needs_axis && axis == DVec3::ZERO {
+            return Err(self.err(&el, "the node's transform has no direction (zero scale)"));
+        }
+        let kind = match light.kind() {
+            Kind::Directional => LightKind::Directional { direction: axis },
+            Kind::Point => LightKind::Point { position },
+            Kind::Spot {
+                inner_cone_angle,
+                outer_cone_angle,
+            } => LightKind::Spot {
+                position,
+                direction: axis,
+                cos_inner: (inner_cone_angle as f64).cos(),
+                cos_outer: (outer_cone_angle as f64).cos(),
+            },
+        };
+        let range = light
+            .range()
+            .map(|r| r as f64)
+            .filter(|r| *r > 0.0 && r.is_finite());
+        self.lights.push(Light {
+            name: light.name().unwrap_or("").to_string(),
+            kind,
+            intensity,
+            range,
+        });
+        Ok(())
+    }
+
+    fn mesh(&mut self, node_el: &str, mesh: gltf::Mesh<'_>, world: DMat4) -> Result<()> {
+        let mesh_el = format!("{node_el}: {}", named("mesh", mesh.index(), mesh.name()));
+        let normal_matrix = DMat3::from_mat4(world).inverse().transpose();
+        for prim in mesh.primitives() {
+            let el = format!("{mesh_el} primitive {}", prim.index());
+            let mode = prim.mode();
+            if !matches!(
+                mode,
+                Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan
+            ) {
+                let name = match mode {
+                    Mode::Points => "POINTS",
+                    Mode::Lines => "LINES",
+                    Mode::LineLoop => "LINE_LOOP",
+                    Mode::LineStrip => "LINE_STRIP",
+                    _ => "?",
+                };
+                return Err(self.err(&el, format!("mode {name} not supported (only triangles)")));
+            }
+            let bufs = &self.buffers;
+            let reader = prim.reader(|b| bufs.get(b.index()).map(|v| v.as_slice()));
+            let pos_acc = prim
+                .get(&gltf::Semantic::Positions)
+                .ok_or_else(|| self.err(&el, "has no POSITION attribute"))?;
+            let check_acc = |a: &gltf::Accessor<'_>, what: &str| -> Result<()> {
+                if a.count() == 0 {
+                    return Err(self.err(&el, format!("{what} accessor {} is empty", a.index())));
+                }
+                if a.view().is_none() && a.sparse().is_none() {
+                    return Err(self.err(
+                        &el,
+                        format!("{what} accessor {} has no bufferView", a.index()),
+                    ));
+                }
+                Ok(())
+            };
+            check_acc(&pos_acc, "POSITION")?;
+            let positions: Vec<[f32; 3]> = reader
+                .read_positions()
+                .ok_or_else(|| {
+                    self.err(
+                        &el,
+                        format!(
+                            "POSITION accessor {} lies outside its buffer",
+                            pos_acc.index()
+                        ),
+                    )
+                })?
+                .collect();
+            if positions.len() != pos_acc.count() {
+                return Err(self.err(
+                    &el,
+                    format!(
+                        "POSITION accessor {} lies outside its buffer",
+                        pos_acc.index()
+                    ),
+                ));
+            }
+            if let Some(i) = positions
+                .iter()
+                .position(|p| !p.iter().all(|c| c.is_finite()))
+            {
+                return Err(self.err(
+                    &el,
+                    format!(
+                        "POSITION accessor {}: vertex {i} is not finite ({:?})",
+                        pos_acc.index(),
+                        positions[i]
+                    ),
+                ));
+            }
+            let n = positions.len();
+            let read_attr = |sem: gltf::Semantic, what: &str| -> Result<Option<usize>> {
+                match prim.get(&sem) {
+                    None => Ok(None),
+                    Some(a) => {
+                        check_acc(&a, what)?;
+                        if a.count() != n {
+                            return Err(self.err(
+                                &el,
+                                format!(
+                                    "{what} accessor {} has {} elements, POSITION has {n}",
+                                    a.index(),
+                                    a.count()
+                                ),
+                            ));
+                        }
+                        Ok(Some(a.index()))
+                    }
+                }
+            };
+            let oob = |what: &str, idx: usize| {
+                self.err(
+                    &el,
+                    format!("{what} accessor {idx} lies outside its buffer"),
+                )
+            };
+            let normals: Option<Vec<[f32; 3]>> = match read_attr(gltf::Semantic::Normals, "NORMAL")?
+            {
+                None => None,
+                Some(ai) => {
+                    let v: Vec<_> = reader
+                        .read_normals()
+                        .ok_or_else(|| oob("NORMAL", ai))?
+                        .collect();
+                    (v.len() == n)
+                        .then_some(v)
+                        .ok_or_else(|| oob("NORMAL", ai))
+                        .map(Some)?
+                }
+            };
+            let mut uvs: [Option<Vec<[f32; 2]>>; 2] = [None, None];
+            for set in 0..2u32 {
+                if let Some(ai) =
+                    read_attr(gltf::Semantic::TexCoords(set), &format!("TEXCOORD_{set}"))?
+                {
+                    let v: Vec<_> = reader
+                        .read_tex_coords(set)
+                        .ok_or_else(|| oob(&format!("TEXCOORD_{set}"), ai))?
+                        .into_f32()
+                        .collect();
+                    if v.len() != n {
+                        return Err(oob(&format!("TEXCOORD_{set}"), ai));
+                    }
+                    uvs[set as usize] = Some(v);
+                }
+            }
+            let colors: Option<Vec<[f32; 4]>> =
+                match read_attr(gltf::Semantic::Colors(0), "COLOR_0")? {
+                    None => None,
+                    Some(ai) => {
+                        let v: Vec<_> = reader
+                            .read_colors(0)
+                            .ok_or_else(|| oob("COLOR_0", ai))?
+                            .into_rgba_f32()
+                            .collect();
+                        (v.len() == n)
+                            .then_some(v)
+                            .ok_or_else(|| oob("COLOR_0", ai))
+                            .map(Some)?
+                    }
+                };
+            let indices: Vec<u32> = match prim.indices() {
+                None => (0..n as u32).collect(),
+                Some(a) => {
+                    check_acc(&a, "indices")?;
+                    let v: Vec<u32> = reader
+                        .read_indices()
+                        .ok_or_else(|| oob("indices", a.index()))?
+                        .into_u32()
+                        .collect();
+                    if v.len() != a.count() {
+                        return Err(oob("indices", a.index()));
+                    }
+                    if let Some(k) = v.iter().position(|&i| i as usize >= n) {
+                        return Err(self.err(
+                            &el,
+                            format!(
+                                "index {k} of accessor {} is {}, but there are only {n} vertices",
+                                a.index(),
+                                v[k]
+                            ),
+                        ));
+                    }
+                    v
+                }
+            };
+            let tri_idx: Vec<[u32; 3]> = match mode {
+                Mode::Triangles => {
+                    if indices.len() % 3 != 0 {
+                        return Err(self.err(
+                            &el,
+                            format!(
+                                "TRIANGLES with {} vertices (not a multiple of 3)",
+                                indices.len()
+                            ),
+                        ));
+                    }
+                    indices
+                        .chunks_exact(3)
+                        .map(|c| [c[0], c[1], c[2]])
+                        .collect()
+                }
+                Mode::TriangleStrip => (2..indices.len())
+                    .map(|i| {
+                        if i % 2 == 0 {
+                            [indices[i - 2], indices[i - 1], indices[i]]
+                        } else {
+                            [indices[i - 1], indices[i - 2], indices[i]]
+                        }
+                    })
+                    .collect(),
+                _ => (2..indices.len())
+                    .map(|i| [indices[0], indices[i - 1], indices[i]])
+                    .collect(),
+            };
+            let material = self.material(prim.material()).map_err(|e| match e {
+                RenderError::Scene {
+                    path,
+                    element,
+                    message,
+                } if !element.starts_with(&el) => RenderError::Scene {
+                    path,
+                    element: format!("{el}: {element}"),
+                    message,
+                },
+                e => e,
+            })?;
+            let world_p: Vec<Vec3> = positions
+                .iter()
+                .map(|p| {
+                    world
+                        .transform_point3(DVec3::from_array(p.map(|c| c as f64)))
+                        .as_vec3()
+                })
+                .collect();
+            if let Some(i) = world_p.iter().position(|p| !p.is_finite()) {
+                return Err(self.err(
+                    &el,
+                    format!("vertex {i} is not finite after the node transform"),
+                ));
+            }
+            let world_n: Option<Vec<Vec3>> = normals.map(|ns| {
+                ns.iter()
+                    .map(|v| {
+                        (normal_matrix * DVec3::from_array(v.map(|c| c as f64)))
+                            .normalize_or_zero()
+                            .as_vec3()
+                    })
+                    .collect()
+            });
+            let uv = |set: usize, i: u32| {
+                uvs[set]
+                    .as_ref()
+                    .map_or(Vec2::ZERO, |v| Vec2::from_array(v[i as usize]))
+            };
+            for t in tri_idx {
+                let p = t.map(|i| world_p[i as usize]);
+                if (p[1] - p[0]).cross(p[2] - p[0]).length_squared() == 0.0 {
+                    continue; // degenerate: never hit
+                }
+                if self.triangles.len() >= MAX_TRIANGLES {
+                    return Err(self.err(
+                        &el,
+                        format!("the scene has more than {MAX_TRIANGLES} triangles"),
+                    ));
+                }
+                self.triangles.push(Triangle { p });
+                let normals = world_n.as_ref().and_then(|ns| {
+                    let v = t.map(|i| ns[i as usize]);
+                    v.iter().all(|n| *n != Vec3::ZERO).then_some(v)
+                });
+                self.attributes.push(TriangleAttributes {
+                    normals,
+                    uv0: t.map(|i| uv(0, i)),
+                    uv1: t.map(|i| uv(1, i)),
+                    colors: t.map(|i| {
+                        colors
+                            .as_ref()
+                            .map_or(Vec4::ONE, |c| Vec4::from_array(c[i as usize]))
+                    }),
+                    material,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Decodes PNG or JPEG bytes into a linear image, rejecting absurd dimensions before decoding.
+pub fn decode_image(bytes: &[u8]) -> std::result::Result<Image, String> {
+    use image::ImageReader;
+    let reader = ImageReader::new(std::io::Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| format!("cannot read: {e}"))?;
+    if reader.format().is_none() {
+        return Err("not a PNG or JPEG image".into());
+    }
+    let (w, h) = reader
+        .into_dimensions()
+        .map_err(|e| format!("cannot decode: {e}"))?;
+    if w == 0 || h == 0 || w > MAX_IMAGE_SIDE || h > MAX_IMAGE_SIDE {
+        return Err(format!(
+            "image is {w}×{h} px; the limit is 1..={MAX_IMAGE_SIDE} per side"
+        ));
+    }
+    let mut reader = ImageReader::new(std::io::Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| format!("cannot read: {e}"))?;
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(MAX_IMAGE_SIDE);
+    limits.max_image_height = Some(MAX_IMAGE_SIDE);
+    limits.max_alloc = Some(MAX_IMAGE_BYTES);
+    reader.limits(limits);
+    let img = reader.decode().map_err(|e| format!("cannot decode: {e}"))?;
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    Ok(match img {
+        image::DynamicImage::ImageLuma16(_)
+        | image::DynamicImage::ImageLumaA16(_)
+        | image::DynamicImage::ImageRgb16(_)
+        | image::DynamicImage::ImageRgba16(_) => Image::from_srgb16(w, h, img.to_rgba16().as_raw()),
+        _ => Image::from_srgb8(w, h, img.to_rgba8().as_raw()),
+    })
+}
+
+/// Reads `scenes[i].extras.lcdepth.ambient_radiance` ([r, g, b], linear).
+fn scene_ambient(path: &Path, scene: &gltf::Scene<'_>) -> Result<Option<Vec3>> {
+    let Some(raw) = scene.extras() else {
+        return Ok(None);
+    };
+    let el = named("scene", scene.index(), scene.name());
+    let v: serde_json::Value = serde_json::from_str(raw.get())
+        .map_err(|e| RenderError::scene(path, &el, format!("extras: {e}")))?;
+    let Some(a) = v.get("lcdepth").and_then(|l| l.get("ambient_radiance")) else {
+        return Ok(None);
+    };
+    let arr: Option<Vec<f64>> = match a {
+        serde_json::Value::Number(n) => n.as_f64().map(|x| vec![x; 3]),
+        serde_json::Value::Array(xs) if xs.len() == 3 => xs.iter().map(|x| x.as_f64()).collect(),
+        _ => None,
+    };
+    match arr {
+        Some(c) if c.iter().all(|x| x.is_finite() && *x >= 0.0) => {
+            Ok(Some(Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32)))
+        }
+        _ => Err(RenderError::scene(
+            path,
+            el,
+            "extras.lcdepth.ambient_radiance must be [r, g, b] (or one number), finite and ≥ 0",
+        )),
+    }
+}
+
+/// Loads a `.gltf` or `.glb` file into a [`Scene`] (and builds its BVH).
+///
+/// The default scene (or scene 0, or, without scenes, every root node) is instanced with
+/// its node hierarchy. Base colour and emissive textures are decoded (sRGB → linear); other
+/// maps (normal, metallic-roughness, occlusion) are ignored.
+pub fn load_gltf(path: &Path) -> Result<Scene> {
+    let bytes = std::fs::read(path)
+        .map_err(|e| RenderError::scene(path, "file", format!("cannot read: {e}")))?;
+    let gltf =
+        gltf::Gltf::from_slice(&bytes).map_err(|e| RenderError::scene(path, "document", e))?;
+    let gltf::Gltf { document, blob } = gltf;
+    let base_dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."))
+        .to_owned();
+    let mut ld = Loader {
+        path,
+        base_dir,
+        doc: &document,
+        buffers: Vec::new(),
+        image_map: HashMap::new(),
+        images: Vec::new(),
+        material_map: HashMap::new(),
+        materials: Vec::new(),
+        triangles: Vec::new(),
+        attributes: Vec::new(),
+        lights: Vec::new(),
+        cameras: Vec::new(),
+    };
+    for ext in document.extensions_required() {
+        let supported = [
+            "KHR_texture_transform",
+            "KHR_materials_unlit",
+            "KHR_lights_punctual",
+            "KHR_materials_emissive_strength",
+        ];
+        if !supported.contains(&ext) {
+            return Err(ld.err(
+                "extensionsRequired",
+                format!("extension {ext} is required but not supported"),
+            ));
+        }
+    }
+    ld.load_buffers(blob)?;
+    let scene = document
+        .default_scene()
+        .or_else(|| document.scenes().next());
+    let mut visiting = vec![false; document.nodes().len()];
+    let ambient = match &scene {
+        Some(s) => {
+            for n in s.nodes() {
+                ld.node(n, DMat4::IDENTITY, &mut visiting)?;
+            }
+            scene_ambient(path, s)?
+        }
+        None => {
+            let mut is_child = vec![false; document.nodes().len()];
+            for n in document.nodes() {
+                for c in n.children() {
+                    is_child[c.index()] = true;
+                }
+            }
+            for n in document.nodes().filter(|n| !is_child[n.index()]) {
+                ld.node(n, DMat4::IDENTITY, &mut visiting)?;
+            }
+            None
+        }
+    };
+    // Resolve the default material.
+    let default_index = ld.materials.len() as u32;
+    let mut materials = std::mem::take(&mut ld.materials);
+    materials.push(Material::default());
+    for a in &mut ld.attributes {
+        if a.material == u32::MAX {
+            a.material = default_index;
+        }
+    }
+    let mut s = Scene::new(
+        std::mem::take(&mut ld.triangles),
+        std::mem::take(&mut ld.attributes),
+        materials,
+        std::mem::take(&mut ld.images),
+        std::mem::take(&mut ld.lights),
+        ambient,
+    );
+    s.cameras = std::mem::take(&mut ld.cameras);
+    Ok(s)
+}

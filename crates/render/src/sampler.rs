@@ -1,0 +1,217 @@
+//! Deterministic low-discrepancy sampling: Owen-scrambled Sobol' points with hash-based
+//! nested uniform scrambling and index shuffling (Burley, "Practical Hash-based Owen
+//! Scrambling", JCGT 2020).
+//!
+//! Every number is a pure function of (seed, frame, pixel, sample index, dimension), so the
+//! image does not depend on the thread count or on the order pixels are rendered. Each
+//! 2D quantity (film position, aperture position) takes the first two Sobol' dimensions with
+//! its own index shuffle and scramble ("padding"), which keeps every pair well stratified and
+//! the pairs decorrelated; time takes a 1D sequence the same way.
+
+/// A 64-bit mixing function (the SplitMix64 finaliser).
+#[inline]
+pub fn mix64(mut z: u64) -> u64 {
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// Hashes a list of words into 32 bits.
+#[inline]
+pub fn hash(words: &[u64]) -> u32 {
+    let mut h = 0x9e37_79b9_7f4a_7c15u64;
+    for &w in words {
+        h = mix64(h ^ w.wrapping_mul(0xd6e8_feb8_6659_fd93));
+    }
+    (h >> 32) as u32
+}
+
+/// Sobol' dimension 0 (van der Corput in base 2) as a 32-bit fraction.
+#[inline]
+fn sobol0(i: u32) -> u32 {
+    i.reverse_bits()
+}
+
+/// Sobol' dimension 1 (primitive polynomial x + 1; direction numbers v_k = v_{k−1} ^ v_{k−1}>>1).
+#[inline]
+fn sobol1(mut i: u32) -> u32 {
+    let mut v = 1u32 << 31;
+    let mut x = 0u32;
+    while i != 0 {
+        if i & 1 != 0 {
+            x ^= v;
+        }
+        i >>= 1;
+        v ^= v >> 1;
+    }
+    x
+}
+
+/// A hash-based permutation of the bits of `x` that only lets higher bits affect lower bits
+/// (the Laine–Karras construction with Burley's constants), used on bit-reversed values.
+#[inline]
+fn laine_karras(mut x: u32, seed: u32) -> u32 {
+    x = x.wrapping_add(seed);
+    x ^= x.wrapping_mul(0x6c50_b47c);
+    x ^= x.wrapping_mul(0xb82f_1e52);
+    x ^= x.wrapping_mul(0xc7af_e638);
+    x ^= x.wrapping_mul(0x8d22_f6e6);
+    x
+}
+
+/// Nested uniform (Owen) scramble of a 32-bit fraction.
+#[inline]
+pub fn owen_scramble(x: u32, seed: u32) -> u32 {
+    laine_karras(x.reverse_bits(), seed).reverse_bits()
+}
+
+#[inline]
+fn to_unit(x: u32) -> f64 {
+    // 32 bits of precision; strictly below 1.
+    x as f64 * (1.0 / 4_294_967_296.0)
+}
+
+/// Sample streams of one pixel of one frame.
+#[derive(Debug, Clone, Copy)]
+pub struct PixelSampler {
+    key: [u64; 3],
+}
+
+/// What a sample dimension is used for (each gets its own independent scramble).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u64)]
+pub enum Dim {
+    /// Position inside the pixel.
+    Film = 1,
+    /// Position on the aperture (stop).
+    Aperture = 2,
+    /// Time inside the exposure.
+    Time = 3,
+    /// Choice among lights.
+    Light = 4,
+}
+
+impl PixelSampler {
+    /// The sampler of pixel (col, row) of `frame` with the render seed.
+    pub fn new(seed: u64, frame: u64, col: u32, row: u32) -> Self {
+        Self {
+            key: [seed, frame, ((row as u64) << 32) | col as u64],
+        }
+    }
+
+    /// A 2D point in [0, 1)² for sample `i` of dimension pair `dim`.
+    #[inline]
+    pub fn get_2d(&self, dim: Dim, i: u32) -> (f64, f64) {
+        let k = [self.key[0], self.key[1], self.key[2], dim as u64];
+        let idx = owen_scramble(i, hash(&[k[0], k[1], k[2], k[3], 0]));
+        let x = owen_scramble(sobol0(idx), hash(&[k[0], k[1], k[2], k[3], 1]));
+        let y = owen_scramble(sobol1(idx), hash(&[k[0], k[1], k[2], k[3], 2]));
+        (to_unit(x), to_unit(y))
+    }
+
+    /// A 1D point in [0, 1) for sample `i` of dimension `dim`.
+    #[inline]
+    pub fn get_1d(&self, dim: Dim, i: u32) -> f64 {
+        let k = [self.key[0], self.key[1], self.key[2], dim as u64];
+        let idx = owen_scramble(i, hash(&[k[0], k[1], k[2], k[3], 3]));
+        to_unit(owen_scramble(
+            sobol0(idx),
+            hash(&[k[0], k[1], k[2], k[3], 4]),
+        ))
+    }
+}
+
+/// Shirley–Chiu concentric map from the unit square to the unit disk (area-preserving).
+#[inline]
+pub fn concentric_disk(u: f64, v: f64) -> (f64, f64) {
+    let (a, b) = (2.0 * u - 1.0, 2.0 * v - 1.0);
+    if a == 0.0 && b == 0.0 {
+        return (0.0, 0.0);
+    }
+    let (r, phi) = if a.abs() > b.abs() {
+        (a, std::f64::consts::FRAC_PI_4 * (b / a))
+    } else {
+        (
+            b,
+            std::f64::consts::FRAC_PI_2 - std::f64::consts::FRAC_PI_4 * (a / b),
+        )
+    };
+    (r * phi.cos(), r * phi.sin())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sobol_2d_is_a_0_2_sequence() {
+        // Every power-of-two prefix of the (unscrambled) Sobol' pair puts exactly one point in
+        // each elementary interval of area 1/n; Owen scrambling preserves that.
+        for log_n in 0..=8u32 {
+            let n = 1u32 << log_n;
+            for split in 0..=log_n {
+                let (nx, ny) = (1u32 << split, 1u32 << (log_n - split));
+                let s = PixelSampler::new(7, 3, 11, 5);
+                let mut seen = vec![0u32; n as usize];
+                for i in 0..n {
+                    let (x, y) = s.get_2d(Dim::Aperture, i);
+                    let cell = (x * nx as f64) as u32 * ny + (y * ny as f64) as u32;
+                    seen[cell as usize] += 1;
+                }
+                assert!(seen.iter().all(|&c| c == 1), "n = {n}, {nx}×{ny}: {seen:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn streams_differ_between_pixels_frames_and_dimensions() {
+        let a = PixelSampler::new(1, 0, 0, 0);
+        let b = PixelSampler::new(1, 0, 1, 0);
+        let c = PixelSampler::new(1, 1, 0, 0);
+        assert_ne!(a.get_2d(Dim::Film, 0), b.get_2d(Dim::Film, 0));
+        assert_ne!(a.get_2d(Dim::Film, 0), c.get_2d(Dim::Film, 0));
+        assert_ne!(a.get_2d(Dim::Film, 0), a.get_2d(Dim::Aperture, 0));
+        assert_eq!(
+            a.get_2d(Dim::Film, 3),
+            PixelSampler::new(1, 0, 0, 0).get_2d(Dim::Film, 3)
+        );
+    }
+
+    #[test]
+    fn scrambled_points_are_uniform_on_average() {
+        // Mean of many scrambled 1D points → 1/2 with the 1/√(12n) spread of independent
+        // uniform pixels (each pixel's 16 points are stratified, pixels are independent).
+        let mut sum = 0.0;
+        let n = 4096;
+        for p in 0..n {
+            let s = PixelSampler::new(9, 0, p, 0);
+            sum += (0..16).map(|i| s.get_1d(Dim::Time, i)).sum::<f64>() / 16.0;
+        }
+        let mean = sum / n as f64;
+        assert!(
+            (mean - 0.5).abs() < 4.0 / (12.0f64 * n as f64 * 16.0).sqrt(),
+            "{mean}"
+        );
+    }
+
+    #[test]
+    fn concentric_map_stays_in_the_disk_and_preserves_area() {
+        let mut inside_half = 0;
+        let n = 256;
+        let s = PixelSampler::new(0, 0, 0, 0);
+        for i in 0..n {
+            let (u, v) = s.get_2d(Dim::Aperture, i);
+            let (x, y) = concentric_disk(u, v);
+            let r2 = x * x + y * y;
+            assert!(r2 <= 1.0 + 1e-12);
+            if r2 < 0.25 {
+                inside_half += 1;
+            }
+        }
+        // Area-preserving: a quarter of the points within r < 1/2 (stratified: within ±4).
+        assert!(
+            (inside_half as i32 - n as i32 / 4).abs() <= 4,
+            "{inside_half}"
+        );
+    }
+}

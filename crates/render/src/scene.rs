@@ -1,0 +1,222 @@
+//! The renderable scene: world-space triangles with their shading attributes, materials,
+//! images, lights, the ambient (dome) illumination and the camera nodes found in the file.
+//!
+//! World space is glTF's: metres, right-handed, +Y up. Build one with [`crate::load_gltf`] or
+//! programmatically with [`Scene::new`].
+
+use crate::bvh::Accel;
+use crate::texture::{Image, TextureRef};
+use glam::{DMat4, DVec3, Vec2, Vec3, Vec4};
+
+/// A material (glTF metallic-roughness reduced to what the renderer shades).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Material {
+    /// Name for messages.
+    pub name: String,
+    /// Linear base colour factor (RGBA).
+    pub base_color: Vec4,
+    /// Base colour texture (sRGB-encoded in the file, linear here).
+    pub base_color_texture: Option<TextureRef>,
+    /// Linear emissive radiance factor, already multiplied by KHR_materials_emissive_strength.
+    pub emissive: Vec3,
+    /// Emissive texture.
+    pub emissive_texture: Option<TextureRef>,
+    /// KHR_materials_unlit: the base colour is the outgoing radiance.
+    pub unlit: bool,
+}
+
+impl Default for Material {
+    /// glTF's default material: white, diffuse, not emissive.
+    fn default() -> Self {
+        Self {
+            name: "default".into(),
+            base_color: Vec4::ONE,
+            base_color_texture: None,
+            emissive: Vec3::ZERO,
+            emissive_texture: None,
+            unlit: false,
+        }
+    }
+}
+
+/// Per-vertex attributes of one triangle (world space).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TriangleAttributes {
+    /// Shading normals at the three vertices (unit, world space), or `None` for flat shading.
+    pub normals: Option<[Vec3; 3]>,
+    /// TEXCOORD_0 at the vertices (zero if absent).
+    pub uv0: [Vec2; 3],
+    /// TEXCOORD_1 at the vertices (zero if absent).
+    pub uv1: [Vec2; 3],
+    /// COLOR_0 (linear RGBA) at the vertices (white if absent).
+    pub colors: [Vec4; 3],
+    /// Index into [`Scene::materials`].
+    pub material: u32,
+}
+
+/// A triangle in world space.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Triangle {
+    /// Vertices (m).
+    pub p: [Vec3; 3],
+}
+
+/// KHR_lights_punctual light types.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LightKind {
+    /// Light arriving along `direction` (unit, the node's −Z in world space).
+    Directional {
+        /// Direction of travel of the light.
+        direction: DVec3,
+    },
+    /// Isotropic point light.
+    Point {
+        /// Position (m).
+        position: DVec3,
+    },
+    /// Spot light with a smooth angular falloff between the inner and outer cone.
+    Spot {
+        /// Position (m).
+        position: DVec3,
+        /// Axis of the cone (unit, direction of travel).
+        direction: DVec3,
+        /// Cosine of the inner cone angle.
+        cos_inner: f64,
+        /// Cosine of the outer cone angle.
+        cos_outer: f64,
+    },
+}
+
+/// A punctual light. Intensities are glTF's (candela for point/spot, lux for directional)
+/// and are used as radiometric quantities in the renderer's linear radiance units.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Light {
+    /// Name for messages.
+    pub name: String,
+    /// Type and geometry.
+    pub kind: LightKind,
+    /// Linear colour × intensity.
+    pub intensity: DVec3,
+    /// Range (m) beyond which the light is off, with the extension's smooth window.
+    pub range: Option<f64>,
+}
+
+impl Light {
+    /// Whether the light has a position (point, spot).
+    pub fn position(&self) -> Option<DVec3> {
+        match self.kind {
+            LightKind::Point { position } | LightKind::Spot { position, .. } => Some(position),
+            LightKind::Directional { .. } => None,
+        }
+    }
+}
+
+/// A camera node of the glTF file (only its pose is used).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CameraNode {
+    /// Node index.
+    pub node: usize,
+    /// Node name (may be empty).
+    pub name: String,
+    /// The node's world matrix.
+    pub world_from_node: DMat4,
+}
+
+/// Where the ambient radiance came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AmbientSource {
+    /// `scenes[i].extras.lcdepth.ambient_radiance`.
+    Scene,
+    /// The render option.
+    Option,
+    /// The default: 1.0 without punctual lights, 0 with.
+    Default,
+}
+
+/// The loaded scene.
+#[derive(Debug)]
+pub struct Scene {
+    /// Triangles in world space (m).
+    pub triangles: Vec<Triangle>,
+    /// Their attributes, same order.
+    pub attributes: Vec<TriangleAttributes>,
+    /// Materials; the last one is glTF's default material.
+    pub materials: Vec<Material>,
+    /// Decoded images referenced by materials.
+    pub images: Vec<Image>,
+    /// Punctual lights.
+    pub lights: Vec<Light>,
+    /// Uniform dome illumination (linear radiance), not visible to camera rays.
+    pub ambient_radiance: Vec3,
+    /// Where the ambient value came from.
+    pub ambient_source: AmbientSource,
+    /// Camera nodes.
+    pub cameras: Vec<CameraNode>,
+    /// The acceleration structure over `triangles`, built once.
+    pub accel: Accel,
+    /// Axis-aligned bounds of all triangles (min, max), for ray offsets.
+    pub bounds: (Vec3, Vec3),
+}
+
+impl Scene {
+    /// Builds a scene (and its BVH) from parts. `attributes` must match `triangles`.
+    pub fn new(
+        triangles: Vec<Triangle>,
+        attributes: Vec<TriangleAttributes>,
+        materials: Vec<Material>,
+        images: Vec<Image>,
+        lights: Vec<Light>,
+        ambient: Option<Vec3>,
+    ) -> Self {
+        assert_eq!(
+            triangles.len(),
+            attributes.len(),
+            "one attribute record per triangle"
+        );
+        let accel = Accel::build(&triangles);
+        let mut lo = Vec3::splat(f32::INFINITY);
+        let mut hi = Vec3::splat(f32::NEG_INFINITY);
+        for t in &triangles {
+            for p in t.p {
+                lo = lo.min(p);
+                hi = hi.max(p);
+            }
+        }
+        let (ambient_radiance, ambient_source) = match ambient {
+            Some(a) => (a, AmbientSource::Scene),
+            None if lights.is_empty() => (Vec3::ONE, AmbientSource::Default),
+            None => (Vec3::ZERO, AmbientSource::Default),
+        };
+        Self {
+            triangles,
+            attributes,
+            materials,
+            images,
+            lights,
+            ambient_radiance,
+            ambient_source,
+            cameras: Vec::new(),
+            accel,
+            bounds: (lo, hi),
+        }
+    }
+
+    /// Overrides the ambient radiance (render option).
+    pub fn set_ambient(&mut self, radiance: Vec3) {
+        self.ambient_radiance = radiance;
+        self.ambient_source = AmbientSource::Option;
+    }
+
+    /// A distance used to offset secondary rays from surfaces (m): 1e-6 of the scene's size,
+    /// at least 1 nm.
+    pub fn ray_epsilon(&self) -> f64 {
+        let (lo, hi) = self.bounds;
+        let ext = if lo.is_finite() && hi.is_finite() {
+            (hi - lo).length() as f64 + hi.abs().max(lo.abs()).length() as f64
+        } else {
+            1.0
+        };
+        (ext * 1e-6).max(1e-9)
+    }
+}

@@ -1,0 +1,346 @@
+//! A focal stack on disk (docs/stack-format.md): `stack.json`, `frames/NNNN.png`,
+//! `depth.exr`, `aif.png`, written into a staging folder that is renamed into place only when
+//! everything succeeded.
+
+use crate::camera::{CameraPose, RenderCamera};
+use crate::error::{RenderError, Result};
+use crate::film::{FrameRenderer, SampleSettings};
+use crate::io::{IoError, StagingDir, write_depth_exr, write_file_atomic};
+use crate::scene::{AmbientSource, Scene};
+use crate::sensor::{IdealSensor, write_png};
+use crate::shading::ShadingSettings;
+use glam::Vec3;
+use lcdepth_optics::{CameraConfig, CaptureTiming, Transient};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// The stack.json schema version written by this crate.
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// Default samples per pixel.
+pub const DEFAULT_SPP: u32 = 16;
+
+/// Render options (everything not in the camera configuration).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RenderOptions {
+    /// Samples per pixel over pixel area × aperture × exposure time (also for the AIF image).
+    pub spp: u32,
+    /// Seed of every random number.
+    pub seed: u64,
+    /// Ambient dome radiance (linear RGB); overrides the scene's
+    /// `extras.lcdepth.ambient_radiance` when set.
+    pub ambient_radiance: Option<[f32; 3]>,
+    /// Radiance of rays that miss the scene (linear RGB).
+    pub background_radiance: [f32; 3],
+    /// Fraction of the sensor's full scale per unit radiance.
+    pub exposure_scale: f32,
+    /// Camera node for the pose (name, or `#N` for node index N); default pose when `None`.
+    pub camera_node: Option<String>,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        Self {
+            spp: DEFAULT_SPP,
+            seed: 0,
+            ambient_radiance: None,
+            background_radiance: [0.0; 3],
+            exposure_scale: IdealSensor::default().exposure_scale,
+            camera_node: None,
+        }
+    }
+}
+
+impl RenderOptions {
+    /// Checks the options.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |key, message: String| Err(RenderError::Option { key, message });
+        if self.spp == 0 || self.spp > 1 << 20 {
+            return bad("spp", format!("must be in 1..=1048576, got {}", self.spp));
+        }
+        if let Some(a) = self.ambient_radiance {
+            if !a.iter().all(|v| v.is_finite() && *v >= 0.0) {
+                return bad(
+                    "ambient_radiance",
+                    format!("must be finite and ≥ 0, got {a:?}"),
+                );
+            }
+        }
+        if !self
+            .background_radiance
+            .iter()
+            .all(|v| v.is_finite() && *v >= 0.0)
+        {
+            return bad(
+                "background_radiance",
+                format!("must be finite and ≥ 0, got {:?}", self.background_radiance),
+            );
+        }
+        if !(self.exposure_scale.is_finite() && self.exposure_scale > 0.0) {
+            return bad(
+                "exposure_scale",
+                format!("must be positive, got {}", self.exposure_scale),
+            );
+        }
+        Ok(())
+    }
+}
+
+/// `software` in stack.json.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Software {
+    /// "lcdepth".
+    pub name: String,
+    /// Crate version.
+    pub version: String,
+}
+
+/// `render` in stack.json: the options as used, and what the renderer did.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RenderRecord {
+    /// Samples per pixel.
+    pub spp: u32,
+    /// Seed.
+    pub seed: u64,
+    /// Sample generator.
+    pub sampler: String,
+    /// Ambient dome radiance actually used (linear RGB).
+    pub ambient_radiance: [f32; 3],
+    /// Where it came from: "scene", "option" or "default".
+    pub ambient_source: AmbientSource,
+    /// Radiance of rays that miss (linear RGB).
+    pub background_radiance: [f32; 3],
+    /// Fraction of full scale per unit radiance of the ideal sensor.
+    pub exposure_scale: f32,
+    /// Sensor model ("ideal_linear_8bit").
+    pub sensor: String,
+    /// Camera node used for the pose, if any.
+    pub camera_node: Option<String>,
+    /// The pose used.
+    pub camera_pose: CameraPose,
+    /// Triangles in the scene.
+    pub triangles: usize,
+    /// Punctual lights in the scene.
+    pub lights: usize,
+}
+
+/// One entry of `frames` in stack.json.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FrameRecord {
+    /// Frame index (0-based).
+    pub index: usize,
+    /// Reference time: middle of the exposure at the middle row (s from the start of the switch).
+    pub t_s: f64,
+    /// LC power at `t_s` (m⁻¹).
+    pub p_lc_dpt: f64,
+    /// Total power by the paper's eq. 2 (m⁻¹).
+    pub total_power_dpt: f64,
+    /// Exact in-focus depth (m); `null` if the power focuses no real object.
+    pub focus_distance_m: Option<f64>,
+    /// In-focus depth by the paper's eq. 1–2 (m); `null` if none.
+    pub focus_distance_paper_m: Option<f64>,
+    /// Exposure time of every row (s).
+    pub exposure_s: f64,
+    /// Rolling-shutter delay between rows (s); 0 for a global shutter.
+    pub row_time_s: f64,
+    /// RMS wavefront error of the LC lens at `t_s` (waves at the transient's wavelength).
+    pub rms_aberration_waves: f64,
+    /// Image file, relative to the stack folder.
+    pub file: String,
+}
+
+/// The whole stack.json.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StackManifest {
+    /// [`SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// Who wrote it.
+    pub software: Software,
+    /// Seed of the render.
+    pub seed: u64,
+    /// The scene path as given.
+    pub scene: String,
+    /// Columns.
+    pub width: usize,
+    /// Rows.
+    pub height: usize,
+    /// Pixel pitch (m).
+    pub pixel_pitch_m: f64,
+    /// The full camera configuration, after command-line overrides.
+    pub camera_config: CameraConfig,
+    /// Render options and facts.
+    pub render: RenderRecord,
+    /// The LC transient as built (SI units).
+    pub transient: Transient,
+    /// The capture schedule as built (SI units).
+    pub timing: CaptureTiming,
+    /// Per-frame metadata.
+    pub frames: Vec<FrameRecord>,
+    /// Ground-truth depth file ("depth.exr": one f32 channel "Z", m, +inf on misses).
+    pub depth: String,
+    /// All-in-focus image ("aif.png").
+    pub aif: String,
+}
+
+impl StackManifest {
+    /// Reads `DIR/stack.json`.
+    pub fn read(dir: &Path) -> Result<Self, IoError> {
+        let p = dir.join("stack.json");
+        let text = std::fs::read_to_string(&p).map_err(|e| IoError::new(&p, e))?;
+        let m: Self = serde_json::from_str(&text).map_err(|e| IoError::new(&p, e))?;
+        if m.schema_version != SCHEMA_VERSION {
+            return Err(IoError::new(
+                &p,
+                format!(
+                    "schema_version {} is not supported (expected {SCHEMA_VERSION})",
+                    m.schema_version
+                ),
+            ));
+        }
+        Ok(m)
+    }
+}
+
+/// Progress events of [`render_stack`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StackEvent {
+    /// A frame was written (`done` of `total` steps; the AIF and depth count as one step).
+    Step {
+        /// Steps done.
+        done: usize,
+        /// All steps.
+        total: usize,
+    },
+}
+
+/// What [`render_stack`] needs.
+#[derive(Debug, Clone)]
+pub struct StackJob<'a> {
+    /// Scene file as given (recorded in stack.json).
+    pub scene_path: &'a Path,
+    /// Camera configuration (overrides applied).
+    pub camera_config: &'a CameraConfig,
+    /// Folder the config's relative paths resolve against.
+    pub config_dir: &'a Path,
+    /// Render options.
+    pub options: &'a RenderOptions,
+    /// Output folder (replaced if it exists).
+    pub out: &'a Path,
+}
+
+fn frame_file(i: usize) -> String {
+    format!("frames/{i:04}.png")
+}
+
+/// Loads the scene, renders every frame, the AIF image and the depth map into a staging
+/// folder, and renames it to `job.out`. Runs in the current rayon pool. On any error nothing
+/// is left at `job.out` (a previous stack there is kept).
+pub fn render_stack(job: &StackJob<'_>, mut progress: impl FnMut(StackEvent)) -> Result<PathBuf> {
+    job.options.validate()?;
+    let optics = job.camera_config.build(job.config_dir)?;
+    let mut scene = crate::load_gltf(job.scene_path)?;
+    if let Some(a) = job.options.ambient_radiance {
+        scene.set_ambient(Vec3::from_array(a));
+    }
+    let pose = CameraPose::select(&scene, job.options.camera_node.as_deref())?;
+    let camera = RenderCamera { optics, pose };
+    let staging = StagingDir::new(job.out)?;
+    write_stack(&staging, job, &scene, &camera, &mut progress)?;
+    Ok(staging.commit()?)
+}
+
+/// Renders into an already created staging folder (see [`render_stack`]).
+fn write_stack(
+    staging: &StagingDir,
+    job: &StackJob<'_>,
+    scene: &Scene,
+    camera: &RenderCamera,
+    progress: &mut impl FnMut(StackEvent),
+) -> Result<()> {
+    let dir = staging.path();
+    let frames_dir = dir.join("frames");
+    std::fs::create_dir_all(&frames_dir).map_err(|e| IoError::new(&frames_dir, e))?;
+    let opt = job.options;
+    let renderer = FrameRenderer {
+        scene,
+        camera,
+        sampling: SampleSettings {
+            spp: opt.spp,
+            seed: opt.seed,
+        },
+        shading: ShadingSettings {
+            background: Vec3::from_array(opt.background_radiance),
+        },
+    };
+    let sensor = IdealSensor {
+        exposure_scale: opt.exposure_scale,
+    };
+    let optics = &camera.optics;
+    let n = optics.timing.frame_count;
+    let total = n + 1;
+    // Ground truth first: a scene problem shows up before the long part.
+    write_depth_exr(&dir.join("depth.exr"), &renderer.depth())?;
+    write_png(
+        &dir.join("aif.png"),
+        &sensor.expose(&renderer.all_in_focus()),
+    )?;
+    progress(StackEvent::Step { done: 1, total });
+    for i in 0..n {
+        let img = renderer.frame(i);
+        write_png(&dir.join(frame_file(i)), &sensor.expose(&img))?;
+        progress(StackEvent::Step { done: i + 2, total });
+    }
+    let finite = |x: f64| x.is_finite().then_some(x);
+    let frames = optics
+        .frame_calibration()
+        .into_iter()
+        .map(|f| FrameRecord {
+            index: f.index,
+            t_s: f.t_s,
+            p_lc_dpt: f.p_lc_dpt,
+            total_power_dpt: f.total_power_dpt,
+            focus_distance_m: finite(f.focus_distance_m),
+            focus_distance_paper_m: finite(f.focus_distance_paper_m),
+            exposure_s: optics.timing.exposure.0,
+            row_time_s: optics.timing.line_time.0,
+            rms_aberration_waves: f.rms_aberration_waves,
+            file: frame_file(f.index),
+        })
+        .collect();
+    let manifest = StackManifest {
+        schema_version: SCHEMA_VERSION,
+        software: Software {
+            name: "lcdepth".into(),
+            version: env!("CARGO_PKG_VERSION").into(),
+        },
+        seed: opt.seed,
+        scene: job.scene_path.display().to_string(),
+        width: optics.width_px,
+        height: optics.height_px,
+        pixel_pitch_m: optics.pixel_pitch.0,
+        camera_config: job.camera_config.clone(),
+        render: RenderRecord {
+            spp: opt.spp,
+            seed: opt.seed,
+            sampler: "owen_scrambled_sobol".into(),
+            ambient_radiance: scene.ambient_radiance.to_array(),
+            ambient_source: scene.ambient_source,
+            background_radiance: opt.background_radiance,
+            exposure_scale: opt.exposure_scale,
+            sensor: "ideal_linear_8bit".into(),
+            camera_node: opt.camera_node.clone(),
+            camera_pose: camera.pose,
+            triangles: scene.triangles.len(),
+            lights: scene.lights.len(),
+        },
+        transient: optics.transient.clone(),
+        timing: optics.timing,
+        frames,
+        depth: "depth.exr".into(),
+        aif: "aif.png".into(),
+    };
+    let json = serde_json::to_string_pretty(&manifest)
+        .map_err(|e| IoError::new(&dir.join("stack.json"), e))?;
+    write_file_atomic(&dir.join("stack.json"), json.as_bytes())?;
+    Ok(())
+}

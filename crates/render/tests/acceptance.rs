@@ -1,0 +1,171 @@
+//! Acceptance checks of the renderer against independent truth: the optics crate's formulas
+//! (depth, blur diameter, focus distance) and geometric invariants (no focus breathing).
+
+use glam::Vec3;
+use lcdepth_optics::{CameraConfig, Meters};
+use lcdepth_render::camera::{CameraPose, RenderCamera};
+use lcdepth_render::film::{FrameRenderer, RadianceImage, SampleSettings};
+use lcdepth_render::gltf_build::{Card, CardMaterial, SceneBuilder, png_rgb8};
+use lcdepth_render::shading::ShadingSettings;
+use lcdepth_render::{Scene, load_gltf};
+use std::path::{Path, PathBuf};
+
+fn tmp_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("lcdepth-render-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn load(b: &SceneBuilder, tag: &str) -> (Scene, PathBuf) {
+    let dir = tmp_dir(tag);
+    let p = dir.join("scene.gltf");
+    std::fs::write(&p, b.to_gltf_string()).unwrap();
+    (load_gltf(&p).unwrap(), dir)
+}
+
+fn camera(width: usize, height: usize, frames: usize) -> RenderCamera {
+    let mut cfg = CameraConfig::default();
+    cfg.sensor.width_px = width;
+    cfg.sensor.height_px = height;
+    cfg.capture.frame_count = frames;
+    // Keep the paper's frame rate (80 frames over the 3.3 s switch) only when frames = 80;
+    // fewer frames spread over the same switch.
+    RenderCamera {
+        optics: cfg.build(Path::new(".")).unwrap(),
+        pose: CameraPose::default(),
+    }
+}
+
+fn renderer<'a>(scene: &'a Scene, cam: &'a RenderCamera, spp: u32) -> FrameRenderer<'a> {
+    FrameRenderer {
+        scene,
+        camera: cam,
+        sampling: SampleSettings { spp, seed: 1 },
+        shading: ShadingSettings {
+            background: Vec3::ZERO,
+        },
+    }
+}
+
+/// Half-width of the field at depth z (m), x and y, from the optics crate's image scale.
+fn half_field(cam: &RenderCamera, z: f64) -> (f64, f64) {
+    let k = cam.optics.system.image_scale_per_radian().0;
+    let x = z - cam.optics.system.lc_to_main.0;
+    let s = cam.optics.sensor_size();
+    (0.5 * s.x / k * x, 0.5 * s.y / k * x)
+}
+
+#[test]
+fn fronto_parallel_plane_has_its_depth() {
+    let cam = camera(64, 48, 1);
+    for z0 in [0.1, 0.15, 0.2345] {
+        let (hx, hy) = half_field(&cam, z0);
+        let b = SceneBuilder {
+            cards: vec![Card {
+                name: "plane".into(),
+                x: [-2.0 * hx, 2.0 * hx],
+                y: [-2.0 * hy, 2.0 * hy],
+                z: -z0,
+                material: CardMaterial::diffuse([0.5; 3]),
+            }],
+            ..Default::default()
+        };
+        let (scene, dir) = load(&b, "plane");
+        let depth = renderer(&scene, &cam, 1).depth();
+        // f32 storage: z0 itself is rounded to f32 (≈ 1e-8 m).
+        for &z in &depth.data {
+            assert!((z as f64 - z0).abs() < 1e-6, "z0 = {z0}: got {z}");
+        }
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+}
+
+/// Measures the blur-circle diameter (px) from the edge profile of an image whose left half
+/// is black and right half white: the derivative of the row-averaged profile is the line
+/// spread function, and for a uniform disk of radius R its variance is R²/4. The box of the
+/// pixel adds 1/12 px².
+fn blur_from_edge(img: &RadianceImage) -> f64 {
+    let (w, h) = (img.width, img.height);
+    let lum = img.luminance_mean();
+    let profile: Vec<f64> = (0..w)
+        .map(|c| (0..h).map(|r| lum[r * w + c]).sum::<f64>() / h as f64)
+        .collect();
+    let (lo, hi) = (profile[0], profile[w - 1]);
+    let lsf: Vec<f64> = profile
+        .windows(2)
+        .map(|p| (p[1] - p[0]) / (hi - lo))
+        .collect();
+    let total: f64 = lsf.iter().sum();
+    let mean: f64 = lsf
+        .iter()
+        .enumerate()
+        .map(|(i, v)| i as f64 * v)
+        .sum::<f64>()
+        / total;
+    let var: f64 = lsf
+        .iter()
+        .enumerate()
+        .map(|(i, v)| (i as f64 - mean).powi(2) * v)
+        .sum::<f64>()
+        / total;
+    4.0 * (var - 1.0 / 12.0).max(0.0).sqrt()
+}
+
+#[test]
+fn edge_blur_matches_the_optics_formula_over_the_sweep() {
+    // A sharp black/white edge at z0; 12 frames over the whole switch.
+    let z0 = 0.15;
+    let frames = 12;
+    let cam = camera(300, 8, frames);
+    let (hx, _) = half_field(&cam, z0);
+    let card = |name: &str, x: [f64; 2], v: f32| Card {
+        name: name.into(),
+        x,
+        y: [-3.0 * hx, 3.0 * hx],
+        z: -z0,
+        material: CardMaterial::unlit([v; 3]),
+    };
+    let b = SceneBuilder {
+        cards: vec![
+            card("black", [-3.0 * hx, 0.0], 0.0),
+            card("white", [0.0, 3.0 * hx], 1.0),
+        ],
+        ..Default::default()
+    };
+    let (scene, dir) = load(&b, "edge");
+    let r = renderer(&scene, &cam, 256);
+    let sys = cam.optics.system;
+    let pitch = cam.optics.pixel_pitch.0;
+    let mut worst: f64 = 0.0;
+    for f in 0..frames {
+        let img = r.frame(f);
+        // Expected: the exact blur at each time, averaged over the exposure (the LC power
+        // changes during it); at the middle of the exposure it differs by < 0.05 px.
+        let win = cam.optics.timing.row_window(f, 0);
+        let n = 64;
+        let expect_px = (0..n)
+            .map(|k| {
+                sys.blur_diameter(
+                    cam.optics
+                        .transient
+                        .p_lc(win.lerp((k as f64 + 0.5) / n as f64)),
+                    Meters(z0),
+                )
+                .0 / pitch
+            })
+            .map(|c| c * c)
+            .sum::<f64>()
+            / n as f64;
+        let expect_px = expect_px.sqrt();
+        let got = blur_from_edge(&img);
+        eprintln!("frame {f}: blur {got:.3} px, formula {expect_px:.3} px");
+        assert!(
+            expect_px < 0.8 * img.width as f64,
+            "edge profile does not fit"
+        );
+        worst = worst.max((got - expect_px).abs());
+    }
+    assert!(worst < 0.5, "worst blur error {worst} px");
+    std::fs::remove_dir_all(dir).unwrap();
+}
