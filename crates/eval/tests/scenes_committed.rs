@@ -2,6 +2,8 @@
 //! drift from the code). `REGENERATE=1 cargo test --release -p lcdepth-eval --test
 //! scenes_committed` rewrites them.
 
+#![allow(clippy::unwrap_used)]
+
 use std::path::PathBuf;
 
 #[test]

@@ -35,7 +35,7 @@ pub(crate) struct GltfBuilder {
 
 impl GltfBuilder {
     fn view(&mut self, bytes: &[u8], target: u32) -> usize {
-        while self.bin.len() % 4 != 0 {
+        while !self.bin.len().is_multiple_of(4) {
             self.bin.push(0);
         }
         let offset = self.bin.len();
@@ -151,7 +151,7 @@ impl GltfBuilder {
         bin_uri: &str,
         scene_extras: Value,
     ) -> (String, Vec<u8>) {
-        while self.bin.len() % 4 != 0 {
+        while !self.bin.len().is_multiple_of(4) {
             self.bin.push(0);
         }
         let all_nodes: Vec<usize> = (0..self.nodes.len()).collect();

@@ -174,7 +174,7 @@ pub fn printed_card(seed: u64, width: usize, height: usize, block: usize) -> Tex
                         let (col, line) = ((lx - 2) / cw, (ly - 2) / ch);
                         let (gx, gy) = (((lx - 2) % cw) / scale, ((ly - 2) % ch) / scale);
                         let glyph = hash(seed, (bx * 64 + col) as u64, (by * 64 + line) as u64, 2);
-                        let space = glyph % 7 == 0;
+                        let space = glyph.is_multiple_of(7);
                         if !space && gx < 5 && gy < 7 && glyph_bit(seed, glyph, gx, gy) {
                             ink
                         } else {

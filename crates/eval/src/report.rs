@@ -1,0 +1,239 @@
+//! Results of an evaluation run (`results.json`) and a markdown report printing ours beside
+//! the paper's published numbers.
+//!
+//! Shape: `{"paper": {"card": [...], "wallpaper": {...}, "metrics": {"card": {...}, ...}},
+//! "refined": {...}}` — `paper` is our run of the paper's pipeline, `refined` our improved
+//! pipeline; either may be absent. Relative errors are fractions (0.043 = 4.3 %), depths in m.
+
+use crate::error::{EvalError, Result};
+use crate::metrics::DepthMetrics;
+use crate::published::{PAPER_SOURCE, PAPER_TABLE2, PAPER_TABLE3};
+use crate::tables::{CardRow, WallpaperRow};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// The results of one DFF pipeline on the evaluation scenes.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PipelineResults {
+    /// Table 2 rows (card scene).
+    #[serde(default)]
+    pub card: Vec<CardRow>,
+    /// Table 3 (wallpaper scene).
+    #[serde(default)]
+    pub wallpaper: Option<WallpaperRow>,
+    /// Whole-map metrics per scene name (`card`, `wallpaper`).
+    #[serde(default)]
+    pub metrics: BTreeMap<String, DepthMetrics>,
+}
+
+/// The contents of `results.json`.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Results {
+    /// Our run of the paper's pipeline.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub paper: Option<PipelineResults>,
+    /// Our refined pipeline.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refined: Option<PipelineResults>,
+}
+
+impl Results {
+    /// Pretty JSON text ending in a newline.
+    pub fn to_json_string(&self) -> String {
+        let mut s = serde_json::to_string_pretty(self).expect("result types always serialise");
+        s.push('\n');
+        s
+    }
+
+    /// Read `results.json`.
+    pub fn from_file(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| EvalError::io(path, e))?;
+        serde_json::from_str(&text).map_err(|e| {
+            EvalError::io(
+                path,
+                format!("line {} column {}: {e}", e.line(), e.column()),
+            )
+        })
+    }
+}
+
+fn pipelines(r: &Results) -> Vec<(&'static str, &PipelineResults)> {
+    let mut v = Vec::new();
+    if let Some(p) = &r.paper {
+        v.push(("paper pipeline", p));
+    }
+    if let Some(p) = &r.refined {
+        v.push(("refined", p));
+    }
+    v
+}
+
+/// A markdown report: Table 2 and Table 3 with the published numbers beside ours, and the
+/// whole-map metrics. Missing values print as "–".
+pub fn markdown(r: &Results) -> String {
+    let runs = pipelines(r);
+    let mut s = String::new();
+    let _ = writeln!(s, "### Scene 1, card (Table 2)\n");
+    let mut head = "| true distance (cm) | published (cm) | published error (%) |".to_string();
+    let mut rule = "|---:|---:|---:|".to_string();
+    for (name, _) in &runs {
+        let _ = write!(head, " {name} (cm) | {name} error (%) |");
+        rule.push_str("---:|---:|");
+    }
+    let _ = writeln!(s, "{head}\n{rule}");
+    for row in &PAPER_TABLE2 {
+        let _ = write!(
+            s,
+            "| {:.0} | {:.2} | {:.1} |",
+            row.true_cm, row.measured_cm, row.rel_err_pct
+        );
+        for (_, p) in &runs {
+            match p
+                .card
+                .iter()
+                .find(|c| (c.true_m - row.true_m()).abs() < 1e-3)
+            {
+                Some(c) => {
+                    let _ = write!(
+                        s,
+                        " {:.2} | {:.1} |",
+                        100.0 * c.measured_m,
+                        100.0 * c.rel_err
+                    );
+                }
+                None => s.push_str(" – | – |"),
+            }
+        }
+        s.push('\n');
+    }
+    let _ = writeln!(
+        s,
+        "\nPublished: {PAPER_SOURCE}. Its 30 cm row prints 1.2 %, but |30.56 − 30| / 30 = 1.87 %.\n"
+    );
+    let _ = writeln!(s, "### Scene 2, wallpaper (Table 3)\n");
+    let mut head = "| relative error | published |".to_string();
+    let mut rule = "|---|---:|".to_string();
+    for (name, _) in &runs {
+        let _ = write!(head, " {name} |");
+        rule.push_str("---:|");
+    }
+    let _ = writeln!(s, "{head}\n{rule}");
+    for (label, published, pick) in [
+        (
+            "maximum (%)",
+            PAPER_TABLE3.max_rel_err_pct,
+            (|w: &WallpaperRow| w.max_rel_err) as fn(&WallpaperRow) -> f64,
+        ),
+        (
+            "mean (%)",
+            PAPER_TABLE3.mean_rel_err_pct,
+            |w: &WallpaperRow| w.mean_rel_err,
+        ),
+    ] {
+        let _ = write!(s, "| {label} | {published:.1} |");
+        for (_, p) in &runs {
+            match &p.wallpaper {
+                Some(w) => {
+                    let _ = write!(s, " {:.1} |", 100.0 * pick(w));
+                }
+                None => s.push_str(" – |"),
+            }
+        }
+        s.push('\n');
+    }
+    let _ = writeln!(
+        s,
+        "\nPer profile column: mean of the 10 rows of the estimate against the mean of the ground truth; max and mean over the columns.\n"
+    );
+    let _ = writeln!(
+        s,
+        "### Whole-map metrics (DDFF-12 definitions, depth in m)\n"
+    );
+    let _ = writeln!(
+        s,
+        "| scene | pipeline | valid px | RMSE (mm) | AbsRel | SqRel (mm) | logRMSE | δ<1.25 (%) | δ<1.25² (%) | δ<1.25³ (%) | bumpiness |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+    );
+    for (name, p) in &runs {
+        for (scene, m) in &p.metrics {
+            let log = m.log_rmse.map_or("–".to_string(), |v| format!("{v:.4}"));
+            let _ = writeln!(
+                s,
+                "| {scene} | {name} | {} | {:.2} | {:.4} | {:.4} | {log} | {:.1} | {:.1} | {:.1} | {:.3} |",
+                m.valid_px,
+                1e3 * m.rmse_m,
+                m.abs_rel,
+                1e3 * m.sq_rel_m,
+                m.delta1_pct,
+                m.delta2_pct,
+                m.delta3_pct,
+                m.bumpiness
+            );
+        }
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn card(true_m: f64, measured_m: f64) -> CardRow {
+        CardRow {
+            name: format!("card_{:.0}cm", true_m * 100.0),
+            true_m,
+            measured_m,
+            rel_err: (measured_m - true_m).abs() / true_m,
+            valid_px: 10,
+        }
+    }
+
+    #[test]
+    fn json_round_trip_and_markdown_shows_ours_beside_the_paper() {
+        let metrics = DepthMetrics {
+            valid_px: 100,
+            missing_px: 0,
+            mse_m2: 4e-6,
+            rmse_m: 2e-3,
+            log_rmse: Some(0.01),
+            abs_rel: 0.0123,
+            sq_rel_m: 5e-5,
+            delta1_pct: 99.5,
+            delta2_pct: 100.0,
+            delta3_pct: 100.0,
+            bumpiness: 0.25,
+        };
+        let paper = PipelineResults {
+            card: vec![card(0.10, 0.1052), card(0.30, 0.297)],
+            wallpaper: Some(WallpaperRow {
+                max_rel_err: 0.05,
+                mean_rel_err: 0.025,
+                columns: 640,
+                skipped_columns: 0,
+                profile: vec![],
+            }),
+            metrics: BTreeMap::from([("card".to_string(), metrics)]),
+        };
+        let r = Results {
+            paper: Some(paper),
+            refined: None,
+        };
+        let text = r.to_json_string();
+        assert_eq!(serde_json::from_str::<Results>(&text).unwrap(), r);
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        assert_eq!(v["paper"]["card"][0]["true_m"], 0.1);
+        assert!(v["paper"]["wallpaper"]["max_rel_err"].is_number());
+        assert!(v.get("refined").is_none());
+
+        let md = markdown(&r);
+        assert!(md.contains("| 10 | 10.43 | 4.3 | 10.52 | 5.2 |"), "{md}");
+        assert!(md.contains("| 15 | 14.56 | 2.9 | – | – |"), "{md}");
+        assert!(md.contains("| 30 | 30.56 | 1.2 | 29.70 | 1.0 |"), "{md}");
+        assert!(md.contains("| maximum (%) | 4.1 | 5.0 |"), "{md}");
+        assert!(md.contains("| mean (%) | 2.1 | 2.5 |"), "{md}");
+        assert!(md.contains("| card | paper pipeline | 100 | 2.00 | 0.0123 | 0.0500 | 0.0100 | 99.5 | 100.0 | 100.0 | 0.250 |"), "{md}");
+    }
+}
