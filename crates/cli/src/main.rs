@@ -6,6 +6,7 @@
 mod optics;
 mod plot;
 mod progress;
+mod solve;
 
 use clap::{Parser, Subcommand};
 
@@ -22,12 +23,15 @@ struct Cli {
 enum Command {
     /// Print the lens system (image distance, focus, DOF, f-number, blur, Airy) and plot it.
     Optics(optics::Args),
+    /// Depth from focus: solve a focal stack for depth (m), all-in-focus image and confidence.
+    Solve(solve::Args),
 }
 
 fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Optics(a) => optics::run(a),
+        Command::Solve(a) => solve::run(a),
     };
     if let Err(e) = result {
         // One line: the chain of causes joined by ": ".

@@ -1,0 +1,281 @@
+//! `lcdepth solve` as a process: outputs on good input; one-line errors, exit code 2 and nothing
+//! written on bad input.
+
+use lcdepth_dff::synth::{BlurModel, render_stack, texture};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const W: usize = 40;
+const H: usize = 32;
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("lcdepth-solve-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("temp dir");
+    d
+}
+
+fn focus() -> Vec<f64> {
+    vec![0.10, 0.12, 0.15, 0.19, 0.25]
+}
+
+/// Writes a 5-frame stack of a plane at 0.15 m as frame_0.png … and a focus CSV.
+fn write_stack(dir: &Path) -> PathBuf {
+    let tex = texture(W, H, 2);
+    let depth = vec![0.15; W * H];
+    let frames = render_stack(
+        &tex,
+        W,
+        H,
+        &depth,
+        &focus(),
+        BlurModel {
+            sigma_px_per_dpt: 0.4,
+            sigma0_px: 0.3,
+        },
+    );
+    for (i, f) in frames.iter().enumerate() {
+        image::save_buffer(
+            dir.join(format!("frame_{i}.png")),
+            f,
+            W as u32,
+            H as u32,
+            image::ExtendedColorType::L8,
+        )
+        .expect("write frame");
+    }
+    let csv = dir.join("focus.csv");
+    let text: String = focus().iter().map(|z| format!("{z}\n")).collect();
+    std::fs::write(&csv, text).expect("write csv");
+    csv
+}
+
+fn solve(input: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_lcdepth"))
+        .arg("solve")
+        .arg(input)
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .output()
+        .expect("run lcdepth")
+}
+
+fn assert_rejected(o: &std::process::Output, out: &Path, needle: &str) {
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "stderr: {err}");
+    // Progress lines may precede it; the error is exactly one line, the last.
+    let errors: Vec<&str> = err.lines().filter(|l| l.starts_with("error:")).collect();
+    assert_eq!(errors.len(), 1, "one error line expected: {err}");
+    assert_eq!(
+        err.trim_end().lines().last(),
+        Some(errors[0]),
+        "the error ends the output: {err}"
+    );
+    assert!(errors[0].contains(needle), "{needle:?} not in {err}");
+    assert!(!out.exists(), "output folder must not be created");
+    let parent = out.parent().expect("parent");
+    let leftovers: Vec<_> = std::fs::read_dir(parent)
+        .expect("list")
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().contains("partial"))
+        .collect();
+    assert!(leftovers.is_empty(), "staging left behind: {leftovers:?}");
+}
+
+#[test]
+fn solves_a_folder_and_writes_every_output() {
+    let d = tmp("ok");
+    let csv = write_stack(&d);
+    let out = d.join("out");
+    let o = solve(
+        &d,
+        &out,
+        &[
+            "--focus-distances",
+            csv.to_str().expect("utf8"),
+            "--gf-radius",
+            "4",
+            "--threads",
+            "2",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in [
+        "depth.exr",
+        "depth.png",
+        "aif.png",
+        "confidence.png",
+        "depth.npy",
+        "index.npy",
+        "solve.json",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let exr = lcdepth_render::io::read_depth_exr(&out.join("depth.exr")).expect("exr");
+    let bytes = std::fs::read(out.join("depth.npy")).expect("npy");
+    let (shape, npy) =
+        lcdepth_dff::npy::decode_npy_f32(&bytes, &out.join("depth.npy")).expect("npy parse");
+    assert_eq!(shape, vec![H, W]);
+    assert_eq!(npy, exr.data);
+    // The plane is at 0.15 m = frame 2; most interior pixels come back there.
+    let near = npy.iter().filter(|z| (**z - 0.15).abs() < 0.01).count();
+    assert!(
+        near as f64 > 0.8 * (W * H) as f64,
+        "{near} of {} pixels near 0.15 m",
+        W * H
+    );
+    let png = image::open(out.join("depth.png")).expect("depth.png");
+    assert_eq!(png.width() as usize, W);
+    assert!(png.height() as usize > H, "scale bar below the map");
+}
+
+#[test]
+fn frames_of_different_sizes_are_rejected() {
+    let d = tmp("sizes");
+    let csv = write_stack(&d);
+    image::save_buffer(
+        d.join("frame_3.png"),
+        &vec![100u8; 20 * 10],
+        20,
+        10,
+        image::ExtendedColorType::L8,
+    )
+    .expect("write");
+    let out = d.join("out");
+    assert_rejected(
+        &solve(
+            &d,
+            &out,
+            &["--focus-distances", csv.to_str().expect("utf8")],
+        ),
+        &out,
+        "frame_3.png",
+    );
+}
+
+#[test]
+fn fewer_than_three_frames_are_rejected() {
+    let d = tmp("few");
+    let csv = write_stack(&d);
+    for i in 2..5 {
+        std::fs::remove_file(d.join(format!("frame_{i}.png"))).expect("rm");
+    }
+    std::fs::write(&csv, "0.1\n0.12\n").expect("csv");
+    let out = d.join("out");
+    assert_rejected(
+        &solve(
+            &d,
+            &out,
+            &["--focus-distances", csv.to_str().expect("utf8")],
+        ),
+        &out,
+        "2 frame(s)",
+    );
+}
+
+#[test]
+fn focus_lists_with_the_wrong_count_or_bad_values_are_rejected() {
+    let d = tmp("csv");
+    let csv = write_stack(&d);
+    let out = d.join("out");
+    std::fs::write(&csv, "0.1\n0.12\n0.15\n0.19\n").expect("csv");
+    assert_rejected(
+        &solve(
+            &d,
+            &out,
+            &["--focus-distances", csv.to_str().expect("utf8")],
+        ),
+        &out,
+        "4 focus distances for 5 frames",
+    );
+    std::fs::write(&csv, "0.1\n0.12\nNaN\n0.19\n0.25\n").expect("csv");
+    assert_rejected(
+        &solve(
+            &d,
+            &out,
+            &["--focus-distances", csv.to_str().expect("utf8")],
+        ),
+        &out,
+        "line 3",
+    );
+    std::fs::write(&csv, "0.1\n0.12\n0.15\ninf\n0.25\n").expect("csv");
+    assert_rejected(
+        &solve(
+            &d,
+            &out,
+            &["--focus-distances", csv.to_str().expect("utf8")],
+        ),
+        &out,
+        "line 4",
+    );
+    std::fs::write(&csv, "0.1\n0.12\n0.15\n-0.2\n0.25\n").expect("csv");
+    assert_rejected(
+        &solve(
+            &d,
+            &out,
+            &["--focus-distances", csv.to_str().expect("utf8")],
+        ),
+        &out,
+        "line 4",
+    );
+}
+
+#[test]
+fn unreadable_images_are_rejected() {
+    let d = tmp("garbage");
+    let csv = write_stack(&d);
+    std::fs::write(d.join("frame_1.png"), b"not a png at all").expect("write");
+    let out = d.join("out");
+    assert_rejected(
+        &solve(
+            &d,
+            &out,
+            &["--focus-distances", csv.to_str().expect("utf8")],
+        ),
+        &out,
+        "frame_1.png",
+    );
+    // A valid header with a truncated body fails only when decoded: still nothing written.
+    let d = tmp("truncated");
+    let csv = write_stack(&d);
+    let bytes = std::fs::read(d.join("frame_2.png")).expect("read");
+    std::fs::write(d.join("frame_2.png"), &bytes[..bytes.len() / 2]).expect("write");
+    let out = d.join("out");
+    assert_rejected(
+        &solve(
+            &d,
+            &out,
+            &["--focus-distances", csv.to_str().expect("utf8")],
+        ),
+        &out,
+        "frame_2.png",
+    );
+}
+
+#[test]
+fn stack_json_input_and_escaping_paths() {
+    let d = tmp("json");
+    write_stack(&d);
+    std::fs::create_dir_all(d.join("frames")).expect("mkdir");
+    let mut frames = Vec::new();
+    for (i, z) in focus().iter().enumerate() {
+        std::fs::rename(
+            d.join(format!("frame_{i}.png")),
+            d.join(format!("frames/{i:04}.png")),
+        )
+        .expect("mv");
+        frames.push(serde_json::json!({"index": i, "focus_distance_m": z, "file": format!("frames/{i:04}.png")}));
+    }
+    let json = serde_json::json!({"schema_version": 1, "width": W, "height": H, "frames": frames});
+    std::fs::write(d.join("stack.json"), json.to_string()).expect("json");
+    let out = d.join("out");
+    let o = solve(&d, &out, &["--no-refine", "--gf-radius", "4"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.join("depth.exr").is_file());
+    let mut bad = json.clone();
+    bad["frames"][1]["file"] = serde_json::json!("../outside.png");
+    std::fs::write(d.join("stack.json"), bad.to_string()).expect("json");
+    let out2 = d.join("out2");
+    assert_rejected(&solve(&d, &out2, &[]), &out2, "frames[1].file");
+}
