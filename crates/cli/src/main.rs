@@ -6,6 +6,7 @@
 mod optics;
 mod plot;
 mod progress;
+mod scenes;
 mod solve;
 
 use clap::{Parser, Subcommand};
@@ -25,6 +26,8 @@ enum Command {
     Optics(optics::Args),
     /// Depth from focus: solve a focal stack for depth (m), all-in-focus image and confidence.
     Solve(solve::Args),
+    /// Write the evaluation scenes (card, wallpaper: glTF, textures, regions) and print their geometry.
+    Scenes(scenes::Args),
 }
 
 fn main() {
@@ -32,6 +35,7 @@ fn main() {
     let result = match cli.command {
         Command::Optics(a) => optics::run(a),
         Command::Solve(a) => solve::run(a),
+        Command::Scenes(a) => scenes::run(a),
     };
     if let Err(e) = result {
         // One line: the chain of causes joined by ": ".

@@ -97,3 +97,82 @@ pub fn licenses_md() -> String {
      licence, MIT OR Apache-2.0.\n"
         .to_string()
 }
+
+/// A markdown description of both scenes' geometry, computed from the layouts: card depths,
+/// extents, texel sizes and texels per pixel, ROIs; the wall's plane, extent and texel scale.
+pub fn describe_markdown() -> String {
+    use std::fmt::Write as _;
+    let g = crate::geometry::ViewGeometry::paper();
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "View: {}×{} px, {:.3} µrad per pixel (pixel pitch / image scale), field {:.3}° × {:.3}° at the LC lens, stop radius {:.1} mm at z = {:.1} mm.\n",
+        g.width_px,
+        g.height_px,
+        g.slope_per_px * 1e6,
+        2.0 * g.slope_x(g.width_px as f64).atan().to_degrees(),
+        2.0 * g.slope_y(0.0).atan().to_degrees(),
+        g.stop_radius_m * 1e3,
+        g.stop_depth_m * 1e3
+    );
+    let _ = writeln!(
+        s,
+        "| card | depth z (cm) | visible columns | x extent (mm) | y extent (mm) | texel (µm) | pixel footprint (µm) | ROI [x0, x1) × [y0, y1) |\n|---|---:|---|---|---|---:|---:|---|"
+    );
+    for c in card_layout(&g) {
+        let _ = writeln!(
+            s,
+            "| {} | {:.0} | [{}, {}) | {:.3} … {:.3} | {:.3} … {:.3} | {:.2} | {:.2} | [{}, {}) × [{}, {}) |",
+            c.name,
+            c.depth_m * 100.0,
+            c.columns.0,
+            c.columns.1,
+            c.x_m.0 * 1e3,
+            c.x_m.1 * 1e3,
+            c.y_m.0 * 1e3,
+            c.y_m.1 * 1e3,
+            c.texel_m * 1e6,
+            g.pixel_footprint_m(c.depth_m) * 1e6,
+            c.roi.x0,
+            c.roi.x1,
+            c.roi.y0,
+            c.roi.y1
+        );
+    }
+    let w = wallpaper_layout(&g);
+    let arc = (1.0 + w.slope * w.slope).sqrt();
+    let per_col = |col: f64| arc * (w.x_on_ray(g.slope_x(col + 1.0)) - w.x_on_ray(g.slope_x(col)));
+    let (zl, zm, zr) = (
+        w.depth_on_ray(g.slope_x(0.0)),
+        w.depth_on_ray(g.slope_x(0.5 * g.width_px as f64)),
+        w.depth_on_ray(g.slope_x(g.width_px as f64)),
+    );
+    let _ = writeln!(
+        s,
+        "\nWallpaper: plane z = {:.4} m + {:.4}·x (tilted {:.2}° from fronto-parallel about the vertical axis); depth on the chief rays {:.2} cm (left edge), {:.3} cm (middle column), {:.2} cm (right edge); wall x {:.3} … {:.3} mm (depth {:.2} … {:.2} cm), y {:.3} … {:.3} mm.\n",
+        w.stop_depth_m + w.offset_m,
+        w.slope,
+        w.slope.atan().to_degrees(),
+        zl * 100.0,
+        zm * 100.0,
+        zr * 100.0,
+        w.x_m.0 * 1e3,
+        w.x_m.1 * 1e3,
+        w.depth_at_x(w.x_m.0) * 100.0,
+        w.depth_at_x(w.x_m.1) * 100.0,
+        w.y_m.0 * 1e3,
+        w.y_m.1 * 1e3
+    );
+    let last = g.width_px as f64 - 1.0;
+    let _ = writeln!(
+        s,
+        "| wallpaper texel | size (µm) | texels per pixel at the left edge | … at the right edge |\n|---|---:|---:|---:|\n| along the wall (u) | {:.2} | {:.3} | {:.3} |\n| vertical (v) | {:.2} | {:.3} | {:.3} |",
+        w.texel_u_m * 1e6,
+        per_col(0.0) / w.texel_u_m,
+        per_col(last) / w.texel_u_m,
+        w.texel_v_m * 1e6,
+        g.pixel_footprint_m(zl) / w.texel_v_m,
+        g.pixel_footprint_m(zr) / w.texel_v_m
+    );
+    s
+}
