@@ -180,3 +180,80 @@ impl Accel {
         best
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sampler::hash;
+    use glam::Vec3;
+
+    fn unit(i: u64, k: u64) -> f64 {
+        hash(&[i, k, 12345]) as f64 / 4_294_967_296.0
+    }
+
+    #[test]
+    fn bvh_hits_agree_with_brute_force_on_random_rays() {
+        // 2000 random triangles in a unit cube (many overlapping), 20000 random rays.
+        let tris: Vec<Triangle> = (0..2000u64)
+            .map(|i| {
+                let c = Vec3::new(unit(i, 0) as f32, unit(i, 1) as f32, unit(i, 2) as f32);
+                let v = |k: u64| {
+                    c + 0.1
+                        * Vec3::new(
+                            unit(i, k) as f32 - 0.5,
+                            unit(i, k + 1) as f32 - 0.5,
+                            unit(i, k + 2) as f32 - 0.5,
+                        )
+                };
+                Triangle {
+                    p: [v(3), v(6), v(9)],
+                }
+            })
+            .collect();
+        let accel = Accel::build(&tris);
+        let (mut hits, mut misses) = (0, 0);
+        for r in 0..20000u64 {
+            let o = DVec3::new(
+                unit(r, 20) * 2.0 - 0.5,
+                unit(r, 21) * 2.0 - 0.5,
+                unit(r, 22) * 2.0 - 0.5,
+            );
+            let d = DVec3::new(unit(r, 23) - 0.5, unit(r, 24) - 0.5, unit(r, 25) - 0.5).normalize();
+            let a = accel.closest(o, d, 0.0, f64::INFINITY);
+            let b = accel.closest_brute_force(o, d, 0.0, f64::INFINITY);
+            match (a, b) {
+                (Some(a), Some(b)) => {
+                    assert!(
+                        (a.t - b.t).abs() <= 1e-12 * b.t.max(1.0),
+                        "ray {r}: t {} vs {}",
+                        a.t,
+                        b.t
+                    );
+                    assert_eq!(a.triangle, b.triangle, "ray {r}");
+                    hits += 1;
+                }
+                (None, None) => misses += 1,
+                _ => panic!("ray {r}: BVH {a:?} vs brute force {b:?}"),
+            }
+            // Occlusion up to the brute-force hit (exclusive) and just beyond it.
+            if let Some(b) = b {
+                assert!(!accel.occluded(o, d, 0.0, b.t * (1.0 - 1e-9)), "ray {r}");
+                assert!(accel.occluded(o, d, 0.0, b.t * (1.0 + 1e-9)), "ray {r}");
+            }
+        }
+        assert!(
+            hits > 1000 && misses > 1000,
+            "{hits} hits, {misses} misses: not a useful test set"
+        );
+    }
+
+    #[test]
+    fn empty_scene_hits_nothing() {
+        let a = Accel::build(&[]);
+        assert!(
+            a.closest(DVec3::ZERO, DVec3::Z, 0.0, f64::INFINITY)
+                .is_none()
+        );
+        assert!(!a.occluded(DVec3::ZERO, DVec3::Z, 0.0, 1.0));
+    }
+}

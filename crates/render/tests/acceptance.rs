@@ -169,3 +169,165 @@ fn edge_blur_matches_the_optics_formula_over_the_sweep() {
     assert!(worst < 0.5, "worst blur error {worst} px");
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+/// Centroid (col, row) of an image's luminance, in pixels.
+fn centroid(img: &RadianceImage) -> (f64, f64) {
+    let lum = img.luminance_mean();
+    let (mut s, mut sx, mut sy) = (0.0, 0.0, 0.0);
+    for (i, v) in lum.iter().enumerate() {
+        let (c, r) = ((i % img.width) as f64 + 0.5, (i / img.width) as f64 + 0.5);
+        s += v;
+        sx += v * c;
+        sy += v * r;
+    }
+    (sx / s, sy / s)
+}
+
+#[test]
+fn a_dot_does_not_move_over_the_sweep() {
+    // No focus breathing: the chief ray through the centre of the stop (the LC lens) is not
+    // bent by the LC lens, so the image of a point keeps its centroid at every LC power.
+    let z0 = 0.15;
+    let frames = 5;
+    let (w, h) = (224usize, 176usize);
+    let cam = camera(w, h, frames);
+    let px = cam.optics.pixel_pitch.0 / cam.optics.system.image_scale_per_radian().0
+        * (z0 - cam.optics.system.lc_to_main.0);
+    // A 16-px square dot 30 px right of and 20 px above the centre (blur up to ~106 px).
+    let (cx, cy, half) = (30.0 * px, 20.0 * px, 8.0 * px);
+    let b = SceneBuilder {
+        cards: vec![Card {
+            name: "dot".into(),
+            x: [cx - half, cx + half],
+            y: [cy - half, cy + half],
+            z: -z0,
+            material: CardMaterial::unlit([1.0; 3]),
+        }],
+        ..Default::default()
+    };
+    let (scene, dir) = load(&b, "dot");
+    let r = renderer(&scene, &cam, 256);
+    // Where the chief ray of the dot's centre lands, in pixel coordinates (independent truth:
+    // the optics crate's chief-ray landing, mapped through the upright film convention).
+    // The chief ray from the dot's centre towards the stop's centre has slope −h/x.
+    let theta = -glam::DVec2::new(cx, cy) / (z0 - cam.optics.system.lc_to_main.0);
+    let land = cam
+        .optics
+        .system
+        .chief_ray_landing(theta, lcdepth_optics::Diopters(0.0));
+    let expect = (
+        0.5 * w as f64 - land.x / cam.optics.pixel_pitch.0,
+        0.5 * h as f64 + land.y / cam.optics.pixel_pitch.0,
+    );
+    let mut cents = Vec::new();
+    for f in 0..frames {
+        let c = centroid(&r.frame(f));
+        let blur = cam
+            .optics
+            .system
+            .blur_diameter(
+                cam.optics
+                    .transient
+                    .p_lc(cam.optics.timing.frame_mid_time(f)),
+                Meters(z0),
+            )
+            .0
+            / cam.optics.pixel_pitch.0;
+        eprintln!(
+            "frame {f}: blur {blur:.1} px, centroid ({:.4}, {:.4}), chief ray ({:.4}, {:.4})",
+            c.0, c.1, expect.0, expect.1
+        );
+        cents.push(c);
+    }
+    let aif = centroid(&r.all_in_focus());
+    for c in &cents {
+        assert!(
+            (c.0 - cents[0].0).hypot(c.1 - cents[0].1) < 0.1,
+            "{c:?} vs {:?}",
+            cents[0]
+        );
+        assert!(
+            (c.0 - aif.0).hypot(c.1 - aif.1) < 0.1,
+            "{c:?} vs AIF {aif:?}"
+        );
+        assert!(
+            (c.0 - expect.0).hypot(c.1 - expect.1) < 0.1,
+            "{c:?} vs chief ray {expect:?}"
+        );
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn the_frame_focused_nearest_the_plane_is_the_sharpest() {
+    // 32 frames: about 8 mm of focus per frame at 15 cm, so the nearest frame is within a
+    // few pixels of blur and its neighbours clearly worse.
+    let frames = 32;
+    let cam = camera(64, 48, frames);
+    let focus: Vec<f64> = cam
+        .optics
+        .frame_calibration()
+        .iter()
+        .map(|f| f.focus_distance_m)
+        .collect();
+    // Planes between frame focus distances (not at a midpoint, so "nearest" is unambiguous).
+    for (k, frac) in [(6usize, 0.2), (17, 0.7)] {
+        let z0 = focus[k] + frac * (focus[k + 1] - focus[k]);
+        let (hx, hy) = half_field(&cam, z0);
+        // A random 8-bit texture, about 3 px per texel.
+        let (tw, th) = (32u32, 24u32);
+        let rgb: Vec<u8> = (0..tw * th)
+            .flat_map(|i| {
+                let v = (lcdepth_render::sampler::hash(&[i as u64, 77]) >> 24) as u8;
+                [v, v, v]
+            })
+            .collect();
+        let mut mat = CardMaterial::unlit([1.0; 3]);
+        mat.texture_png = Some(png_rgb8(tw, th, rgb));
+        mat.nearest = true;
+        let b = SceneBuilder {
+            cards: vec![Card {
+                name: "plane".into(),
+                x: [-1.5 * hx, 1.5 * hx],
+                y: [-1.5 * hy, 1.5 * hy],
+                z: -z0,
+                material: mat,
+            }],
+            ..Default::default()
+        };
+        let (scene, dir) = load(&b, "sharp");
+        // Enough samples that Monte-Carlo noise in the defocused frames (σ_texture/√spp per
+        // pixel) carries far less Laplacian energy than the focused texture.
+        let r = renderer(&scene, &cam, 128);
+        let sharpness: Vec<f64> = (0..frames)
+            .map(|f| {
+                let img = r.frame(f);
+                let l = img.luminance_mean();
+                let w = img.width;
+                let mut e = 0.0;
+                for y in 1..img.height - 1 {
+                    for x in 1..w - 1 {
+                        let lap = 4.0 * l[y * w + x]
+                            - l[y * w + x - 1]
+                            - l[y * w + x + 1]
+                            - l[(y - 1) * w + x]
+                            - l[(y + 1) * w + x];
+                        e += lap * lap;
+                    }
+                }
+                e
+            })
+            .collect();
+        let best = (0..frames)
+            .max_by(|&a, &b| sharpness[a].total_cmp(&sharpness[b]))
+            .unwrap();
+        let nearest = (0..frames)
+            .min_by(|&a, &b| (focus[a] - z0).abs().total_cmp(&(focus[b] - z0).abs()))
+            .unwrap();
+        eprintln!(
+            "z0 = {z0:.4}: sharpest frame {best}, nearest focus frame {nearest}; {sharpness:.3?}"
+        );
+        assert_eq!(best, nearest);
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+}
