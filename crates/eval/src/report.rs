@@ -6,9 +6,10 @@
 //! pipeline; either may be absent. Relative errors are fractions (0.043 = 4.3 %), depths in m.
 
 use crate::error::{EvalError, Result};
-use crate::metrics::DepthMetrics;
+use crate::metrics::{DepthMetrics, DepthView, depth_metrics};
 use crate::published::{PAPER_SOURCE, PAPER_TABLE2, PAPER_TABLE3};
-use crate::tables::{CardRow, WallpaperRow};
+use crate::regions::EvalRegions;
+use crate::tables::{CardRow, WallpaperRow, card_table, wallpaper_profile};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -27,6 +28,29 @@ pub struct PipelineResults {
     /// Whole-map metrics per scene name (`card`, `wallpaper`).
     #[serde(default)]
     pub metrics: BTreeMap<String, DepthMetrics>,
+}
+
+impl PipelineResults {
+    /// Evaluate one scene's depth map: Table 2 rows if `regions` has ROIs, Table 3 if it has a
+    /// profile, and the whole-map metrics under `scene` (e.g. `"card"`). Replaces earlier
+    /// results of the same kind.
+    pub fn add_scene(
+        &mut self,
+        scene: &str,
+        regions: &EvalRegions,
+        estimate: DepthView<'_>,
+        truth: DepthView<'_>,
+    ) -> Result<()> {
+        if !regions.rois.is_empty() {
+            self.card = card_table(estimate, regions)?;
+        }
+        if regions.profile.is_some() {
+            self.wallpaper = Some(wallpaper_profile(estimate, truth, regions)?);
+        }
+        self.metrics
+            .insert(scene.to_string(), depth_metrics(estimate, truth)?);
+        Ok(())
+    }
 }
 
 /// The contents of `results.json`.
@@ -189,6 +213,58 @@ mod tests {
             rel_err: (measured_m - true_m).abs() / true_m,
             valid_px: 10,
         }
+    }
+
+    #[test]
+    fn add_scene_fills_the_tables_and_metrics_from_the_region_file() {
+        use crate::regions::{COORDINATES, PixelBox, Profile, REGIONS_FORMAT, Roi};
+        let mut regions = EvalRegions {
+            format: REGIONS_FORMAT.into(),
+            scene: "t.gltf".into(),
+            width_px: 4,
+            height_px: 2,
+            coordinates: COORDINATES.into(),
+            rois: vec![Roi {
+                name: "card_10cm".into(),
+                true_depth_m: 0.1,
+                bbox: PixelBox {
+                    x0: 0,
+                    y0: 0,
+                    x1: 2,
+                    y1: 2,
+                },
+            }],
+            profile: None,
+        };
+        let truth = [0.1f32, 0.1, 0.2, 0.2, 0.1, 0.1, 0.2, 0.2];
+        let est = [0.11f32, 0.11, 0.2, 0.2, 0.11, 0.11, 0.2, 0.2];
+        let (e, t) = (
+            DepthView::new("e", 4, 2, &est).unwrap(),
+            DepthView::new("t", 4, 2, &truth).unwrap(),
+        );
+        let mut p = PipelineResults::default();
+        p.add_scene("card", &regions, e, t).unwrap();
+        assert_eq!(p.card.len(), 1);
+        assert!((p.card[0].rel_err - 0.1).abs() < 1e-6);
+        assert!(p.wallpaper.is_none());
+        // AbsRel over all 8 pixels: four at 10 %, four at 0.
+        assert!((p.metrics["card"].abs_rel - 0.05).abs() < 1e-6);
+        regions.rois.clear();
+        regions.profile = Some(Profile {
+            name: "band".into(),
+            bbox: PixelBox {
+                x0: 0,
+                y0: 0,
+                x1: 4,
+                y1: 2,
+            },
+            depth_at_left_edge_m: 0.1,
+            depth_at_right_edge_m: 0.2,
+        });
+        p.add_scene("wallpaper", &regions, e, t).unwrap();
+        let w = p.wallpaper.as_ref().unwrap();
+        assert!((w.max_rel_err - 0.1).abs() < 1e-6 && (w.mean_rel_err - 0.05).abs() < 1e-6);
+        assert_eq!(p.metrics.len(), 2);
     }
 
     #[test]
