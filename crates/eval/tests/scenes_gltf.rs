@@ -156,8 +156,14 @@ fn card_scene_shows_five_cards_at_their_depths_one_texel_per_pixel() {
                 "pixel ({col}, {row}): {}",
                 h.depth_m
             );
-            // One texel per pixel along the row, within the same card.
+            // One texel per pixel along the row, within the same card, and the visible strip
+            // inside one tile (no visible repetition).
             let t = texel(&h);
+            let (tw, th) = h.tri.tex.unwrap();
+            assert!(
+                t[0] > 0.0 && t[0] < tw as f64 && t[1] > 0.0 && t[1] < th as f64,
+                "({col}, {row}): {t:?}"
+            );
             if let Some(p) = prev.filter(|_| col % 128 != 0) {
                 assert!(
                     (t[0] - p[0] - 1.0).abs() < 1e-4 && (t[1] - p[1]).abs() < 1e-4,

@@ -14,9 +14,18 @@ pub const CARD_DEPTHS_M: [f64; 5] = [0.10, 0.15, 0.20, 0.25, 0.30];
 /// Texture tile of every card (texels); one texel is one pixel footprint at the card's depth.
 const TILE_W: usize = 256;
 const TILE_H: usize = 512;
-/// Texel column / row of the tile where the card's visible strip starts.
-const TILE_X0: f64 = 64.0;
-const TILE_Y0: f64 = 16.0;
+/// Texel column / row of each card's tile where its visible strip starts: staggered, so the
+/// print's block grid does not continue from one card to the next.
+const TILE_X0: [f64; 5] = [64.0, 96.0, 64.0, 96.0, 64.0];
+const TILE_Y0: [f64; 5] = [16.0, 0.0, 24.0, 8.0, 32.0];
+/// Paper colour (8-bit sRGB) of each card.
+const PAPER: [[f64; 3]; 5] = [
+    [222.0, 220.0, 214.0],
+    [214.0, 219.0, 226.0],
+    [228.0, 220.0, 204.0],
+    [218.0, 224.0, 214.0],
+    [226.0, 216.0, 218.0],
+];
 /// Distance (px) of each ROI from its strip's left/right edges, and the ROI rows.
 const ROI_INSET_X_PX: usize = 32;
 const ROI_ROWS: (usize, usize) = (120, 360);
@@ -98,12 +107,12 @@ pub(super) fn build() -> Result<SceneFiles> {
     let normal = [0.0f32, 0.0, 1.0];
     for (i, card) in cards.iter().enumerate() {
         let png = format!("{}.png", card.name);
-        let tex = printed_card(0xCA4D_0000 + i as u64, TILE_W, TILE_H, 64);
+        let tex = printed_card(0xCA4D_0000 + i as u64, TILE_W, TILE_H, 64, PAPER[i]);
         files.push((png.clone(), tex.png_bytes(Path::new(&png))?));
         let material = b.textured_material(&card.name, &png);
         // Texture coordinates: texel (TILE_X0, TILE_Y0) at the top-left corner of the strip.
-        let x_ref = g.world_x(card.columns.0 as f64, card.depth_m) - TILE_X0 * card.texel_m;
-        let y_ref = g.world_y(0.0, card.depth_m) + TILE_Y0 * card.texel_m;
+        let x_ref = g.world_x(card.columns.0 as f64, card.depth_m) - TILE_X0[i] * card.texel_m;
+        let y_ref = g.world_y(0.0, card.depth_m) + TILE_Y0[i] * card.texel_m;
         let centre = [
             0.5 * (card.x_m.0 + card.x_m.1),
             0.5 * (card.y_m.0 + card.y_m.1),

@@ -138,10 +138,16 @@ enum Print {
 
 /// A printed card: a grid of `block × block` texel blocks, each holding text-like glyph lines
 /// (1- and 2-texel strokes), a halftone (dot pitch 4–8 texels), multi-scale noise (2–32 texel
-/// octaves) or bar codes (1–6 texel bars), ink on a slightly textured paper. Dark ink ≈ 30,
-/// paper ≈ 220 (8-bit), so every block has strong contrast at 1–32 texel scales.
-pub fn printed_card(seed: u64, width: usize, height: usize, block: usize) -> Texture {
-    let paper = [222.0, 220.0, 214.0];
+/// octaves) or bar codes (1–6 texel bars), ink on a slightly textured paper of colour `paper`
+/// (8-bit sRGB). Dark ink ≈ 30, paper ≈ 220, so every block has strong contrast at 1–32 texel
+/// scales.
+pub fn printed_card(
+    seed: u64,
+    width: usize,
+    height: usize,
+    block: usize,
+    paper: [f64; 3],
+) -> Texture {
     let inks = [[28.0, 28.0, 32.0], [30.0, 40.0, 92.0], [96.0, 30.0, 34.0]];
     let mut t = Texture::new(width, height);
     for y in 0..height {
@@ -304,9 +310,9 @@ mod tests {
 
     #[test]
     fn textures_are_deterministic_and_have_strong_fine_contrast() {
-        let a = printed_card(7, 128, 128, 64);
-        assert_eq!(a, printed_card(7, 128, 128, 64));
-        assert_ne!(a, printed_card(8, 128, 128, 64));
+        let a = printed_card(7, 128, 128, 64, [222.0, 220.0, 214.0]);
+        assert_eq!(a, printed_card(7, 128, 128, 64, [222.0, 220.0, 214.0]));
+        assert_ne!(a, printed_card(8, 128, 128, 64, [222.0, 220.0, 214.0]));
         let w = wallpaper(3, 128, 128);
         assert_eq!(w, wallpaper(3, 128, 128));
         for (name, t) in [("card", &a), ("wallpaper", &w)] {
