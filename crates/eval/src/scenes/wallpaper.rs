@@ -57,8 +57,8 @@ impl WallpaperLayout {
     }
 }
 
-/// The wall for a view: through the left-edge chief ray at [`LEFT_DEPTH_M`] and the right-edge
-/// chief ray at [`RIGHT_DEPTH_M`]; wide and tall enough that the rays of every pixel hit it for
+/// The wall for a view: through the left-edge chief ray at 10 cm and the right-edge
+/// chief ray at 14 cm; wide and tall enough that the rays of every pixel hit it for
 /// any focus from [`NEAR_FOCUS_M`] to infinity (checked at the extreme rays: the hit x is
 /// monotone in stop position, slope and focus vergence), plus [`SAFETY_MARGIN_M`].
 pub fn wallpaper_layout(g: &ViewGeometry) -> WallpaperLayout {
