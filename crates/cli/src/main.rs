@@ -6,6 +6,7 @@
 mod optics;
 mod plot;
 mod progress;
+mod render;
 mod scenes;
 mod solve;
 
@@ -28,6 +29,8 @@ enum Command {
     Solve(solve::Args),
     /// Write the evaluation scenes (card, wallpaper: glTF, textures, regions) and print their geometry.
     Scenes(scenes::Args),
+    /// Render a glTF scene into a focal stack (frames, depth.exr, aif.png, stack.json).
+    Render(render::Args),
 }
 
 fn main() {
@@ -36,6 +39,7 @@ fn main() {
         Command::Optics(a) => optics::run(a),
         Command::Solve(a) => solve::run(a),
         Command::Scenes(a) => scenes::run(a),
+        Command::Render(a) => render::run(a),
     };
     if let Err(e) = result {
         // One line: the chain of causes joined by ": ".

@@ -74,50 +74,55 @@ fn to_unit(x: u32) -> f64 {
 /// Sample streams of one pixel of one frame.
 #[derive(Debug, Clone, Copy)]
 pub struct PixelSampler {
-    key: [u64; 3],
+    /// Per dimension: seeds of the index shuffle and of the scrambles of its two axes.
+    seeds: [[u32; 3]; DIMS],
 }
+
+const DIMS: usize = 4;
 
 /// What a sample dimension is used for (each gets its own independent scramble).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[repr(u64)]
+#[repr(usize)]
 pub enum Dim {
     /// Position inside the pixel.
-    Film = 1,
+    Film = 0,
     /// Position on the aperture (stop).
-    Aperture = 2,
+    Aperture = 1,
     /// Time inside the exposure.
-    Time = 3,
+    Time = 2,
     /// Choice among lights.
-    Light = 4,
+    Light = 3,
 }
 
 impl PixelSampler {
     /// The sampler of pixel (col, row) of `frame` with the render seed.
     pub fn new(seed: u64, frame: u64, col: u32, row: u32) -> Self {
-        Self {
-            key: [seed, frame, ((row as u64) << 32) | col as u64],
+        let pixel = ((row as u64) << 32) | col as u64;
+        let mut seeds = [[0u32; 3]; DIMS];
+        for (d, s) in seeds.iter_mut().enumerate() {
+            for (k, v) in s.iter_mut().enumerate() {
+                *v = hash(&[seed, frame, pixel, d as u64 + 1, k as u64]);
+            }
         }
+        Self { seeds }
     }
 
     /// A 2D point in [0, 1)² for sample `i` of dimension pair `dim`.
     #[inline]
     pub fn get_2d(&self, dim: Dim, i: u32) -> (f64, f64) {
-        let k = [self.key[0], self.key[1], self.key[2], dim as u64];
-        let idx = owen_scramble(i, hash(&[k[0], k[1], k[2], k[3], 0]));
-        let x = owen_scramble(sobol0(idx), hash(&[k[0], k[1], k[2], k[3], 1]));
-        let y = owen_scramble(sobol1(idx), hash(&[k[0], k[1], k[2], k[3], 2]));
-        (to_unit(x), to_unit(y))
+        let s = &self.seeds[dim as usize];
+        let idx = owen_scramble(i, s[0]);
+        (
+            to_unit(owen_scramble(sobol0(idx), s[1])),
+            to_unit(owen_scramble(sobol1(idx), s[2])),
+        )
     }
 
     /// A 1D point in [0, 1) for sample `i` of dimension `dim`.
     #[inline]
     pub fn get_1d(&self, dim: Dim, i: u32) -> f64 {
-        let k = [self.key[0], self.key[1], self.key[2], dim as u64];
-        let idx = owen_scramble(i, hash(&[k[0], k[1], k[2], k[3], 3]));
-        to_unit(owen_scramble(
-            sobol0(idx),
-            hash(&[k[0], k[1], k[2], k[3], 4]),
-        ))
+        let s = &self.seeds[dim as usize];
+        to_unit(owen_scramble(sobol0(owen_scramble(i, s[0])), s[1]))
     }
 }
 

@@ -127,6 +127,9 @@ impl UvTransform {
     #[inline]
     pub fn apply(&self, uv: DVec2) -> DVec2 {
         let s = uv * self.scale;
+        if self.rotation == 0.0 {
+            return s + self.offset;
+        }
         let (sin, cos) = self.rotation.sin_cos();
         DVec2::new(cos * s.x + sin * s.y, -sin * s.x + cos * s.y) + self.offset
     }

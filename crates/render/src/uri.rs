@@ -44,7 +44,7 @@ pub fn resolve(uri: &str, base_dir: &Path) -> Result<Resolved, String> {
         let before = &uri[..colon];
         if !before.is_empty() && !before.contains('/') {
             return Err(format!(
-                "URI '{uri}' has a scheme ('{before}:'); only relative paths and data: URIs are allowed"
+                "URI '{uri}' has a scheme ('{before}:'); only relative paths inside the scene's folder and data: URIs are allowed"
             ));
         }
     }

@@ -1,0 +1,146 @@
+//! `lcdepth render`: a glTF scene → a focal stack folder (docs/stack-format.md).
+
+use crate::progress::Progress;
+use anyhow::{Context, Result, bail};
+use lcdepth_optics::CameraConfig;
+use lcdepth_render::stack::{DEFAULT_SPP, RenderOptions, StackEvent, StackJob, render_stack};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Arguments of `lcdepth render`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The scene (.gltf or .glb).
+    scene: PathBuf,
+    /// Output stack folder (replaced atomically when the render succeeds).
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// Camera configuration (TOML); defaults to the paper's camera.
+    #[arg(long, value_name = "lens.toml")]
+    config: Option<PathBuf>,
+    /// Number of frames (overrides capture.frame_count; the frames still span the switch
+    /// unless the config sets capture.frame_rate_hz).
+    #[arg(long)]
+    frames: Option<usize>,
+    /// Sensor columns (overrides sensor.width_px; same pixel pitch).
+    #[arg(long)]
+    width: Option<usize>,
+    /// Sensor rows (overrides sensor.height_px; same pixel pitch).
+    #[arg(long)]
+    height: Option<usize>,
+    /// Samples per pixel (pixel area × aperture × exposure time).
+    #[arg(long, default_value_t = DEFAULT_SPP)]
+    spp: u32,
+    /// Seed of all sampling; the same seed gives the same bytes on any thread count.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// glTF camera node for the pose: its name, or #N for node index N. Default: at the
+    /// origin looking down −Z.
+    #[arg(long, value_name = "NODE")]
+    camera: Option<String>,
+    /// Ambient dome radiance, "R,G,B" or one value (overrides the scene's
+    /// extras.lcdepth.ambient_radiance).
+    #[arg(long, value_name = "R,G,B")]
+    ambient: Option<String>,
+    /// Radiance of rays that miss the scene, "R,G,B" or one value.
+    #[arg(long, value_name = "R,G,B", default_value = "0")]
+    background: String,
+    /// Fraction of the sensor's full scale per unit radiance (0.8: white diffuse under
+    /// ambient 1 at 80 %).
+    #[arg(long, default_value_t = 0.8)]
+    exposure_scale: f32,
+}
+
+fn parse_rgb(flag: &str, s: &str) -> Result<[f32; 3]> {
+    let v: Vec<f32> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f32>())
+        .collect::<std::result::Result<_, _>>()
+        .with_context(|| format!("--{flag} {s:?}: expected R,G,B or one number"))?;
+    match v.as_slice() {
+        [x] => Ok([*x; 3]),
+        [r, g, b] => Ok([*r, *g, *b]),
+        _ => bail!("--{flag} {s:?}: expected R,G,B or one number"),
+    }
+}
+
+/// Runs the subcommand.
+pub fn run(a: Args) -> Result<()> {
+    let (mut cfg, config_dir) = match &a.config {
+        Some(p) => (
+            CameraConfig::from_toml_file(p)?,
+            p.parent()
+                .filter(|d| !d.as_os_str().is_empty())
+                .unwrap_or(Path::new("."))
+                .to_owned(),
+        ),
+        None => (CameraConfig::default(), PathBuf::from(".")),
+    };
+    if let Some(n) = a.frames {
+        cfg.capture.frame_count = n;
+    }
+    if let Some(w) = a.width {
+        cfg.sensor.width_px = w;
+    }
+    if let Some(h) = a.height {
+        cfg.sensor.height_px = h;
+    }
+    let options = RenderOptions {
+        spp: a.spp,
+        seed: a.seed,
+        ambient_radiance: a
+            .ambient
+            .as_deref()
+            .map(|s| parse_rgb("ambient", s))
+            .transpose()?,
+        background_radiance: parse_rgb("background", &a.background)?,
+        exposure_scale: a.exposure_scale,
+        camera_node: a.camera.clone(),
+    };
+    if a.threads == Some(0) {
+        bail!("--threads must be at least 1");
+    }
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = a.threads {
+        builder = builder.num_threads(n);
+    }
+    let pool = builder.build().context("cannot start the worker threads")?;
+    let start = Instant::now();
+    let mut progress: Option<Progress> = None;
+    let job = StackJob {
+        scene_path: &a.scene,
+        camera_config: &cfg,
+        config_dir: &config_dir,
+        options: &options,
+        out: &a.out,
+    };
+    let out = pool.install(|| {
+        render_stack(&job, |ev| {
+            let StackEvent::Step { done, total } = ev;
+            let p = progress.get_or_insert_with(|| Progress::new("frames", total as u64));
+            let msg = if done == 1 {
+                "depth + AIF".to_string()
+            } else {
+                format!("frame {}", done - 2)
+            };
+            p.inc(&msg);
+        })
+    })?;
+    if let Some(p) = progress {
+        p.finish();
+    }
+    eprintln!(
+        "wrote {} ({} frames, {}×{} px, {} spp, {} threads) in {:.1} s",
+        out.display(),
+        cfg.capture.frame_count,
+        cfg.sensor.width_px,
+        cfg.sensor.height_px,
+        a.spp,
+        pool.current_num_threads(),
+        start.elapsed().as_secs_f64()
+    );
+    Ok(())
+}

@@ -1,0 +1,321 @@
+//! Bad scene input: each case gives a one-line error that names the file and the glTF element,
+//! and never panics.
+
+use lcdepth_render::load_gltf;
+use lcdepth_render::uri::encode_base64;
+use serde_json::{Value, json};
+use std::path::{Path, PathBuf};
+
+fn tmp_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("lcdepth-bad-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// One triangle: positions (3 × VEC3 f32) then indices (3 × u16), as one buffer.
+fn triangle_buffer(positions: [[f32; 3]; 3], indices: [u16; 3]) -> Vec<u8> {
+    let mut b: Vec<u8> = positions
+        .iter()
+        .flatten()
+        .flat_map(|f| f.to_le_bytes())
+        .collect();
+    b.extend(indices.iter().flat_map(|i| i.to_le_bytes()));
+    b.extend([0, 0]); // pad to 4
+    b
+}
+
+const GOOD: [[f32; 3]; 3] = [[0.0, 0.0, -0.1], [0.001, 0.0, -0.1], [0.0, 0.001, -0.1]];
+
+fn doc(
+    buffer_uri: &str,
+    byte_length: usize,
+    mode: u32,
+    material: Option<Value>,
+    images: Option<Value>,
+) -> Value {
+    let mut d = json!({
+        "asset": {"version": "2.0"},
+        "scene": 0, "scenes": [{"nodes": [0]}],
+        "nodes": [{"name": "tri_node", "mesh": 0}],
+        "meshes": [{"name": "tri", "primitives": [{"attributes": {"POSITION": 0}, "indices": 1, "mode": mode}]}],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0.0, 0.0, -0.1], "max": [0.001, 0.001, -0.1]},
+            {"bufferView": 1, "componentType": 5123, "count": 3, "type": "SCALAR"}
+        ],
+        "bufferViews": [
+            {"buffer": 0, "byteOffset": 0, "byteLength": 36},
+            {"buffer": 0, "byteOffset": 36, "byteLength": 6}
+        ],
+        "buffers": [{"uri": buffer_uri, "byteLength": byte_length}]
+    });
+    if let Some(m) = material {
+        d["materials"] = json!([m]);
+        d["meshes"][0]["primitives"][0]["material"] = json!(0);
+    }
+    if let Some(i) = images {
+        d["images"] = i;
+        d["textures"] = json!([{"source": 0}]);
+    }
+    d
+}
+
+fn data_uri(b: &[u8]) -> String {
+    format!("data:application/octet-stream;base64,{}", encode_base64(b))
+}
+
+fn write(dir: &Path, name: &str, d: &Value) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, serde_json::to_string(d).unwrap()).unwrap();
+    p
+}
+
+/// Loads and returns the error message, checking it is one line naming the file and `element`.
+fn expect_error(p: &Path, element: &str, what: &str) -> String {
+    let e = match load_gltf(p) {
+        Ok(_) => panic!("{}: loaded, expected an error about {what}", p.display()),
+        Err(e) => e.to_string(),
+    };
+    assert!(!e.contains('\n'), "not one line: {e}");
+    assert!(
+        e.starts_with(&p.display().to_string()),
+        "does not name the file: {e}"
+    );
+    assert!(e.contains(element), "does not name {element:?}: {e}");
+    assert!(
+        e.to_lowercase().contains(what),
+        "does not say {what:?}: {e}"
+    );
+    e
+}
+
+fn textured(image: Value) -> (Option<Value>, Option<Value>) {
+    (
+        Some(json!({"name": "card", "pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}})),
+        Some(json!([image])),
+    )
+}
+
+/// A PNG whose header claims `w`×`h` pixels (valid signature, IHDR with CRC, no data).
+fn png_header_only(w: u32, h: u32) -> Vec<u8> {
+    fn crc32(bytes: &[u8]) -> u32 {
+        let mut c = 0xffff_ffffu32;
+        for &b in bytes {
+            c ^= b as u32;
+            for _ in 0..8 {
+                c = if c & 1 != 0 {
+                    0xedb8_8320 ^ (c >> 1)
+                } else {
+                    c >> 1
+                };
+            }
+        }
+        !c
+    }
+    let mut out = vec![0x89, b'P', b'N', b'G', 0x0d, 0x0a, 0x1a, 0x0a];
+    let mut chunk = b"IHDR".to_vec();
+    chunk.extend(w.to_be_bytes());
+    chunk.extend(h.to_be_bytes());
+    chunk.extend([8, 2, 0, 0, 0]); // 8-bit RGB
+    out.extend(13u32.to_be_bytes());
+    out.extend(&chunk);
+    out.extend(crc32(&chunk).to_be_bytes());
+    // An IDAT with an empty zlib stream, so that the header is read completely.
+    let mut idat = b"IDAT".to_vec();
+    idat.extend([0x78, 0x9c, 0x03, 0x00, 0x00, 0x00, 0x00, 0x01]);
+    out.extend(8u32.to_be_bytes());
+    out.extend(&idat);
+    out.extend(crc32(&idat).to_be_bytes());
+    out.extend(0u32.to_be_bytes());
+    out.extend(b"IEND");
+    out.extend(crc32(b"IEND").to_be_bytes());
+    out
+}
+
+#[test]
+fn a_good_triangle_loads() {
+    let dir = tmp_dir("good");
+    let b = triangle_buffer(GOOD, [0, 1, 2]);
+    std::fs::write(dir.join("tri.bin"), &b).unwrap();
+    let s = load_gltf(&write(
+        &dir,
+        "ext.gltf",
+        &doc("tri.bin", b.len(), 4, None, None),
+    ))
+    .unwrap();
+    assert_eq!(s.triangles.len(), 1);
+    let s = load_gltf(&write(
+        &dir,
+        "data.gltf",
+        &doc(&data_uri(&b), b.len(), 4, None, None),
+    ))
+    .unwrap();
+    assert_eq!(s.triangles.len(), 1);
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn missing_buffer_file() {
+    let dir = tmp_dir("missing");
+    let p = write(&dir, "s.gltf", &doc("nothere.bin", 44, 4, None, None));
+    expect_error(&p, "buffer 0 'nothere.bin'", "cannot read");
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn uris_that_escape_the_scene_folder() {
+    let dir = tmp_dir("escape");
+    let inner = dir.join("scene");
+    std::fs::create_dir_all(&inner).unwrap();
+    let b = triangle_buffer(GOOD, [0, 1, 2]);
+    std::fs::write(dir.join("outside.bin"), &b).unwrap(); // exists, but must not be read
+    for (i, uri) in [
+        "../outside.bin",
+        "sub/../../outside.bin",
+        &dir.join("outside.bin").display().to_string(),
+        "file:///etc/passwd",
+        "%2E%2E/outside.bin",
+    ]
+    .iter()
+    .enumerate()
+    {
+        let p = write(
+            &inner,
+            &format!("s{i}.gltf"),
+            &doc(uri, b.len(), 4, None, None),
+        );
+        expect_error(&p, &format!("buffer 0 '{uri}'"), "scene's folder");
+    }
+    // Images too.
+    std::fs::write(inner.join("tri.bin"), &b).unwrap();
+    let (m, im) = textured(json!({"uri": "../secret.png"}));
+    let p = write(&inner, "img.gltf", &doc("tri.bin", b.len(), 4, m, im));
+    expect_error(&p, "image 0 '../secret.png'", "scene's folder");
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn unsupported_primitive_modes() {
+    let dir = tmp_dir("mode");
+    let b = triangle_buffer(GOOD, [0, 1, 2]);
+    for (mode, name) in [
+        (0, "POINTS"),
+        (1, "LINES"),
+        (2, "LINE_LOOP"),
+        (3, "LINE_STRIP"),
+    ] {
+        let p = write(
+            &dir,
+            &format!("m{mode}.gltf"),
+            &doc(&data_uri(&b), b.len(), mode, None, None),
+        );
+        let e = expect_error(&p, "mesh 0 'tri' primitive 0", "not supported");
+        assert!(e.contains(name), "{e}");
+        assert!(e.contains("node 0 'tri_node'"), "{e}");
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn non_finite_positions() {
+    let dir = tmp_dir("nan");
+    for (k, bad) in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY]
+        .into_iter()
+        .enumerate()
+    {
+        let mut pos = GOOD;
+        pos[1][2] = bad;
+        let b = triangle_buffer(pos, [0, 1, 2]);
+        let p = write(
+            &dir,
+            &format!("n{k}.gltf"),
+            &doc(&data_uri(&b), b.len(), 4, None, None),
+        );
+        expect_error(&p, "mesh 0 'tri' primitive 0", "not finite");
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn index_out_of_range() {
+    let dir = tmp_dir("index");
+    let b = triangle_buffer(GOOD, [0, 1, 7]);
+    let p = write(&dir, "i.gltf", &doc(&data_uri(&b), b.len(), 4, None, None));
+    let e = expect_error(&p, "mesh 0 'tri' primitive 0", "only 3 vertices");
+    assert!(e.contains("is 7"), "{e}");
+    // An accessor that reads past its buffer view is an error too (the buffer is short).
+    let mut d = doc(&data_uri(&b), b.len(), 4, None, None);
+    d["accessors"][0]["count"] = json!(30);
+    let p = write(&dir, "short.gltf", &d);
+    let e = load_gltf(&p).unwrap_err().to_string();
+    assert!(
+        e.starts_with(&p.display().to_string()) && !e.contains('\n'),
+        "{e}"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn images_that_do_not_decode() {
+    let dir = tmp_dir("img");
+    let b = triangle_buffer(GOOD, [0, 1, 2]);
+    let bad_png = format!(
+        "data:image/png;base64,{}",
+        encode_base64(b"\x89PNG\r\n\x1a\nthis is not a png")
+    );
+    let (m, im) = textured(json!({"uri": bad_png}));
+    let p = write(&dir, "d.gltf", &doc(&data_uri(&b), b.len(), 4, m, im));
+    expect_error(&p, "material 0 'card': texture 0: image 0", "decode");
+    // An external file with garbage.
+    std::fs::write(dir.join("junk.png"), b"not an image at all").unwrap();
+    let (m, im) = textured(json!({"uri": "junk.png"}));
+    let p = write(&dir, "e.gltf", &doc(&data_uri(&b), b.len(), 4, m, im));
+    expect_error(&p, "image 0 'junk.png'", "not a png or jpeg");
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn absurd_image_dimensions_are_rejected_before_decoding() {
+    let dir = tmp_dir("huge");
+    let b = triangle_buffer(GOOD, [0, 1, 2]);
+    std::fs::write(dir.join("huge.png"), png_header_only(100_000, 100_000)).unwrap();
+    let (m, im) = textured(json!({"uri": "huge.png"}));
+    let p = write(&dir, "h.gltf", &doc(&data_uri(&b), b.len(), 4, m, im));
+    let e = expect_error(&p, "image 0 'huge.png'", "limit");
+    assert!(e.contains("100000×100000"), "{e}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn other_malformed_documents() {
+    let dir = tmp_dir("other");
+    let b = triangle_buffer(GOOD, [0, 1, 2]);
+    // Not JSON at all.
+    let p = dir.join("x.gltf");
+    std::fs::write(&p, "{ not json").unwrap();
+    expect_error(&p, "document", "");
+    // Buffer shorter than its byteLength.
+    let p = write(
+        &dir,
+        "short.gltf",
+        &doc(&data_uri(&b[..20]), b.len(), 4, None, None),
+    );
+    expect_error(&p, "buffer 0", "bytelength");
+    // A bufferView outside its buffer.
+    let mut d = doc(&data_uri(&b), b.len(), 4, None, None);
+    d["bufferViews"][1]["byteOffset"] = json!(40);
+    let p = write(&dir, "view.gltf", &d);
+    expect_error(&p, "bufferView 1", "outside buffer 0");
+    // A node cycle.
+    let mut d = doc(&data_uri(&b), b.len(), 4, None, None);
+    d["nodes"] = json!([{"name": "a", "children": [1]}, {"name": "b", "children": [0]}]);
+    let p = write(&dir, "cycle.gltf", &d);
+    let e = load_gltf(&p).unwrap_err().to_string();
+    assert!(
+        e.starts_with(&p.display().to_string()) && !e.contains('\n'),
+        "{e}"
+    );
+    // Missing file.
+    expect_error(&dir.join("nope.gltf"), "file", "cannot read");
+    std::fs::remove_dir_all(dir).unwrap();
+}
