@@ -14,7 +14,7 @@ use rayon::prelude::*;
 
 /// Rows per parallel band of [`BoxFilter::run`]. Fixed, so that results do not depend on the
 /// number of threads.
-pub const BAND_ROWS: usize = 16;
+pub const BAND_ROWS: usize = 64;
 
 /// Box filter over square windows of radius `radius` (side 2r+1), clipped at the border.
 #[derive(Debug, Clone)]
@@ -24,6 +24,7 @@ pub struct BoxFilter {
     radius: usize,
     nx: Vec<f64>,
     ny: Vec<f64>,
+    inv_nx: Vec<f64>,
 }
 
 fn counts(len: usize, r: usize) -> Vec<f64> {
@@ -40,12 +41,15 @@ impl BoxFilter {
     /// A filter for `width`×`height` planes (both ≥ 1) and window radius `radius`.
     pub fn new(width: usize, height: usize, radius: usize) -> Self {
         assert!(width > 0 && height > 0, "box filter on an empty image");
+        let nx = counts(width, radius);
+        let inv_nx = nx.iter().map(|n| 1.0 / n).collect();
         Self {
             width,
             height,
             radius,
-            nx: counts(width, radius),
+            nx,
             ny: counts(height, radius),
+            inv_nx,
         }
     }
 
@@ -127,20 +131,21 @@ impl BoxFilter {
         y1: usize,
         inputs: &[&[f32]; NI],
         derive: &D,
-        outs: [&mut [f32]; NO],
+        mut outs: [&mut [f32]; NO],
         finish: &F,
     ) where
         D: Fn(&[f32; NI]) -> [f64; NA],
         F: Fn(usize, &[f64; NA], f64) -> [f32; NO],
     {
         let (w, h, r) = (self.width, self.height, self.radius);
-        let fetch = |i: usize| -> [f64; NA] { derive(&inputs.map(|s| s[i])) };
+        let row_of = |y: usize| -> [&[f32]; NI] { inputs.map(|s| &s[y * w..][..w]) };
         // colsum[x] = Σ over rows [y-r, y+r] ∩ [0, h) of the derived quantities at column x.
-        let mut colsum = vec![[0.0f64; NA]; w];
+        let mut colsum_v = vec![[0.0f64; NA]; w];
+        let colsum = &mut colsum_v[..w];
         for yy in y0.saturating_sub(r)..=(y0 + r).min(h - 1) {
-            let row = yy * w;
+            let ra = row_of(yy);
             for (x, c) in colsum.iter_mut().enumerate() {
-                let v = fetch(row + x);
+                let v = derive(&ra.map(|s| s[x]));
                 for j in 0..NA {
                     c[j] += v[j];
                 }
@@ -152,25 +157,29 @@ impl BoxFilter {
                 let sub = y.checked_sub(r + 1);
                 match (add < h, sub) {
                     (true, Some(s)) => {
-                        for (x, c) in colsum.iter_mut().enumerate() {
-                            let va = fetch(add * w + x);
-                            let vs = fetch(s * w + x);
+                        let (ra, rs) = (row_of(add), row_of(s));
+                        for x in 0..w {
+                            let c = &mut colsum[x];
+                            let va = derive(&ra.map(|s| s[x]));
+                            let vs = derive(&rs.map(|s| s[x]));
                             for j in 0..NA {
                                 c[j] += va[j] - vs[j];
                             }
                         }
                     }
                     (true, None) => {
+                        let ra = row_of(add);
                         for (x, c) in colsum.iter_mut().enumerate() {
-                            let va = fetch(add * w + x);
+                            let va = derive(&ra.map(|s| s[x]));
                             for j in 0..NA {
                                 c[j] += va[j];
                             }
                         }
                     }
                     (false, Some(s)) => {
+                        let rs = row_of(s);
                         for (x, c) in colsum.iter_mut().enumerate() {
-                            let vs = fetch(s * w + x);
+                            let vs = derive(&rs.map(|s| s[x]));
                             for j in 0..NA {
                                 c[j] -= vs[j];
                             }
@@ -189,26 +198,53 @@ impl BoxFilter {
             let ny = self.ny[y];
             let inv_ny = 1.0 / ny;
             let orow = (y - y0) * w;
-            for x in 0..w {
-                let n = self.nx[x] * ny;
-                let inv = inv_ny / self.nx[x];
-                let mut m = [0.0f64; NA];
-                for j in 0..NA {
-                    m[j] = s[j] * inv;
-                }
-                let o = finish(y * w + x, &m, n);
+            let mut orows: [&mut [f32]; NO] = outs.each_mut().map(|o| &mut o[orow..][..w]);
+            let base = y * w;
+            let nx = &self.nx[..w];
+            let inv_nx = &self.inv_nx[..w];
+            let mut emit = |x: usize, s: &[f64; NA]| {
+                let n = nx[x] * ny;
+                let inv = inv_ny * inv_nx[x];
+                let m = s.map(|v| v * inv);
+                let o = finish(base + x, &m, n);
                 for k in 0..NO {
-                    outs[k][orow + x] = o[k];
+                    orows[k][x] = o[k];
                 }
-                let a = x + r + 1;
-                if a < w {
+            };
+            // x < r: nothing leaves the window; x + r + 1 < w: a column enters.
+            let split1 = r.min(w);
+            let split2 = w.saturating_sub(r + 1).max(split1);
+            for x in 0..split1 {
+                emit(x, &s);
+                if x + r + 1 < w {
+                    let c = &colsum[x + r + 1];
                     for j in 0..NA {
-                        s[j] += colsum[a][j];
+                        s[j] += c[j];
                     }
                 }
-                if x >= r {
+            }
+            if split2 > split1 {
+                let adds = &colsum[split1 + r + 1..split2 + r + 1];
+                let subs = &colsum[split1 - r..split2 - r];
+                for ((x, ca), cs) in (split1..split2).zip(adds).zip(subs) {
+                    emit(x, &s);
                     for j in 0..NA {
-                        s[j] -= colsum[x - r][j];
+                        s[j] += ca[j] - cs[j];
+                    }
+                }
+            }
+            for x in split2..w {
+                emit(x, &s);
+                if x >= r {
+                    let c = &colsum[x - r];
+                    for j in 0..NA {
+                        s[j] -= c[j];
+                    }
+                }
+                if x + r + 1 < w {
+                    let c = &colsum[x + r + 1];
+                    for j in 0..NA {
+                        s[j] += c[j];
                     }
                 }
             }
@@ -234,18 +270,36 @@ pub fn mean_replicate(
         return;
     }
     tmp.resize(w * h, 0.0);
+    if r == 1 && w >= 2 && h >= 2 {
+        mean3_replicate(src, w, h, dst, tmp);
+        return;
+    }
     let inv = 1.0 / (2 * r + 1) as f32;
-    // Horizontal pass into tmp.
+    // Horizontal pass into tmp (clamped indices only near the borders).
     for y in 0..h {
         let row = &src[y * w..(y + 1) * w];
         let out = &mut tmp[y * w..(y + 1) * w];
-        for (x, o) in out.iter_mut().enumerate() {
+        let clamped = |x: usize| -> f32 {
             let mut s = 0.0f32;
             for u in 0..=2 * r {
-                let xx = (x + u).saturating_sub(r).min(w - 1);
-                s += row[xx];
+                s += row[(x + u).saturating_sub(r).min(w - 1)];
             }
-            *o = s;
+            s
+        };
+        if w > 2 * r {
+            for (x, o) in out.iter_mut().enumerate().take(r) {
+                *o = clamped(x);
+            }
+            for (o, win) in out[r..w - r].iter_mut().zip(row.windows(2 * r + 1)) {
+                *o = win.iter().sum();
+            }
+            for x in w - r..w {
+                out[x] = clamped(x);
+            }
+        } else {
+            for (x, o) in out.iter_mut().enumerate() {
+                *o = clamped(x);
+            }
         }
     }
     // Vertical pass into dst.
@@ -261,6 +315,29 @@ pub fn mean_replicate(
         }
         for o in out.iter_mut() {
             *o *= inv * inv;
+        }
+    }
+}
+
+/// The 3×3 case of [`mean_replicate`], written for auto-vectorisation.
+fn mean3_replicate(src: &[f32], w: usize, h: usize, dst: &mut [f32], tmp: &mut [f32]) {
+    for y in 0..h {
+        let row = &src[y * w..][..w];
+        let out = &mut tmp[y * w..][..w];
+        out[0] = 2.0 * row[0] + row[1];
+        for x in 1..w - 1 {
+            out[x] = row[x - 1] + row[x] + row[x + 1];
+        }
+        out[w - 1] = row[w - 2] + 2.0 * row[w - 1];
+    }
+    const INV9: f32 = 1.0 / 9.0;
+    for y in 0..h {
+        let a = &tmp[y.saturating_sub(1) * w..][..w];
+        let b = &tmp[y * w..][..w];
+        let c = &tmp[(y + 1).min(h - 1) * w..][..w];
+        let out = &mut dst[y * w..][..w];
+        for x in 0..w {
+            out[x] = (a[x] + b[x] + c[x]) * INV9;
         }
     }
 }

@@ -103,16 +103,21 @@ impl FocusMeasure {
                 window_radius,
             } => {
                 for y in 0..h {
-                    let up = y.saturating_sub(1) * w;
-                    let dn = (y + 1).min(h - 1) * w;
-                    let row = y * w;
-                    for x in 0..w {
-                        let l = row + x.saturating_sub(1);
-                        let r = row + (x + 1).min(w - 1);
-                        let c2 = 2.0 * gray[row + x];
-                        let ml = (c2 - gray[l] - gray[r]).abs()
-                            + (c2 - gray[up + x] - gray[dn + x]).abs();
-                        a[row + x] = if ml >= t1 && ml <= t2 { ml } else { 0.0 };
+                    let up = &gray[y.saturating_sub(1) * w..][..w];
+                    let dn = &gray[(y + 1).min(h - 1) * w..][..w];
+                    let row = &gray[y * w..][..w];
+                    let dst = &mut a[y * w..][..w];
+                    let ml = |x: usize, l: usize, r: usize| -> f32 {
+                        let c2 = 2.0 * row[x];
+                        let v = (c2 - row[l] - row[r]).abs() + (c2 - up[x] - dn[x]).abs();
+                        if v >= t1 && v <= t2 { v } else { 0.0 }
+                    };
+                    dst[0] = ml(0, 0, 1.min(w - 1));
+                    if w > 1 {
+                        for x in 1..w - 1 {
+                            dst[x] = ml(x, x - 1, x + 1);
+                        }
+                        dst[w - 1] = ml(w - 1, w - 2, w - 1);
                     }
                 }
                 mean_replicate(a, w, h, window_radius, out, b);

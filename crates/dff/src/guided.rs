@@ -284,7 +284,8 @@ fn gray_ab(bf: &BoxFilter, guide: &[f32], p: &[f32], eps: f64, a: &mut [f32], b:
         |_, m, _| {
             let var = m[2] - m[0] * m[0];
             let cov = m[3] - m[0] * m[1];
-            let a = cov / (var + eps);
+            // a is stored as f32: an f32 division is accurate enough and twice as fast.
+            let a = ((cov as f32) / ((var + eps) as f32)) as f64;
             [a as f32, (m[1] - a * m[0]) as f32]
         },
     );

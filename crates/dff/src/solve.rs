@@ -243,16 +243,26 @@ impl Lane {
 /// Rows per parallel chunk of the fold (any value gives the same result).
 const FOLD_ROWS: usize = 32;
 
+/// Folds frames `start..start + lanes.len()` (in that order) into the per-pixel state, in one
+/// pass over the state.
 fn fold(
     state: &mut [PixelState],
     aif: &mut [f32],
-    lane: &Lane,
-    index: usize,
+    lanes: &[Lane],
+    start: usize,
     width: usize,
     nc: usize,
 ) {
-    let frame = lane.frame.as_ref().expect("processed lane");
-    let i = index as u16;
+    let frames: Vec<(&[f32], &[f32], &[f32])> = lanes
+        .iter()
+        .map(|l| {
+            (
+                l.fm.as_slice(),
+                l.q.as_slice(),
+                l.frame.as_ref().expect("processed lane").data.as_slice(),
+            )
+        })
+        .collect();
     let chunk = FOLD_ROWS * width;
     state
         .par_chunks_mut(chunk)
@@ -262,31 +272,37 @@ fn fold(
             let base = c * chunk;
             for (k, s) in st.iter_mut().enumerate() {
                 let p = base + k;
-                let fm = lane.fm[p];
-                if index == 0 || fm > s.d0_best {
-                    s.d0_best = fm;
-                    s.d0_idx = i;
-                }
-                let q = lane.q[p];
-                if index >= 1 {
-                    // Is frame index-1 a local maximum of the FM_c curve?
-                    if (index == 1 || s.prev1 > s.prev2) && s.prev1 >= q {
-                        let v = s.prev1;
-                        s.push_local_max(v);
+                let mut st = *s;
+                for (j, &(fm, q, data)) in frames.iter().enumerate() {
+                    let index = start + j;
+                    let i = index as u16;
+                    let fm = fm[p];
+                    if index == 0 || fm > st.d0_best {
+                        st.d0_best = fm;
+                        st.d0_idx = i;
                     }
-                    if s.idx == i - 1 {
-                        s.right = q;
+                    let q = q[p];
+                    if index >= 1 {
+                        // Is frame index-1 a local maximum of the FM_c curve?
+                        if (index == 1 || st.prev1 > st.prev2) && st.prev1 >= q {
+                            let v = st.prev1;
+                            st.push_local_max(v);
+                        }
+                        if st.idx == i - 1 {
+                            st.right = q;
+                        }
                     }
+                    if index == 0 || q > st.best {
+                        st.best = q;
+                        st.idx = i;
+                        st.left = st.prev1;
+                        st.right = f32::NAN;
+                        ai[k * nc..(k + 1) * nc].copy_from_slice(&data[p * nc..(p + 1) * nc]);
+                    }
+                    st.prev2 = st.prev1;
+                    st.prev1 = q;
                 }
-                if index == 0 || q > s.best {
-                    s.best = q;
-                    s.idx = i;
-                    s.left = s.prev1;
-                    s.right = f32::NAN;
-                    ai[k * nc..(k + 1) * nc].copy_from_slice(&frame.data[p * nc..(p + 1) * nc]);
-                }
-                s.prev2 = s.prev1;
-                s.prev1 = q;
+                *s = st;
             }
         });
 }
@@ -379,7 +395,9 @@ pub fn solve(
     let len = width * height;
     let mut state = vec![PixelState::INIT; len];
     let mut aif = vec![0.0f32; len * nc];
-    let lanes_n = rayon::current_num_threads().clamp(1, k);
+    // Frames in flight per chunk: enough to keep every thread busy and to fold several frames
+    // per pass over the state. Any value gives the same result.
+    let lanes_n = (2 * rayon::current_num_threads()).clamp(4, 16).min(k);
     let mut lanes: Vec<Lane> = (0..lanes_n).map(|_| Lane::default()).collect();
     let mut start = 0;
     while start < k {
@@ -392,8 +410,8 @@ pub fn solve(
         for r in results {
             r?;
         }
-        for (j, lane) in lanes[..n].iter().enumerate() {
-            fold(&mut state, &mut aif, lane, start + j, width, nc);
+        fold(&mut state, &mut aif, &lanes[..n], start, width, nc);
+        for j in 0..n {
             progress(SolveEvent::Frame {
                 done: start + j + 1,
                 total: k,

@@ -129,7 +129,10 @@ fn blur_1d(
 
 /// Renders a scene of layers at discrete depths (`layer[i]` indexes `layer_depth_m`), blurring
 /// the whole texture separably once per (frame, layer) with replicated borders, then picking each
-/// pixel from its layer. Frames are rendered in parallel. For benchmark-sized stacks.
+/// pixel from its layer. Frames are rendered in parallel. σ is capped at `max_sigma_px` (the
+/// focus curve is flat that far from focus anyway), which bounds the kernel size. For
+/// benchmark-sized stacks.
+#[allow(clippy::too_many_arguments)]
 pub fn render_layered(
     tex: &[f32],
     width: usize,
@@ -138,6 +141,7 @@ pub fn render_layered(
     layer_depth_m: &[f64],
     focus_m: &[f64],
     model: BlurModel,
+    max_sigma_px: f64,
 ) -> Vec<Vec<u8>> {
     assert_eq!(layer.len(), width * height);
     focus_m
@@ -150,7 +154,7 @@ pub fn render_layered(
                 if !layer.contains(&(li as u16)) {
                     continue;
                 }
-                let s = model.sigma_px(zf, zl);
+                let s = model.sigma_px(zf, zl).min(max_sigma_px);
                 let r = (3.0 * s).ceil() as i32;
                 let mut k: Vec<f32> = (-r..=r)
                     .map(|u| (-(u * u) as f64 / (2.0 * s * s)).exp() as f32)
