@@ -83,7 +83,7 @@ impl SceneBuilder {
             (vec![], vec![], vec![], vec![], vec![]);
         let (mut images, mut textures) = (vec![], vec![]);
         let mut push_view = |bin: &mut Vec<u8>, bytes: &[u8], target: Option<u32>| -> usize {
-            while bin.len() % 4 != 0 {
+            while !bin.len().is_multiple_of(4) {
                 bin.push(0);
             }
             let off = bin.len();

@@ -481,7 +481,7 @@ impl<'a> Loader<'a> {
             };
             let tri_idx: Vec<[u32; 3]> = match mode {
                 Mode::Triangles => {
-                    if indices.len() % 3 != 0 {
+                    if !indices.len().is_multiple_of(3) {
                         return Err(self.err(
                             &el,
                             format!(

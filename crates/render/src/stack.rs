@@ -58,13 +58,13 @@ impl RenderOptions {
         if self.spp == 0 || self.spp > 1 << 20 {
             return bad("spp", format!("must be in 1..=1048576, got {}", self.spp));
         }
-        if let Some(a) = self.ambient_radiance {
-            if !a.iter().all(|v| v.is_finite() && *v >= 0.0) {
-                return bad(
-                    "ambient_radiance",
-                    format!("must be finite and ≥ 0, got {a:?}"),
-                );
-            }
+        if let Some(a) = self.ambient_radiance
+            && !a.iter().all(|v| v.is_finite() && *v >= 0.0)
+        {
+            return bad(
+                "ambient_radiance",
+                format!("must be finite and ≥ 0, got {a:?}"),
+            );
         }
         if !self
             .background_radiance

@@ -77,13 +77,13 @@ pub fn resolve(uri: &str, base_dir: &Path) -> Result<Resolved, String> {
     }
     let path = base_dir.join(rel);
     // Symbolic links may still point elsewhere: compare canonical paths when the file exists.
-    if let (Ok(real), Ok(real_base)) = (path.canonicalize(), base_dir.canonicalize()) {
-        if !real.starts_with(&real_base) {
-            return Err(format!(
-                "URI '{uri}' resolves to {} outside the scene's folder",
-                real.display()
-            ));
-        }
+    if let (Ok(real), Ok(real_base)) = (path.canonicalize(), base_dir.canonicalize())
+        && !real.starts_with(&real_base)
+    {
+        return Err(format!(
+            "URI '{uri}' resolves to {} outside the scene's folder",
+            real.display()
+        ));
     }
     Ok(Resolved::File(path))
 }
