@@ -109,7 +109,8 @@ pub fn run(a: Args) -> Result<()> {
     }
     let pool = builder.build().context("cannot start the worker threads")?;
     let start = Instant::now();
-    let mut progress: Option<Progress> = None;
+    // Step 1 is the depth map and the all-in-focus image, then one step per frame.
+    let mut progress = Some(Progress::new("frames", cfg.capture.frame_count as u64 + 1));
     let job = StackJob {
         scene_path: &a.scene,
         camera_config: &cfg,

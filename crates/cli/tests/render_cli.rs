@@ -162,6 +162,25 @@ fn bad_input_exits_2_without_output() {
             "LINES not supported",
         ],
     );
+    // An index beyond the vertices (only 3 of the card's 4 vertices declared).
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    for a in 0..3 {
+        v["accessors"][a]["count"] = serde_json::json!(3);
+    }
+    let p = write("index.gltf", &v);
+    expect_failure(
+        &dir,
+        &p,
+        &[],
+        &["index.gltf", "mesh 0 'card' primitive 0", "only 3 vertices"],
+    );
+    // An image that does not decode.
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["images"] = serde_json::json!([{"uri": "data:image/png;base64,iVBORw0KGgoAAAA"}]);
+    v["textures"] = serde_json::json!([{"source": 0}]);
+    v["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"] = serde_json::json!({"index": 0});
+    let p = write("image.gltf", &v);
+    expect_failure(&dir, &p, &[], &["image.gltf", "image 0", "cannot decode"]);
     // Not a scene at all, and a missing scene file.
     let p = dir.join("junk.glb");
     std::fs::write(&p, b"glTF\x02\x00\x00\x00junk").unwrap();
