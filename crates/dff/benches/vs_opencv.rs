@@ -123,6 +123,8 @@ fn prepare(dir: &Path) -> std::io::Result<()> {
 struct Timed {
     wall_s: f64,
     max_rss_kib: Option<u64>,
+    /// User + system CPU seconds (from /usr/bin/time).
+    cpu_s: Option<f64>,
     stdout: String,
 }
 
@@ -130,7 +132,11 @@ fn run_timed(program: &Path, args: &[String], rss_file: &Path) -> Timed {
     let use_time = Path::new("/usr/bin/time").exists();
     let mut cmd = if use_time {
         let mut c = Command::new("/usr/bin/time");
-        c.arg("-f").arg("%M").arg("-o").arg(rss_file).arg(program);
+        c.arg("-f")
+            .arg("%M %U %S")
+            .arg("-o")
+            .arg(rss_file)
+            .arg(program);
         c
     } else {
         Command::new(program)
@@ -146,16 +152,29 @@ fn run_timed(program: &Path, args: &[String], rss_file: &Path) -> Timed {
             String::from_utf8_lossy(&out.stderr)
         );
     }
-    let max_rss_kib = use_time
-        .then(|| {
-            std::fs::read_to_string(rss_file)
-                .ok()
-                .and_then(|s| s.trim().lines().last()?.trim().parse().ok())
-        })
-        .flatten();
+    let fields: Vec<String> = if use_time {
+        std::fs::read_to_string(rss_file)
+            .ok()
+            .and_then(|s| {
+                s.trim()
+                    .lines()
+                    .last()
+                    .map(|l| l.split_whitespace().map(str::to_owned).collect())
+            })
+            .unwrap_or_default()
+    } else {
+        Vec::new()
+    };
+    let num = |i: usize| fields.get(i).and_then(|v| v.parse::<f64>().ok());
+    let max_rss_kib = num(0).map(|v| v as u64);
+    let cpu_s = match (num(1), num(2)) {
+        (Some(u), Some(s)) => Some(u + s),
+        _ => None,
+    };
     Timed {
         wall_s,
         max_rss_kib,
+        cpu_s,
         stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
     }
 }
@@ -163,6 +182,7 @@ fn run_timed(program: &Path, args: &[String], rss_file: &Path) -> Timed {
 struct Series {
     label: String,
     walls: Vec<f64>,
+    cpus: Vec<f64>,
     rss: Vec<u64>,
     last_stdout: String,
 }
@@ -172,21 +192,30 @@ impl Series {
         Self {
             label: label.into(),
             walls: Vec::new(),
+            cpus: Vec::new(),
             rss: Vec::new(),
             last_stdout: String::new(),
         }
     }
     fn push(&mut self, t: Timed) {
         self.walls.push(t.wall_s);
+        if let Some(c) = t.cpu_s {
+            self.cpus.push(c);
+        }
         if let Some(r) = t.max_rss_kib {
             self.rss.push(r);
         }
         self.last_stdout = t.stdout;
     }
     fn median(&self) -> f64 {
-        let mut v = self.walls.clone();
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
+        median(&self.walls)
+    }
+    fn cpu_median(&self) -> f64 {
+        if self.cpus.is_empty() {
+            f64::NAN
+        } else {
+            median(&self.cpus)
+        }
     }
     fn rss_mib(&self) -> Option<f64> {
         self.rss.iter().max().map(|k| *k as f64 / 1024.0)
@@ -204,6 +233,12 @@ impl Series {
             runs.join(", ")
         )
     }
+}
+
+fn median(v: &[f64]) -> f64 {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
 }
 
 fn python_ok(py: &Path) -> bool {
