@@ -226,9 +226,10 @@ impl Series {
             .rss_mib()
             .map_or("n/a".into(), |m| format!("{m:.0} MiB"));
         format!(
-            "{:<44} median {:7.3} s  peak RSS {:>8}  runs [{}]",
+            "{:<44} wall median {:6.3} s  CPU median {:6.3} s  peak RSS {:>8}  wall runs [{}]",
             self.label,
             self.median(),
+            self.cpu_median(),
             rss,
             runs.join(", ")
         )
@@ -383,8 +384,16 @@ fn main() {
         let ratio = reference.median() / ours.median();
         let ratio1 = reference.median() / ours1.median();
         println!(
-            "speed-up, whole process: {ratio:.1}× ({cores} threads), {ratio1:.1}× (1 thread); target ≥ 10×"
+            "speed-up, whole process wall time: {ratio:.1}× ({cores} threads), {ratio1:.1}× (1 thread); target ≥ 10×"
         );
+        println!(
+            "CPU time (user + sys) ratio: {:.1}× ({cores} threads), {:.1}× (1 thread)",
+            reference.cpu_median() / ours.cpu_median(),
+            reference.cpu_median() / ours1.cpu_median()
+        );
+        if let Ok(l) = std::fs::read_to_string("/proc/loadavg") {
+            println!("load average at the end: {}", l.trim());
+        }
         // The reference prints per-stage medians; its pipeline proper is load_png + TOTAL.
         let out = &reference.last_stdout;
         let load_png = out
