@@ -32,19 +32,50 @@ fn sobol0(i: u32) -> u32 {
     i.reverse_bits()
 }
 
-/// Sobol' dimension 1 (primitive polynomial x + 1; direction numbers v_k = v_{k−1} ^ v_{k−1}>>1).
-#[inline]
-fn sobol1(mut i: u32) -> u32 {
-    let mut v = 1u32 << 31;
-    let mut x = 0u32;
-    while i != 0 {
-        if i & 1 != 0 {
-            x ^= v;
-        }
-        i >>= 1;
-        v ^= v >> 1;
+/// Direction numbers of Sobol' dimension 1 (primitive polynomial x + 1):
+/// v_0 = 2³¹, v_k = v_{k−1} ^ (v_{k−1} >> 1).
+const SOBOL1_V: [u32; 32] = {
+    let mut v = [0u32; 32];
+    v[0] = 1 << 31;
+    let mut k = 1;
+    while k < 32 {
+        v[k] = v[k - 1] ^ (v[k - 1] >> 1);
+        k += 1;
     }
-    x
+    v
+};
+
+/// The same generator as byte tables: entry `b` of table `j` is the XOR of the direction
+/// numbers selected by the bits of `b` at bit positions 8j … 8j+7 of the index.
+const SOBOL1_BYTES: [[u32; 256]; 4] = {
+    let mut t = [[0u32; 256]; 4];
+    let mut j = 0;
+    while j < 4 {
+        let mut b = 0;
+        while b < 256 {
+            let mut x = 0u32;
+            let mut bit = 0;
+            while bit < 8 {
+                if b & (1 << bit) != 0 {
+                    x ^= SOBOL1_V[8 * j + bit];
+                }
+                bit += 1;
+            }
+            t[j][b] = x;
+            b += 1;
+        }
+        j += 1;
+    }
+    t
+};
+
+/// Sobol' dimension 1 as a 32-bit fraction.
+#[inline]
+fn sobol1(i: u32) -> u32 {
+    SOBOL1_BYTES[0][(i & 0xff) as usize]
+        ^ SOBOL1_BYTES[1][((i >> 8) & 0xff) as usize]
+        ^ SOBOL1_BYTES[2][((i >> 16) & 0xff) as usize]
+        ^ SOBOL1_BYTES[3][(i >> 24) as usize]
 }
 
 /// A hash-based permutation of the bits of `x` that only lets higher bits affect lower bits
@@ -166,6 +197,23 @@ mod tests {
                 assert!(seen.iter().all(|&c| c == 1), "n = {n}, {nx}×{ny}: {seen:?}");
             }
         }
+    }
+
+    #[test]
+    fn sobol1_tables_match_the_direction_numbers() {
+        // Bit-by-bit definition: x = XOR of v_k over the set bits k of i.
+        for i in [0u32, 1, 2, 3, 5, 255, 256, 0x1234_5678, u32::MAX] {
+            let mut x = 0;
+            for (k, v) in SOBOL1_V.iter().enumerate() {
+                if i >> k & 1 == 1 {
+                    x ^= v;
+                }
+            }
+            assert_eq!(sobol1(i), x, "{i}");
+        }
+        // First points of the dimension: 0, 1/2, 3/4, 1/4 (Gray-code-free order).
+        let f = |i| sobol1(i) as f64 / 4_294_967_296.0;
+        assert_eq!([f(0), f(1), f(2), f(3)], [0.0, 0.5, 0.75, 0.25]);
     }
 
     #[test]
