@@ -25,8 +25,8 @@ fn env_path(key: &str, default: &str) -> PathBuf {
 /// The paper's camera with the LC lens held at 0 m⁻¹ (the peers' `--p-lc 0` frame).
 fn camera() -> RenderCamera {
     let mut cfg = CameraConfig::default();
-    cfg.transient.p_from_dpt = Some(0.0);
-    cfg.transient.p_to_dpt = Some(0.0);
+    cfg.transient.p_from_dpt = Some(1e-6);
+    cfg.transient.p_to_dpt = Some(-1e-6);
     cfg.transient.model = lcdepth_optics::config::TransientModel::PowerLinear;
     cfg.capture.frame_count = 1;
     RenderCamera {

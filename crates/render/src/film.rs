@@ -51,6 +51,19 @@ pub struct SampleSettings {
     pub seed: u64,
 }
 
+/// Adaptive sampling: stop a pixel when its estimated Monte-Carlo error is below a target.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct AdaptiveSampling {
+    /// First batch (a power of two).
+    pub min_spp: u32,
+    /// Most samples of one pixel (a power of two).
+    pub max_spp: u32,
+    /// Target standard error of the pixel value (DN).
+    pub target_dn: f64,
+    /// DN per unit radiance of the output (from the sensor model).
+    pub dn_per_unit: f64,
+}
+
 /// Sampler key used for the all-in-focus image (distinct from every frame index).
 const AIF_FRAME_KEY: u64 = 1 << 40;
 
@@ -70,23 +83,113 @@ pub struct FrameRenderer<'a> {
 impl FrameRenderer<'_> {
     /// Mean radiance of pixel (col, row) of frame `frame`.
     pub fn pixel(&self, frame: usize, col: usize, row: usize) -> Vec3 {
+        let (sum, _) = self.pixel_samples(frame, col, row, 0, self.sampling.spp);
+        (sum / self.sampling.spp as f64).as_vec3()
+    }
+
+    /// Sum of the radiance of samples `start..end` of pixel (col, row) of frame `frame`, and
+    /// the sum of the squares of their channel means (for the adaptive error estimate).
+    ///
+    /// Each sample has a film position, a stop position and a time inside the row's exposure
+    /// window (rolling shutter: each row has its own window, hence its own P_LC). Without a
+    /// polariser, half the samples (chosen by a stratified 1D stream) carry the ordinary
+    /// polarisation, which the LC lens does not focus: they see P_LC = 0, so the image is the
+    /// mean of the focused and the unfocused image, each with half the light.
+    pub fn pixel_samples(
+        &self,
+        frame: usize,
+        col: usize,
+        row: usize,
+        start: u32,
+        end: u32,
+    ) -> (DVec3, f64) {
         let cam = self.camera;
         let sampler = PixelSampler::new(self.sampling.seed, frame as u64, col as u32, row as u32);
         let window = cam.optics.timing.row_window(frame, row);
         let r_stop = cam.stop_radius();
+        let polarizer = cam.optics.polarizer;
         let mut sum = DVec3::ZERO;
-        for i in 0..self.sampling.spp {
+        let mut sum_sq = 0.0;
+        for i in start..end {
             let (sx, sy) = sampler.get_2d(Dim::Film, i);
             let (ax, ay) = sampler.get_2d(Dim::Aperture, i);
             let ut = sampler.get_1d(Dim::Time, i);
             let p_film = cam.film_point(col as f64 + sx, row as f64 + sy);
             let (dx, dy) = concentric_disk(ax, ay);
             let p_stop = DVec2::new(dx, dy) * r_stop;
-            let p_lc = cam.optics.transient.p_lc(window.lerp(ut));
+            let ordinary = !polarizer && sampler.get_1d(Dim::Light, i) < 0.5;
+            let p_lc = if ordinary {
+                Diopters(0.0)
+            } else {
+                cam.optics.transient.p_lc(window.lerp(ut))
+            };
             let ray = cam.ray(p_film, p_stop, p_lc);
-            sum += radiance(self.scene, &self.shading, ray.origin, ray.direction).as_dvec3();
+            let l = radiance(self.scene, &self.shading, ray.origin, ray.direction).as_dvec3();
+            sum += l;
+            let m = (l.x + l.y + l.z) / 3.0;
+            sum_sq += m * m;
         }
-        (sum / self.sampling.spp as f64).as_vec3()
+        (sum, sum_sq)
+    }
+
+    /// Adaptive sampling of pixel (col, row): doubles the sample count from `a.min_spp` (each
+    /// count a power of two, so every prefix is a whole Owen-scrambled Sobol' net) until the
+    /// estimated Monte-Carlo standard error of the pixel's channel mean, in DN, is below
+    /// `a.target_dn`, or `a.max_spp` is reached. The estimate is the i.i.d. formula
+    /// `√(s²/n)`, which overestimates the error of stratified points (conservative). Returns
+    /// the mean radiance and the samples used.
+    pub fn pixel_adaptive(
+        &self,
+        frame: usize,
+        col: usize,
+        row: usize,
+        a: &AdaptiveSampling,
+    ) -> (Vec3, u32) {
+        let mut n = 0u32;
+        let mut sum = DVec3::ZERO;
+        let mut sum_sq = 0.0;
+        let mut batch = a.min_spp.max(2);
+        loop {
+            let (s, q) = self.pixel_samples(frame, col, row, n, n + batch);
+            sum += s;
+            sum_sq += q;
+            n += batch;
+            let mean = (sum.x + sum.y + sum.z) / (3.0 * n as f64);
+            let var = ((sum_sq - n as f64 * mean * mean) / (n as f64 - 1.0)).max(0.0);
+            let se_dn = (var / n as f64).sqrt() * a.dn_per_unit;
+            if se_dn <= a.target_dn || n >= a.max_spp {
+                return ((sum / n as f64).as_vec3(), n);
+            }
+            batch = n.min(a.max_spp - n);
+        }
+    }
+
+    /// Renders frame `frame` adaptively ([`Self::pixel_adaptive`]); also returns the mean
+    /// samples per pixel.
+    pub fn frame_adaptive(&self, frame: usize, a: &AdaptiveSampling) -> (RadianceImage, f64) {
+        let (w, h) = (self.camera.optics.width_px, self.camera.optics.height_px);
+        let mut data = vec![Vec3::ZERO; w * h];
+        let total: u64 = data
+            .par_chunks_mut(w)
+            .enumerate()
+            .map(|(row, out)| {
+                let mut t = 0u64;
+                for (col, px) in out.iter_mut().enumerate() {
+                    let (v, n) = self.pixel_adaptive(frame, col, row, a);
+                    *px = v;
+                    t += n as u64;
+                }
+                t
+            })
+            .sum();
+        (
+            RadianceImage {
+                width: w,
+                height: h,
+                data,
+            },
+            total as f64 / (w * h) as f64,
+        )
     }
 
     /// Mean radiance of pixel (col, row) through a pinhole at the centre of the stop (chief

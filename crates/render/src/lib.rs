@@ -14,7 +14,10 @@
 //!   (seed, frame, pixel, sample);
 //! - [`shading`]: diffuse/unlit/emissive, punctual lights with shadow rays, ambient;
 //! - [`film`]: a frame → linear [`film::RadianceImage`]; AIF (pinhole) and depth;
-//! - [`sensor`]: image formation, radiance → 8-bit (ideal sensor for now);
+//! - [`psf_conv`]: the in-focus diffraction + aberration PSF per channel, FFT convolution;
+//! - [`formation`]: radiometry and the EMVA 1288 sensor (noise, saturation, bit depth, gamma,
+//!   mono/RGB/Bayer) → DN (docs/image-formation.md);
+//! - [`sensor`]: the ideal 8-bit sensor (no noise) and PNG output;
 //! - [`stack`]: the stack folder on disk (docs/stack-format.md).
 //!
 //! ```no_run
@@ -33,9 +36,11 @@ pub mod bvh;
 pub mod camera;
 pub mod error;
 pub mod film;
+pub mod formation;
 pub mod gltf_build;
 pub mod gltf_load;
 pub mod io;
+pub mod psf_conv;
 pub mod sampler;
 pub mod scene;
 pub mod sensor;
@@ -51,4 +56,6 @@ pub use gltf_load::load_gltf;
 pub use scene::Scene;
 pub use sensor::IdealSensor;
 pub use shading::ShadingSettings;
-pub use stack::{RenderOptions, StackJob, StackManifest, render_stack};
+pub use stack::{
+    QualityOptions, RenderOptions, StackJob, StackManifest, render_stack, render_stack_with,
+};

@@ -107,8 +107,8 @@ pub fn shade(scene: &Scene, s: &SurfacePoint) -> Vec3 {
                 let dist = d2.sqrt();
                 let mut e = light.intensity / d2;
                 if let Some(r) = light.range {
-                    let q = (dist / r).powi(4);
-                    e *= (1.0 - q).clamp(0.0, 1.0).powi(2);
+                    // The extension's recommended window: clamp(1 − (d/range)⁴, 0, 1) / d².
+                    e *= (1.0 - (dist / r).powi(4)).clamp(0.0, 1.0);
                 }
                 (v / dist, dist, e)
             }
@@ -121,7 +121,7 @@ pub fn shade(scene: &Scene, s: &SurfacePoint) -> Vec3 {
         } = light.kind
         {
             let cd = direction.dot(-wi);
-            let span = (cos_inner - cos_outer).max(1e-4);
+            let span = (cos_inner - cos_outer).max(1e-3);
             let a = ((cd - cos_outer) / span).clamp(0.0, 1.0);
             e *= a * a;
         }

@@ -4,12 +4,15 @@
 
 use crate::camera::{CameraPose, RenderCamera};
 use crate::error::{RenderError, Result};
-use crate::film::{FrameRenderer, SampleSettings};
+use crate::film::{AdaptiveSampling, FrameRenderer, SampleSettings};
+use crate::formation::{Radiometry, SensorPipeline};
 use crate::io::{IoError, StagingDir, write_depth_exr, write_file_atomic};
+use crate::psf_conv::{PsfBank, RMS_STEP_WAVES};
 use crate::scene::{AmbientSource, Scene};
-use crate::sensor::{IdealSensor, write_png};
+use crate::sensor::IdealSensor;
 use crate::shading::ShadingSettings;
 use glam::Vec3;
+use lcdepth_optics::sensor::{ColorMode, SensorModel};
 use lcdepth_optics::{CameraConfig, CaptureTiming, Transient};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -32,7 +35,11 @@ pub struct RenderOptions {
     pub ambient_radiance: Option<[f32; 3]>,
     /// Radiance of rays that miss the scene (linear RGB).
     pub background_radiance: [f32; 3],
-    /// Fraction of the sensor's full scale per unit radiance.
+    /// Sets the physical radiance of one scene unit: the fraction of the *default* sensor's
+    /// full well that unit radiance fills in the default 10 ms exposure through the default
+    /// lens (0.8: a white diffuse card under ambient 1 at 80 %). Other exposure times, pixel
+    /// sizes, f-numbers, QE or full wells then act physically
+    /// ([`crate::formation::Radiometry`], docs/image-formation.md).
     pub exposure_scale: f32,
     /// Camera node for the pose (name, or `#N` for node index N); default pose when `None`.
     pub camera_node: Option<String>,
@@ -110,9 +117,9 @@ pub struct RenderRecord {
     pub ambient_source: AmbientSource,
     /// Radiance of rays that miss (linear RGB).
     pub background_radiance: [f32; 3],
-    /// Fraction of full scale per unit radiance of the ideal sensor.
+    /// See [`RenderOptions::exposure_scale`].
     pub exposure_scale: f32,
-    /// Sensor model ("ideal_linear_8bit").
+    /// Sensor model: "emva1288" (docs/image-formation.md).
     pub sensor: String,
     /// Camera node used for the pose, if any.
     pub camera_node: Option<String>,
@@ -122,6 +129,50 @@ pub struct RenderRecord {
     pub triangles: usize,
     /// Punctual lights in the scene.
     pub lights: usize,
+    /// The image-formation chain as applied (absent in stacks of older writers).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub image_formation: Option<FormationRecord>,
+}
+
+/// Adaptive sampling target (see [`crate::film::FrameRenderer::pixel_adaptive`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct AdaptiveTarget {
+    /// First batch of samples per pixel (a power of two).
+    pub min_spp: u32,
+    /// Most samples per pixel (a power of two).
+    pub max_spp: u32,
+    /// Target Monte-Carlo standard error per pixel (DN of the output).
+    pub target_dn: f64,
+}
+
+/// Quality options of [`render_stack_with`] (beyond [`RenderOptions`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct QualityOptions {
+    /// Adaptive sampling instead of `spp` samples everywhere (the AIF keeps `spp`).
+    pub adaptive: Option<AdaptiveTarget>,
+}
+
+/// `render.image_formation` in stack.json.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FormationRecord {
+    /// What a unit of scene radiance is physically, and the electrons it gives.
+    pub radiometry: Radiometry,
+    /// The EMVA 1288 sensor parameters (gain in DN/e⁻, noise in e⁻, …).
+    pub sensor_model: SensorModel,
+    /// Colour layout ("rgb", "mono", "bayer_rggb").
+    pub color: ColorMode,
+    /// Bits per stored value; 16-bit PNGs hold the DN unscaled.
+    pub bit_depth: u32,
+    /// In-focus diffraction + aberration PSF convolved per channel.
+    pub psf: bool,
+    /// Quantisation of the RMS aberration for the kernel cache (waves).
+    pub psf_rms_step_waves: f64,
+    /// A polariser passes only the extraordinary ray; without it half the light sees P_LC = 0.
+    pub polarizer: bool,
+    /// Rolling-shutter line time (s): row r starts r·line_time_s after row 0.
+    pub line_time_s: f64,
+    /// The adaptive sampling target, if used.
+    pub adaptive: Option<AdaptiveTarget>,
 }
 
 /// One entry of `frames` in stack.json.
@@ -145,6 +196,9 @@ pub struct FrameRecord {
     pub row_time_s: f64,
     /// RMS wavefront error of the LC lens at `t_s` (waves at the transient's wavelength).
     pub rms_aberration_waves: f64,
+    /// Mean samples per pixel of an adaptive render (absent otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mean_spp: Option<f64>,
     /// Image file, relative to the stack folder.
     pub file: String,
 }
@@ -235,8 +289,35 @@ fn frame_file(i: usize) -> String {
 /// Loads the scene, renders every frame, the AIF image and the depth map into a staging
 /// folder, and renames it to `job.out`. Runs in the current rayon pool. On any error nothing
 /// is left at `job.out` (a previous stack there is kept).
-pub fn render_stack(job: &StackJob<'_>, mut progress: impl FnMut(StackEvent)) -> Result<PathBuf> {
+pub fn render_stack(job: &StackJob<'_>, progress: impl FnMut(StackEvent)) -> Result<PathBuf> {
+    render_stack_with(job, &QualityOptions::default(), progress)
+}
+
+/// [`render_stack`] with quality options (adaptive sampling).
+pub fn render_stack_with(
+    job: &StackJob<'_>,
+    quality: &QualityOptions,
+    mut progress: impl FnMut(StackEvent),
+) -> Result<PathBuf> {
     job.options.validate()?;
+    if let Some(a) = quality.adaptive {
+        let p2 = |v: u32| v >= 2 && v.is_power_of_two();
+        if !(p2(a.min_spp) && p2(a.max_spp) && a.min_spp <= a.max_spp && a.max_spp <= 1 << 20) {
+            return Err(RenderError::Option {
+                key: "adaptive",
+                message: format!(
+                    "min_spp and max_spp must be powers of two with 2 ≤ min ≤ max ≤ 1048576, got {} and {}",
+                    a.min_spp, a.max_spp
+                ),
+            });
+        }
+        if !(a.target_dn.is_finite() && a.target_dn > 0.0) {
+            return Err(RenderError::Option {
+                key: "adaptive",
+                message: format!("target_dn must be positive, got {}", a.target_dn),
+            });
+        }
+    }
     let optics = job.camera_config.build(job.config_dir)?;
     let mut scene = crate::load_gltf(job.scene_path)?;
     if let Some(a) = job.options.ambient_radiance {
@@ -245,7 +326,7 @@ pub fn render_stack(job: &StackJob<'_>, mut progress: impl FnMut(StackEvent)) ->
     let pose = CameraPose::select(&scene, job.options.camera_node.as_deref())?;
     let camera = RenderCamera { optics, pose };
     let staging = StagingDir::new(job.out)?;
-    write_stack(&staging, job, &scene, &camera, &mut progress)?;
+    write_stack(&staging, job, quality, &scene, &camera, &mut progress)?;
     Ok(staging.commit()?)
 }
 
@@ -253,6 +334,7 @@ pub fn render_stack(job: &StackJob<'_>, mut progress: impl FnMut(StackEvent)) ->
 fn write_stack(
     staging: &StagingDir,
     job: &StackJob<'_>,
+    quality: &QualityOptions,
     scene: &Scene,
     camera: &RenderCamera,
     progress: &mut impl FnMut(StackEvent),
@@ -272,22 +354,42 @@ fn write_stack(
             background: Vec3::from_array(opt.background_radiance),
         },
     };
-    let sensor = IdealSensor {
-        exposure_scale: opt.exposure_scale,
-    };
     let optics = &camera.optics;
+    let sensor = SensorPipeline::new(optics, opt.exposure_scale as f64, opt.seed)?;
+    let bank = optics.psf.enabled.then(|| PsfBank::new(optics));
+    let adaptive = quality.adaptive.map(|a| AdaptiveSampling {
+        min_spp: a.min_spp,
+        max_spp: a.max_spp,
+        target_dn: a.target_dn,
+        // The steepest channel's slope: the error target holds for every channel.
+        dn_per_unit: (0..3).map(|c| sensor.dn_per_unit(c)).fold(0.0, f64::max),
+    });
     let n = optics.timing.frame_count;
     let total = n + 1;
-    // Ground truth first: a scene problem shows up before the long part.
+    // Ground truth first: a scene problem shows up before the long part. The AIF image has
+    // no diffraction and no noise (the ideal all-in-focus radiance through the sensor's
+    // radiometry and quantisation).
     write_depth_exr(&dir.join("depth.exr"), &renderer.depth())?;
-    write_png(
-        &dir.join("aif.png"),
-        &sensor.expose(&renderer.all_in_focus()),
-    )?;
+    sensor
+        .expose(&renderer.all_in_focus(), u64::MAX, false)
+        .write_png(&dir.join("aif.png"))?;
     progress(StackEvent::Step { done: 1, total });
-    for i in 0..n {
-        let img = renderer.frame(i);
-        write_png(&dir.join(frame_file(i)), &sensor.expose(&img))?;
+    let mut mean_spp = vec![None; n];
+    for (i, spp) in mean_spp.iter_mut().enumerate() {
+        let mut img = match &adaptive {
+            Some(a) => {
+                let (img, s) = renderer.frame_adaptive(i, a);
+                *spp = Some(s);
+                img
+            }
+            None => renderer.frame(i),
+        };
+        if let Some(bank) = &bank {
+            bank.apply(&mut img, optics.timing.frame_mid_time(i))?;
+        }
+        sensor
+            .expose(&img, i as u64, true)
+            .write_png(&dir.join(frame_file(i)))?;
         progress(StackEvent::Step { done: i + 2, total });
     }
     let finite = |x: f64| x.is_finite().then_some(x);
@@ -304,6 +406,7 @@ fn write_stack(
             exposure_s: optics.timing.exposure.0,
             row_time_s: optics.timing.line_time.0,
             rms_aberration_waves: f.rms_aberration_waves,
+            mean_spp: mean_spp.get(f.index).copied().flatten(),
             file: frame_file(f.index),
         })
         .collect();
@@ -327,11 +430,22 @@ fn write_stack(
             ambient_source: scene.ambient_source,
             background_radiance: opt.background_radiance,
             exposure_scale: opt.exposure_scale,
-            sensor: "ideal_linear_8bit".into(),
+            sensor: "emva1288".into(),
             camera_node: opt.camera_node.clone(),
             camera_pose: camera.pose,
             triangles: scene.triangles.len(),
             lights: scene.lights.len(),
+            image_formation: Some(FormationRecord {
+                radiometry: sensor.radiometry,
+                sensor_model: sensor.model,
+                color: sensor.color,
+                bit_depth: sensor.model.bit_depth,
+                psf: bank.is_some(),
+                psf_rms_step_waves: RMS_STEP_WAVES,
+                polarizer: optics.polarizer,
+                line_time_s: optics.timing.line_time.0,
+                adaptive: quality.adaptive,
+            }),
         },
         transient: optics.transient.clone(),
         timing: optics.timing,

@@ -331,3 +331,85 @@ fn the_frame_focused_nearest_the_plane_is_the_sharpest() {
         std::fs::remove_dir_all(dir).unwrap();
     }
 }
+
+#[test]
+fn point_light_irradiance_and_shadows_follow_the_inverse_square_law() {
+    use lcdepth_render::gltf_build::PointLight;
+    // A white diffuse plane at z = −0.1 m lit by a point light of I cd at z = −0.05 m on the
+    // axis: the radiance at the image centre is (1/π)·I/r² (Lambert), r = 0.05 m.
+    let cam = camera(8, 8, 1);
+    let intensity = 2.0e-3;
+    let (hx, hy) = half_field(&cam, 0.1);
+    let plane = Card {
+        name: "plane".into(),
+        x: [-10.0 * hx, 10.0 * hx],
+        y: [-10.0 * hy, 10.0 * hy],
+        z: -0.1,
+        material: CardMaterial::diffuse([1.0; 3]),
+    };
+    let light = PointLight {
+        position: [0.0, 0.0, -0.05],
+        intensity,
+    };
+    let b = SceneBuilder {
+        cards: vec![plane.clone()],
+        lights: vec![light],
+        ambient_radiance: None,
+        ..Default::default()
+    };
+    let (scene, dir) = load(&b, "light");
+    assert_eq!(
+        scene.ambient_radiance,
+        Vec3::ZERO,
+        "no ambient by default when the scene has lights"
+    );
+    let img = renderer(&scene, &cam, 4).all_in_focus();
+    let expect = intensity / (0.05f64 * 0.05) / std::f64::consts::PI;
+    // Over the 8×8 px centre (±4 px ≈ ±0.07 mm at 10 cm) cos θ/r² varies by < 1e-5.
+    for v in &img.data {
+        assert!(
+            (v.x as f64 - expect).abs() < 1e-4 * expect,
+            "{} vs {expect}",
+            v.x
+        );
+    }
+    std::fs::remove_dir_all(dir).unwrap();
+    // A light 5 cm to the side: E = I·cos θ/r² with r² = 2·0.05², cos θ = 1/√2. A card on
+    // the segment from the light to the plane's centre (outside the view) shadows it: then
+    // only the ambient remains.
+    let side = PointLight {
+        position: [0.05, 0.0, -0.05],
+        intensity,
+    };
+    let blocker = Card {
+        name: "blocker".into(),
+        x: [0.023, 0.027],
+        y: [-0.002, 0.002],
+        z: -0.075,
+        material: CardMaterial::diffuse([1.0; 3]),
+    };
+    for (cards, lit) in [(vec![plane.clone()], true), (vec![plane, blocker], false)] {
+        let b = SceneBuilder {
+            cards,
+            lights: vec![side.clone()],
+            ambient_radiance: Some([0.25; 3]),
+            ..Default::default()
+        };
+        let (scene, dir) = load(&b, "shadow");
+        let img = renderer(&scene, &cam, 4).all_in_focus();
+        let direct = if lit {
+            intensity * std::f64::consts::FRAC_1_SQRT_2 / (2.0 * 0.05 * 0.05) / std::f64::consts::PI
+        } else {
+            0.0
+        };
+        let expect = 0.25 + direct;
+        for v in &img.data {
+            assert!(
+                (v.x as f64 - expect).abs() < 2e-3 * expect,
+                "lit {lit}: {} vs {expect}",
+                v.x
+            );
+        }
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+}
