@@ -228,7 +228,7 @@ fn png(
     .with_context(|| path.display().to_string())
 }
 
-fn write_outputs(
+pub(crate) fn write_outputs(
     dir: &Path,
     r: &DepthResult,
     input: &StackInput,

@@ -39,11 +39,11 @@ pub struct RefineParams {
 }
 
 impl Default for RefineParams {
-    /// λ = 0.3, r = 1, ε = 1e-5, gray features, tolerance 1e-4, ≤ 400 iterations: our choices
+    /// λ = 0.05, r = 1, ε = 1e-5, gray features, tolerance 1e-4, ≤ 400 iterations: our choices
     /// (the paper states none); r = 1 and ε = 1e-5 are Levin et al.'s matting defaults.
     fn default() -> Self {
         Self {
-            lambda: 0.3,
+            lambda: 0.05,
             radius: 1,
             eps: 1e-5,
             guide: GuideKind::Gray,
