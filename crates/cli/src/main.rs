@@ -3,10 +3,12 @@
 //! Every subcommand lives in its own module. Errors print one line to stderr and exit with
 //! code 2; nothing half-written is left behind.
 
+mod figures;
 mod optics;
 mod plot;
 mod progress;
 mod render;
+mod reproduce;
 mod scenes;
 mod solve;
 
@@ -31,6 +33,8 @@ enum Command {
     Scenes(scenes::Args),
     /// Render a glTF scene into a focal stack (frames, depth.exr, aif.png, stack.json).
     Render(render::Args),
+    /// The paper's experiment: render both scenes, solve, evaluate, print Tables 2 and 3 beside the paper's.
+    Reproduce(reproduce::Args),
 }
 
 fn main() {
@@ -40,6 +44,7 @@ fn main() {
         Command::Solve(a) => solve::run(a),
         Command::Scenes(a) => scenes::run(a),
         Command::Render(a) => render::run(a),
+        Command::Reproduce(a) => reproduce::run(a),
     };
     if let Err(e) = result {
         // One line: the chain of causes joined by ": ".

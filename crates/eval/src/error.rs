@@ -55,6 +55,18 @@ pub enum EvalError {
         /// The region (or "whole map").
         region: String,
     },
+    /// A run specification cannot be realised (e.g. a binning that does not divide the sensor).
+    #[error("{0}")]
+    Spec(String),
+    /// Rendering a stack failed.
+    #[error(transparent)]
+    Render(#[from] lcdepth_render::RenderError),
+    /// Reading a stack or its ground truth failed.
+    #[error(transparent)]
+    StackIo(#[from] lcdepth_render::io::IoError),
+    /// Solving a stack failed.
+    #[error(transparent)]
+    Dff(#[from] lcdepth_dff::DffError),
 }
 
 impl EvalError {

@@ -33,6 +33,7 @@
 #![cfg_attr(test, allow(clippy::unwrap_used))]
 
 pub mod error;
+pub mod experiment;
 pub mod geometry;
 pub mod metrics;
 pub mod published;

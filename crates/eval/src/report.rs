@@ -63,6 +63,16 @@ pub struct Results {
     /// Our refined pipeline.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub refined: Option<PipelineResults>,
+    /// Ablation: the paper's pipeline on the same frames, given the paper's eq. 1–2
+    /// calibration of each frame's focus distance instead of the exact one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub paper_eq12_calibration: Option<PipelineResults>,
+    /// Ablation: the refined pipeline with the eq. 1–2 calibration.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refined_eq12_calibration: Option<PipelineResults>,
+    /// How the results were made (command, camera, timings), if recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub run: Option<crate::experiment::RunRecord>,
 }
 
 impl Results {
@@ -92,6 +102,12 @@ fn pipelines(r: &Results) -> Vec<(&'static str, &PipelineResults)> {
     }
     if let Some(p) = &r.refined {
         v.push(("refined", p));
+    }
+    if let Some(p) = &r.paper_eq12_calibration {
+        v.push(("paper pipeline, eq. 1–2 calibration", p));
+    }
+    if let Some(p) = &r.refined_eq12_calibration {
+        v.push(("refined, eq. 1–2 calibration", p));
     }
     v
 }
@@ -295,7 +311,7 @@ mod tests {
         };
         let r = Results {
             paper: Some(paper),
-            refined: None,
+            ..Results::default()
         };
         let text = r.to_json_string();
         assert_eq!(serde_json::from_str::<Results>(&text).unwrap(), r);

@@ -1,0 +1,449 @@
+//! `lcdepth reproduce`: the paper's experiment end to end. Renders both evaluation scenes with
+//! the paper's camera, solves each stack with the paper's and the refined pipeline (and, as an
+//! ablation, with the paper's eq. 1–2 frame calibration), evaluates Tables 2 and 3 and the
+//! whole-map metrics, prints the tables beside the published numbers and writes everything into
+//! `DIR/<date>-<host>/` (a new folder each run; written under a temporary name and renamed when
+//! complete).
+
+use crate::figures;
+use crate::progress::Progress;
+use crate::solve::{self as solve_cmd};
+use anyhow::{Context, Result, bail};
+use lcdepth_dff::input::StackInput;
+use lcdepth_dff::{DepthResult, SolveEvent};
+use lcdepth_eval::EvalRegions;
+use lcdepth_eval::experiment::{
+    Calibration, OpenStack, Pipeline, RunRecord, RunSpec, SceneName, render_scene,
+};
+use lcdepth_eval::report::{PipelineResults, Results, markdown};
+use lcdepth_render::io::{StagingDir, write_file_atomic};
+use lcdepth_render::stack::StackEvent;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Samples per pixel of the full run.
+pub const FULL_SPP: u32 = 8;
+/// Samples per pixel of `--quick`.
+pub const QUICK_SPP: u32 = 4;
+/// Frames of `--quick` (over the same 3.3 s switch).
+pub const QUICK_FRAMES: usize = 40;
+
+/// Arguments of `lcdepth reproduce`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Parent folder of the run folder `<YYYY-MM-DD>-<host>` (a suffix -2, -3, … is added if
+    /// it exists; nothing is overwritten).
+    #[arg(long, value_name = "DIR", default_value = "runs")]
+    pub out: PathBuf,
+    /// Reduced run (about a minute): the sensor binned 2 × 2 (320 × 240 px of 4.4 µm, the same
+    /// view), 40 frames, 4 samples per pixel.
+    #[arg(long)]
+    pub quick: bool,
+    /// Samples per pixel (default 8, or 4 with --quick).
+    #[arg(long, value_name = "N")]
+    pub spp: Option<u32>,
+    /// Frames during the switch (default 80, or 40 with --quick).
+    #[arg(long, value_name = "K")]
+    pub frames: Option<usize>,
+    /// Seed of all sampling and sensor noise.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+}
+
+impl Args {
+    fn spec(&self) -> RunSpec {
+        let mut s = if self.quick {
+            RunSpec::binned(QUICK_FRAMES, QUICK_SPP)
+        } else {
+            RunSpec::paper(FULL_SPP)
+        };
+        if let Some(n) = self.spp {
+            s.spp = n;
+        }
+        if let Some(k) = self.frames {
+            s.frames = k;
+        }
+        s.seed = self.seed;
+        s
+    }
+}
+
+/// Days since 1970-01-01 → (year, month, day) in the proleptic Gregorian calendar.
+fn civil_from_days(days: i64) -> (i64, u32, u32) {
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = (doy - (153 * mp + 2) / 5 + 1) as u32;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    (y, m, d)
+}
+
+/// (YYYY-MM-DD, YYYY-MM-DDTHH:MM:SSZ) of now, UTC.
+fn now_utc() -> (String, String) {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs() as i64)
+        .unwrap_or(0);
+    let (y, m, d) = civil_from_days(secs.div_euclid(86_400));
+    let s = secs.rem_euclid(86_400);
+    let date = format!("{y:04}-{m:02}-{d:02}");
+    let stamp = format!("{date}T{:02}:{:02}:{:02}Z", s / 3600, s / 60 % 60, s % 60);
+    (date, stamp)
+}
+
+/// The host name, reduced to characters safe in a folder name.
+fn host_name() -> String {
+    let raw = std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .or_else(|_| std::fs::read_to_string("/etc/hostname"))
+        .ok()
+        .or_else(|| std::env::var("HOSTNAME").ok())
+        .or_else(|| std::env::var("COMPUTERNAME").ok())
+        .unwrap_or_default();
+    let clean: String = raw
+        .trim()
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    if clean.is_empty() {
+        "host".into()
+    } else {
+        clean
+    }
+}
+
+/// `parent/<date>-<host>`, or with the first free suffix -2, -3, ….
+fn run_folder(parent: &Path, date: &str, host: &str) -> PathBuf {
+    let base = format!("{date}-{host}");
+    let mut p = parent.join(&base);
+    let mut n = 2;
+    while p.exists() {
+        p = parent.join(format!("{base}-{n}"));
+        n += 1;
+    }
+    p
+}
+
+fn solve_with_progress(
+    stack: &OpenStack,
+    label: &str,
+    pipeline: Pipeline,
+    calibration: Calibration,
+) -> Result<DepthResult> {
+    let k = lcdepth_dff::FrameSource::len(&stack.input.frames);
+    let mut bar = Some(Progress::new(label, k as u64));
+    let mut on_event = |ev: SolveEvent| {
+        if let SolveEvent::Frame { .. } = ev {
+            if let Some(b) = bar.as_mut() {
+                b.inc("");
+            }
+        }
+    };
+    let r = stack.solve(pipeline, calibration, &mut on_event);
+    if let Some(b) = bar.take() {
+        b.finish();
+    }
+    Ok(r?)
+}
+
+/// Writes the solver outputs (the same files as `lcdepth solve`) into `dir`.
+fn write_solution(
+    dir: &Path,
+    stack: &OpenStack,
+    r: &DepthResult,
+    pipeline: Pipeline,
+    calibration: Calibration,
+) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| dir.display().to_string())?;
+    let input = StackInput {
+        frames: stack.input.frames.clone(),
+        calibration: stack.calibration(calibration)?,
+    };
+    let args = solve_cmd::Args {
+        input: stack.dir.clone(),
+        out: dir.to_owned(),
+        pipeline: match pipeline {
+            Pipeline::Paper => solve_cmd::Pipeline::Paper,
+            Pipeline::Refined => solve_cmd::Pipeline::Refined,
+        },
+        focus_distances: None,
+        measure: solve_cmd::Measure::Mlap,
+        gf_radius: None,
+        gf_eps: None,
+        color_guide: false,
+        gf_subsample: None,
+        no_refine: false,
+        threads: None,
+    };
+    solve_cmd::write_outputs(dir, r, &input, &pipeline.params(), &args)
+}
+
+/// What one scene produced: its stack and the depth maps of every (pipeline, calibration).
+struct SceneOutcome {
+    scene: SceneName,
+    regions: EvalRegions,
+    stack: OpenStack,
+    depth: Vec<(Pipeline, Calibration, Vec<f32>)>,
+    aif: lcdepth_dff::Frame,
+}
+
+fn slot(r: &mut Results, p: Pipeline, c: Calibration) -> &mut PipelineResults {
+    let s = match (p, c) {
+        (Pipeline::Paper, Calibration::Exact) => &mut r.paper,
+        (Pipeline::Refined, Calibration::Exact) => &mut r.refined,
+        (Pipeline::Paper, Calibration::PaperEq12) => &mut r.paper_eq12_calibration,
+        (Pipeline::Refined, Calibration::PaperEq12) => &mut r.refined_eq12_calibration,
+    };
+    s.get_or_insert_with(PipelineResults::default)
+}
+
+fn calibration_dir(c: Calibration) -> &'static str {
+    match c {
+        Calibration::Exact => "",
+        Calibration::PaperEq12 => "_eq12_calibration",
+    }
+}
+
+/// Runs `lcdepth reproduce`.
+pub fn run(a: Args) -> Result<()> {
+    let t0 = Instant::now();
+    let spec = a.spec();
+    let cfg = spec.camera_config()?;
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = a.threads {
+        if n == 0 {
+            bail!("--threads 0: must be ≥ 1");
+        }
+        builder = builder.num_threads(n);
+    }
+    let pool = builder.build().context("cannot start the worker threads")?;
+    let (date, stamp) = now_utc();
+    let host = host_name();
+    let target = run_folder(&a.out, &date, &host);
+    let staging = StagingDir::new(&target)?;
+    let root = staging.path().to_owned();
+    eprintln!(
+        "reproduce: {}×{} px of {} µm, {} frames, {} spp, {} threads → {}",
+        cfg.sensor.width_px,
+        cfg.sensor.height_px,
+        cfg.sensor.pixel_pitch_um,
+        spec.frames,
+        spec.spp,
+        pool.current_num_threads(),
+        target.display()
+    );
+    let scene_dir = root.join("scenes");
+    lcdepth_eval::scenes::write_all_scenes(&scene_dir)?;
+    let mut stage_s: Vec<(String, f64)> = Vec::new();
+    let mut results = Results::default();
+    let mut outcomes = Vec::new();
+    for scene in SceneName::ALL {
+        let name = scene.name();
+        let gltf = scene_dir.join(format!("{name}.gltf"));
+        let regions = scene.regions(&scene_dir)?;
+        let stack_dir = root.join("stacks").join(name);
+        let t = Instant::now();
+        let mut bar: Option<Progress> = None;
+        pool.install(|| {
+            render_scene(&gltf, &spec, &stack_dir, |ev| {
+                let StackEvent::Step { done, total } = ev;
+                let b = bar
+                    .get_or_insert_with(|| Progress::new(&format!("render {name}"), total as u64));
+                b.inc(&if done == 1 {
+                    "depth + AIF".to_string()
+                } else {
+                    format!("frame {}", done - 2)
+                });
+            })
+        })?;
+        if let Some(b) = bar {
+            b.finish();
+        }
+        stage_s.push((format!("render {name}"), t.elapsed().as_secs_f64()));
+        let stack = OpenStack::open(&stack_dir)?;
+        let mut depth = Vec::new();
+        let mut aif = None;
+        for calibration in [Calibration::Exact, Calibration::PaperEq12] {
+            for pipeline in Pipeline::ALL {
+                let label = format!(
+                    "solve {name} {}{}",
+                    pipeline.name(),
+                    calibration_dir(calibration)
+                );
+                let t = Instant::now();
+                let r =
+                    pool.install(|| solve_with_progress(&stack, &label, pipeline, calibration))?;
+                stage_s.push((label, t.elapsed().as_secs_f64()));
+                let dir = root.join("solve").join(name).join(format!(
+                    "{}{}",
+                    pipeline.name(),
+                    calibration_dir(calibration)
+                ));
+                write_solution(&dir, &stack, &r, pipeline, calibration)?;
+                stack.evaluate(
+                    scene,
+                    &regions,
+                    &r.depth_m,
+                    slot(&mut results, pipeline, calibration),
+                )?;
+                if aif.is_none() {
+                    aif = Some(r.aif.clone());
+                }
+                depth.push((pipeline, calibration, r.depth_m));
+            }
+        }
+        outcomes.push(SceneOutcome {
+            scene,
+            regions,
+            stack,
+            depth,
+            aif: aif.context("no solution")?,
+        });
+    }
+    let t = Instant::now();
+    let fig_dir = root.join("figures");
+    std::fs::create_dir_all(&fig_dir).with_context(|| fig_dir.display().to_string())?;
+    for o in &outcomes {
+        let regions = o
+            .regions
+            .scaled_to(o.stack.truth.width, o.stack.truth.height)?;
+        let exact: Vec<(&str, &[f32])> = o
+            .depth
+            .iter()
+            .filter(|d| d.1 == Calibration::Exact)
+            .map(|d| (d.0.name(), d.2.as_slice()))
+            .collect();
+        let cal = o.stack.calibration(Calibration::Exact)?;
+        figures::depth_figure(
+            &fig_dir.join(format!("depth_{}.png", o.scene.name())),
+            &o.aif,
+            &regions,
+            &o.stack.truth,
+            &exact,
+            cal.focus_distance_m(),
+        )?;
+    }
+    figures::error_vs_distance(&fig_dir, &results)?;
+    figures::wallpaper_profile(&fig_dir, &results)?;
+    stage_s.push(("figures".into(), t.elapsed().as_secs_f64()));
+
+    let command = std::iter::once("lcdepth".to_string())
+        .chain(std::env::args().skip(1))
+        .collect::<Vec<_>>()
+        .join(" ");
+    results.run = Some(RunRecord {
+        command: command.clone(),
+        started_utc: stamp.clone(),
+        host: host.clone(),
+        threads: pool.current_num_threads(),
+        software_version: env!("CARGO_PKG_VERSION").into(),
+        spec,
+        width_px: cfg.sensor.width_px,
+        height_px: cfg.sensor.height_px,
+        pixel_pitch_um: cfg.sensor.pixel_pitch_um,
+        stage_s: stage_s.clone(),
+        total_s: t0.elapsed().as_secs_f64(),
+    });
+    let tables = markdown(&results);
+    let md = report_markdown(&results, &tables);
+    write_file_atomic(
+        &root.join("results.json"),
+        results.to_json_string().as_bytes(),
+    )?;
+    write_file_atomic(&root.join("results.md"), md.as_bytes())?;
+    drop(outcomes);
+    let out = staging.commit()?;
+    println!("{tables}");
+    println!(
+        "total {:.1} s ({}) → {}",
+        t0.elapsed().as_secs_f64(),
+        stage_s
+            .iter()
+            .map(|(k, v)| format!("{k} {v:.1} s"))
+            .collect::<Vec<_>>()
+            .join(", "),
+        out.display()
+    );
+    Ok(())
+}
+
+/// The run's `results.md`: how it was made, the tables, the figures.
+fn report_markdown(r: &Results, tables: &str) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::from("# lcdepth reproduce: results\n\n");
+    if let Some(run) = &r.run {
+        let _ = writeln!(s, "Command: `{}`  ", run.command);
+        let _ = writeln!(
+            s,
+            "Started {} on {} ({} threads), lcdepth {}; total {:.1} s.  ",
+            run.started_utc, run.host, run.threads, run.software_version, run.total_s
+        );
+        let _ = writeln!(
+            s,
+            "Camera: the paper's (Xiao et al. 2023), {}×{} px of {} µm (binning {}), {} frames during the positive → negative switch, {} samples per pixel, seed {}.\n",
+            run.width_px,
+            run.height_px,
+            run.pixel_pitch_um,
+            run.spec.binning,
+            run.spec.frames,
+            run.spec.spp,
+            run.spec.seed
+        );
+        let _ = writeln!(s, "| stage | wall clock (s) |\n|---|---:|");
+        for (k, v) in &run.stage_s {
+            let _ = writeln!(s, "| {k} | {v:.1} |");
+        }
+        s.push('\n');
+    }
+    s.push_str(tables);
+    s.push_str(
+        "\n### Figures\n\n\
+         ![card](figures/depth_card.png)\n\n\
+         ![wallpaper](figures/depth_wallpaper.png)\n\n\
+         ![error vs distance](figures/error_vs_distance.png)\n\n\
+         ![wallpaper profile](figures/wallpaper_profile.png)\n",
+    );
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn civil_dates() {
+        assert_eq!(civil_from_days(0), (1970, 1, 1));
+        assert_eq!(civil_from_days(11_016), (2000, 2, 29));
+        assert_eq!(civil_from_days(19_723), (2024, 1, 1));
+        assert_eq!(civil_from_days(-1), (1969, 12, 31));
+    }
+
+    #[test]
+    fn run_folders_never_clobber() {
+        let base = std::env::temp_dir().join(format!("lcdepth-runs-{}", std::process::id()));
+        std::fs::create_dir_all(&base).unwrap();
+        let a = run_folder(&base, "2026-01-02", "h");
+        assert_eq!(a, base.join("2026-01-02-h"));
+        std::fs::create_dir_all(&a).unwrap();
+        let b = run_folder(&base, "2026-01-02", "h");
+        assert_eq!(b, base.join("2026-01-02-h-2"));
+        std::fs::create_dir_all(&b).unwrap();
+        assert_eq!(
+            run_folder(&base, "2026-01-02", "h"),
+            base.join("2026-01-02-h-3")
+        );
+        std::fs::remove_dir_all(&base).unwrap();
+    }
+}

@@ -1,0 +1,417 @@
+//! The paper's experiment end to end: render an evaluation scene's focal stack with the
+//! paper's camera, solve it with a DFF pipeline, evaluate Tables 2/3 and the whole-map metrics
+//! against the rendered ground truth.
+//!
+//! The camera is [`CameraConfig::default`] — the paper's: 640 × 480 px of 2.2 µm, 80 frames
+//! during the 3.3 s positive → negative switch, the transient given by the paper's focus range
+//! 9.6 → 36.6 cm (DESIGN.md §2) — with only the overrides of a [`RunSpec`]. A reduced run keeps
+//! the field of view by 2 × 2 binning the same sensor ([`RunSpec::binned`]): 320 × 240 px of
+//! 4.4 µm, each pixel collecting the electrons of four (full well × 4, dark current × 4) with
+//! the read noise and dark-signal non-uniformity of four reads added in quadrature (× 2). The
+//! scenes' layout and evaluation regions are defined on the 640 × 480 image; on a binned image
+//! every region box is halved ([`EvalRegions::scaled_to`]).
+
+use crate::error::{EvalError, Result};
+use crate::metrics::DepthView;
+use crate::regions::EvalRegions;
+use crate::report::PipelineResults;
+use lcdepth_dff::input::{StackInput, open_stack_json};
+use lcdepth_dff::{DepthResult, DffParams, FocusCalibration, SolveEvent};
+use lcdepth_optics::CameraConfig;
+use lcdepth_render::io::{DepthMap, read_depth_exr};
+use lcdepth_render::stack::{RenderOptions, StackEvent, StackJob, StackManifest, render_stack};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// What a run changes of the paper's camera and of the default render options.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RunSpec {
+    /// Sensor binning factor (1 = the paper's 640 × 480 sensor of 2.2 µm pixels; 2 = 2 × 2
+    /// binning, 320 × 240 px of 4.4 µm, the same field of view).
+    pub binning: usize,
+    /// Frames during the switch (the paper: ~80).
+    pub frames: usize,
+    /// Samples per pixel (pixel area × aperture × exposure).
+    pub spp: u32,
+    /// Seed of all sampling and noise.
+    pub seed: u64,
+}
+
+impl RunSpec {
+    /// The paper's camera: no binning, 80 frames, `spp` samples per pixel.
+    pub fn paper(spp: u32) -> Self {
+        Self {
+            binning: 1,
+            frames: 80,
+            spp,
+            seed: 0,
+        }
+    }
+
+    /// The paper's sensor binned 2 × 2 (same view, a quarter of the pixels), `frames` frames.
+    pub fn binned(frames: usize, spp: u32) -> Self {
+        Self {
+            binning: 2,
+            frames,
+            spp,
+            seed: 0,
+        }
+    }
+
+    /// The camera configuration: the paper's, with this spec's binning and frame count.
+    pub fn camera_config(&self) -> Result<CameraConfig> {
+        let mut c = CameraConfig::default();
+        let b = self.binning;
+        if b == 0 || c.sensor.width_px % b != 0 || c.sensor.height_px % b != 0 {
+            return Err(EvalError::Spec(format!(
+                "binning {b} does not divide the {}×{} sensor",
+                c.sensor.width_px, c.sensor.height_px
+            )));
+        }
+        if self.frames < 3 {
+            return Err(EvalError::Spec(format!(
+                "{} frames: depth from focus needs at least 3",
+                self.frames
+            )));
+        }
+        let (n, bf) = ((b * b) as f64, b as f64);
+        let s = &mut c.sensor;
+        s.width_px /= b;
+        s.height_px /= b;
+        s.pixel_pitch_um *= bf;
+        s.full_well_e *= n;
+        s.dark_current_e_per_s *= n;
+        s.read_noise_e *= bf;
+        s.dsnu_e *= bf;
+        c.capture.frame_count = self.frames;
+        Ok(c)
+    }
+
+    /// Render options: defaults with this spec's spp and seed.
+    pub fn render_options(&self) -> RenderOptions {
+        RenderOptions {
+            spp: self.spp,
+            seed: self.seed,
+            ..RenderOptions::default()
+        }
+    }
+}
+
+/// How a run was made: recorded in `results.json` under `run`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunRecord {
+    /// The command line.
+    pub command: String,
+    /// Start of the run (UTC, ISO 8601).
+    pub started_utc: String,
+    /// Host name.
+    pub host: String,
+    /// Worker threads.
+    pub threads: usize,
+    /// lcdepth version.
+    pub software_version: String,
+    /// The run's overrides of the paper's camera.
+    pub spec: RunSpec,
+    /// Sensor columns.
+    pub width_px: usize,
+    /// Sensor rows.
+    pub height_px: usize,
+    /// Pixel pitch (µm).
+    pub pixel_pitch_um: f64,
+    /// Wall-clock seconds per stage (`render card`, `solve card paper`, …), in order.
+    pub stage_s: Vec<(String, f64)>,
+    /// Wall-clock seconds of the whole run.
+    pub total_s: f64,
+}
+
+/// The DFF pipelines compared.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Pipeline {
+    /// The paper's (Xiao et al. 2023 §4): [`DffParams::paper`].
+    Paper,
+    /// The paper's with sub-frame Gaussian interpolation and the confidence-weighted
+    /// refinement: [`DffParams::refined`].
+    Refined,
+}
+
+impl Pipeline {
+    /// Both, in report order.
+    pub const ALL: [Pipeline; 2] = [Pipeline::Paper, Pipeline::Refined];
+
+    /// The solver parameters.
+    pub fn params(self) -> DffParams {
+        match self {
+            Pipeline::Paper => DffParams::paper(),
+            Pipeline::Refined => DffParams::refined(),
+        }
+    }
+
+    /// Folder / key name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Pipeline::Paper => "paper",
+            Pipeline::Refined => "refined",
+        }
+    }
+}
+
+/// Which frame → focus-distance calibration the solver is given.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Calibration {
+    /// The exact in-focus depth of each frame (`focus_distance_m` in stack.json): what the
+    /// simulated optics really focus.
+    Exact,
+    /// The paper's eq. 1–2 applied to each frame's LC power (`focus_distance_paper_m`), as the
+    /// paper calibrated its frames; the optics are still the exact two-element system.
+    PaperEq12,
+}
+
+/// The evaluation scenes, by name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SceneName {
+    /// Five cards at 10–30 cm (Table 2).
+    Card,
+    /// The tilted wallpaper, 10–14 cm (Table 3).
+    Wallpaper,
+}
+
+impl SceneName {
+    /// Both, in report order.
+    pub const ALL: [SceneName; 2] = [SceneName::Card, SceneName::Wallpaper];
+
+    /// `card` or `wallpaper`.
+    pub fn name(self) -> &'static str {
+        match self {
+            SceneName::Card => "card",
+            SceneName::Wallpaper => "wallpaper",
+        }
+    }
+
+    /// Writes the generated scene (glTF, buffer, textures, regions) into `dir` and returns the
+    /// path of its `.gltf`.
+    pub fn write_to(self, dir: &Path) -> Result<PathBuf> {
+        let files = match self {
+            SceneName::Card => crate::scenes::card_scene()?,
+            SceneName::Wallpaper => crate::scenes::wallpaper_scene()?,
+        };
+        files.write_to(dir)?;
+        Ok(dir.join(format!("{}.gltf", self.name())))
+    }
+
+    /// The scene's evaluation regions, read from `NAME.eval.json` beside its `.gltf`.
+    pub fn regions(self, scene_dir: &Path) -> Result<EvalRegions> {
+        EvalRegions::from_file(&scene_dir.join(format!("{}.eval.json", self.name())))
+    }
+}
+
+impl EvalRegions {
+    /// The same regions on a `width × height` image of the same view, which must be the
+    /// region file's size divided by a whole factor.
+    pub fn scaled_to(&self, width: usize, height: usize) -> Result<EvalRegions> {
+        if (width, height) == (self.width_px, self.height_px) {
+            return Ok(self.clone());
+        }
+        let bad = || {
+            EvalError::Spec(format!(
+                "regions of a {}×{} image cannot be scaled to {width}×{height}",
+                self.width_px, self.height_px
+            ))
+        };
+        if width == 0 || self.width_px % width != 0 {
+            return Err(bad());
+        }
+        let f = self.width_px / width;
+        if height * f != self.height_px {
+            return Err(bad());
+        }
+        // Start rounded down, size divided (rounded, at least one pixel): a 10-row band at
+        // rows [235, 245) becomes the 5 rows [117, 122) of the binned image.
+        let scale = |b: crate::regions::PixelBox| -> Result<crate::regions::PixelBox> {
+            let (x0, y0) = (b.x0 / f, b.y0 / f);
+            let size = |n: usize| ((n + f / 2) / f).max(1);
+            Ok(crate::regions::PixelBox {
+                x0,
+                y0,
+                x1: (x0 + size(b.width())).min(width),
+                y1: (y0 + size(b.height())).min(height),
+            })
+        };
+        let mut r = self.clone();
+        r.width_px = width;
+        r.height_px = height;
+        for roi in &mut r.rois {
+            roi.bbox = scale(roi.bbox)?;
+        }
+        if let Some(p) = &mut r.profile {
+            p.bbox = scale(p.bbox)?;
+        }
+        Ok(r)
+    }
+}
+
+/// Renders `scene` into the stack folder `out` (atomically) with the camera and options of
+/// `spec`, in the current rayon pool.
+pub fn render_scene(
+    scene: &Path,
+    spec: &RunSpec,
+    out: &Path,
+    progress: impl FnMut(StackEvent),
+) -> Result<PathBuf> {
+    let cfg = spec.camera_config()?;
+    let opts = spec.render_options();
+    let config_dir = scene
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let job = StackJob {
+        scene_path: scene,
+        camera_config: &cfg,
+        config_dir,
+        options: &opts,
+        out,
+    };
+    Ok(render_stack(&job, progress)?)
+}
+
+/// A rendered stack opened for solving and evaluation.
+pub struct OpenStack {
+    /// The stack folder.
+    pub dir: PathBuf,
+    /// Its stack.json.
+    pub manifest: StackManifest,
+    /// Frames and the exact calibration.
+    pub input: StackInput,
+    /// Ground-truth depth (m).
+    pub truth: DepthMap,
+}
+
+impl OpenStack {
+    /// Opens the stack folder `dir`.
+    pub fn open(dir: &Path) -> Result<Self> {
+        let manifest = StackManifest::read(dir)?;
+        let input = open_stack_json(dir)?;
+        let truth = read_depth_exr(&dir.join(&manifest.depth))?;
+        Ok(Self {
+            dir: dir.to_owned(),
+            manifest,
+            input,
+            truth,
+        })
+    }
+
+    /// The focus distances given to the solver under `calibration`.
+    pub fn calibration(&self, calibration: Calibration) -> Result<FocusCalibration> {
+        let what = self.dir.join("stack.json").display().to_string();
+        match calibration {
+            Calibration::Exact => Ok(self.input.calibration.clone()),
+            Calibration::PaperEq12 => {
+                let z = self
+                    .manifest
+                    .frames
+                    .iter()
+                    .map(|f| {
+                        f.focus_distance_paper_m.ok_or_else(|| {
+                            EvalError::Spec(format!(
+                                "{what}: frame {}: eq. 1–2 give no real focus distance",
+                                f.index
+                            ))
+                        })
+                    })
+                    .collect::<Result<Vec<f64>>>()?;
+                Ok(FocusCalibration::new(z, &what)?)
+            }
+        }
+    }
+
+    /// Solves the stack with `pipeline` under `calibration`, in the current rayon pool.
+    pub fn solve(
+        &self,
+        pipeline: Pipeline,
+        calibration: Calibration,
+        progress: &mut dyn FnMut(SolveEvent),
+    ) -> Result<DepthResult> {
+        let cal = self.calibration(calibration)?;
+        Ok(lcdepth_dff::solve(
+            &self.input.frames,
+            &cal,
+            &pipeline.params(),
+            progress,
+        )?)
+    }
+
+    /// Evaluates a depth map of this stack against its ground truth into `into` under the
+    /// scene name `scene` (Table 2 if `regions` has ROIs, Table 3 if it has a profile, and the
+    /// whole-map metrics). `regions` are scaled to the stack's size if needed.
+    pub fn evaluate(
+        &self,
+        scene: SceneName,
+        regions: &EvalRegions,
+        depth_m: &[f32],
+        into: &mut PipelineResults,
+    ) -> Result<()> {
+        let (w, h) = (self.truth.width, self.truth.height);
+        let regions = regions.scaled_to(w, h)?;
+        into.add_scene(
+            scene.name(),
+            &regions,
+            DepthView::new("estimate", w, h, depth_m)?,
+            DepthView::new("ground truth", w, h, &self.truth.data)?,
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    #[test]
+    fn regions_scale_by_whole_factors_only() {
+        let text = std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/card.eval.json"),
+        )
+        .unwrap();
+        let r = EvalRegions::from_json_str(&text, Path::new("card.eval.json")).unwrap();
+        let h = r.scaled_to(320, 240).unwrap();
+        assert_eq!((h.width_px, h.height_px), (320, 240));
+        assert_eq!(h.rois[0].bbox.x0 * 2, r.rois[0].bbox.x0);
+        assert_eq!(h.rois[4].bbox.y1 * 2, r.rois[4].bbox.y1);
+        assert_eq!(r.scaled_to(640, 480).unwrap(), r);
+        let text = std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/wallpaper.eval.json"),
+        )
+        .unwrap();
+        let w = EvalRegions::from_json_str(&text, Path::new("w.eval.json")).unwrap();
+        let p = w.scaled_to(320, 240).unwrap().profile.unwrap().bbox;
+        assert_eq!((p.x0, p.x1, p.y0, p.y1), (0, 320, 117, 122));
+        assert!(r.scaled_to(300, 240).is_err());
+        assert!(r.scaled_to(320, 200).is_err());
+    }
+
+    #[test]
+    fn binning_keeps_the_view_and_the_sensor_physics() {
+        let c = RunSpec::binned(40, 4).camera_config().unwrap();
+        let p = RunSpec::paper(16).camera_config().unwrap();
+        assert_eq!((c.sensor.width_px, c.sensor.height_px), (320, 240));
+        let view = |c: &CameraConfig| c.sensor.width_px as f64 * c.sensor.pixel_pitch_um;
+        assert_eq!(view(&c), view(&p));
+        assert_eq!(c.sensor.full_well_e, 4.0 * p.sensor.full_well_e);
+        assert_eq!(c.sensor.read_noise_e, 2.0 * p.sensor.read_noise_e);
+        assert_eq!(c.capture.frame_count, 40);
+        assert_eq!(p, {
+            let mut d = CameraConfig::default();
+            d.capture.frame_count = 80;
+            d
+        });
+        assert!(RunSpec::binned(2, 4).camera_config().is_err());
+        let odd = RunSpec {
+            binning: 7,
+            ..RunSpec::paper(1)
+        };
+        assert!(odd.camera_config().is_err());
+    }
+}
