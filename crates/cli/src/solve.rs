@@ -324,7 +324,7 @@ const RAMP: [[f32; 3]; 5] = [
     [250.0, 240.0, 150.0],
 ];
 
-fn ramp(t: f32) -> [u8; 3] {
+pub(crate) fn ramp(t: f32) -> [u8; 3] {
     let t = t.clamp(0.0, 1.0) * (RAMP.len() - 1) as f32;
     let i = (t.floor() as usize).min(RAMP.len() - 2);
     let f = t - i as f32;
