@@ -300,6 +300,7 @@ pub fn render_stack_with(
     mut progress: impl FnMut(StackEvent),
 ) -> Result<PathBuf> {
     job.options.validate()?;
+    check_replaceable(job.out)?;
     if let Some(a) = quality.adaptive {
         let p2 = |v: u32| v >= 2 && v.is_power_of_two();
         if !(p2(a.min_spp) && p2(a.max_spp) && a.min_spp <= a.max_spp && a.max_spp <= 1 << 20) {
@@ -328,6 +329,31 @@ pub fn render_stack_with(
     let staging = StagingDir::new(job.out)?;
     write_stack(&staging, job, quality, &scene, &camera, &mut progress)?;
     Ok(staging.commit()?)
+}
+
+/// An existing output folder is only replaced if it is a stack (has a stack.json) or empty:
+/// `--out ~/Documents` must not delete anything.
+fn check_replaceable(out: &Path) -> Result<()> {
+    if !out.exists() {
+        return Ok(());
+    }
+    let refuse = |why: &str| {
+        Err(RenderError::Io(IoError::new(
+            out,
+            format!("refusing to replace it: {why}"),
+        )))
+    };
+    if !out.is_dir() {
+        return refuse("it exists and is not a folder");
+    }
+    let empty = std::fs::read_dir(out)
+        .map_err(|e| IoError::new(out, e))?
+        .next()
+        .is_none();
+    if !empty && !out.join("stack.json").is_file() {
+        return refuse("it is a non-empty folder without a stack.json (not a stack)");
+    }
+    Ok(())
 }
 
 /// Renders into an already created staging folder (see [`render_stack`]).

@@ -241,3 +241,46 @@ fn a_failed_render_leaves_no_output_folder() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn only_stacks_or_empty_folders_are_replaced() {
+    let dir = tmp_dir("replace");
+    let scene = card_scene(&dir);
+    let opts = RenderOptions {
+        spp: 1,
+        ..RenderOptions::default()
+    };
+    // A folder with other files is left alone.
+    let other = dir.join("docs");
+    std::fs::create_dir_all(&other).unwrap();
+    std::fs::write(other.join("notes.txt"), b"keep me").unwrap();
+    let e = render(&scene, &other, 1, &opts).unwrap_err().to_string();
+    assert!(
+        e.contains("refusing to replace") && e.contains("docs"),
+        "{e}"
+    );
+    assert_eq!(std::fs::read(other.join("notes.txt")).unwrap(), b"keep me");
+    // A plain file too.
+    let file = dir.join("file.txt");
+    std::fs::write(&file, b"x").unwrap();
+    assert!(render(&scene, &file, 1, &opts).is_err());
+    // An old stack is replaced, an empty folder is used.
+    let out = dir.join("stack");
+    render(&scene, &out, 1, &opts).unwrap();
+    render(
+        &scene,
+        &out,
+        1,
+        &RenderOptions {
+            seed: 9,
+            ..opts.clone()
+        },
+    )
+    .unwrap();
+    assert_eq!(StackManifest::read(&out).unwrap().seed, 9);
+    let empty = dir.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    render(&scene, &empty, 1, &opts).unwrap();
+    assert!(empty.join("stack.json").is_file());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
