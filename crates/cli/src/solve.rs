@@ -217,15 +217,16 @@ fn png(
     data: &[u8],
     color: image::ExtendedColorType,
 ) -> Result<()> {
-    image::save_buffer_with_format(
-        path,
-        data,
-        w as u32,
-        h as u32,
-        color,
-        image::ImageFormat::Png,
-    )
-    .with_context(|| path.display().to_string())
+    use image::ImageEncoder;
+    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+    let file = std::fs::File::create(path).with_context(|| path.display().to_string())?;
+    let enc = PngEncoder::new_with_quality(
+        std::io::BufWriter::new(file),
+        CompressionType::Fast,
+        FilterType::Adaptive,
+    );
+    enc.write_image(data, w as u32, h as u32, color)
+        .with_context(|| path.display().to_string())
 }
 
 pub(crate) fn write_outputs(

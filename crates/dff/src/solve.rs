@@ -270,39 +270,42 @@ fn fold(
         .enumerate()
         .for_each(|(c, (st, ai))| {
             let base = c * chunk;
-            for (k, s) in st.iter_mut().enumerate() {
-                let p = base + k;
-                let mut st = *s;
-                for (j, &(fm, q, data)) in frames.iter().enumerate() {
-                    let index = start + j;
-                    let i = index as u16;
-                    let fm = fm[p];
-                    if index == 0 || fm > st.d0_best {
-                        st.d0_best = fm;
-                        st.d0_idx = i;
+            let n = st.len();
+            // Frame-major inside the band: the band's state stays in cache across the chunk.
+            for (j, &(fm, q, data)) in frames.iter().enumerate() {
+                let index = start + j;
+                let i = index as u16;
+                let fm = &fm[base..base + n];
+                let q = &q[base..base + n];
+                let data = &data[base * nc..(base + n) * nc];
+                for k in 0..n {
+                    let s = &mut st[k];
+                    let f = fm[k];
+                    if f > s.d0_best {
+                        s.d0_best = f;
+                        s.d0_idx = i;
                     }
-                    let q = q[p];
+                    let v = q[k];
                     if index >= 1 {
-                        // Is frame index-1 a local maximum of the FM_c curve?
-                        if (index == 1 || st.prev1 > st.prev2) && st.prev1 >= q {
-                            let v = st.prev1;
-                            st.push_local_max(v);
-                        }
-                        if st.idx == i - 1 {
-                            st.right = q;
+                        // Is frame index-1 a local maximum of the FM_c curve? (top-2 update)
+                        let is_lm = (index == 1 || s.prev1 > s.prev2) && s.prev1 >= v;
+                        let m = if is_lm { s.prev1 } else { f32::NEG_INFINITY };
+                        s.lm2 = s.lm2.max(s.lm1.min(m));
+                        s.lm1 = s.lm1.max(m);
+                        if s.idx == i - 1 {
+                            s.right = v;
                         }
                     }
-                    if index == 0 || q > st.best {
-                        st.best = q;
-                        st.idx = i;
-                        st.left = st.prev1;
-                        st.right = f32::NAN;
-                        ai[k * nc..(k + 1) * nc].copy_from_slice(&data[p * nc..(p + 1) * nc]);
+                    if v > s.best {
+                        s.best = v;
+                        s.idx = i;
+                        s.left = s.prev1;
+                        s.right = f32::NAN;
+                        ai[k * nc..(k + 1) * nc].copy_from_slice(&data[k * nc..(k + 1) * nc]);
                     }
-                    st.prev2 = st.prev1;
-                    st.prev1 = q;
+                    s.prev2 = s.prev1;
+                    s.prev1 = v;
                 }
-                *s = st;
             }
         });
 }
