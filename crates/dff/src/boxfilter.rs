@@ -141,6 +141,7 @@ impl BoxFilter {
         let row_of = |y: usize| -> [&[f32]; NI] { inputs.map(|s| &s[y * w..][..w]) };
         // colsum[x] = Σ over rows [y-r, y+r] ∩ [0, h) of the derived quantities at column x.
         let mut colsum_v = vec![[0.0f64; NA]; w];
+        let mut means_v = vec![[0.0f64; NA]; w];
         let colsum = &mut colsum_v[..w];
         for yy in y0.saturating_sub(r)..=(y0 + r).min(h - 1) {
             let ra = row_of(yy);
@@ -198,24 +199,16 @@ impl BoxFilter {
             let ny = self.ny[y];
             let inv_ny = 1.0 / ny;
             let orow = (y - y0) * w;
-            let mut orows: [&mut [f32]; NO] = outs.each_mut().map(|o| &mut o[orow..][..w]);
+            let orows: [&mut [f32]; NO] = outs.each_mut().map(|o| &mut o[orow..][..w]);
             let base = y * w;
             let nx = &self.nx[..w];
             let inv_nx = &self.inv_nx[..w];
-            let mut emit = |x: usize, s: &[f64; NA]| {
-                let n = nx[x] * ny;
-                let inv = inv_ny * inv_nx[x];
-                let m = s.map(|v| v * inv);
-                let o = finish(base + x, &m, n);
-                for k in 0..NO {
-                    orows[k][x] = o[k];
-                }
-            };
-            // x < r: nothing leaves the window; x + r + 1 < w: a column enters.
+            let means = &mut means_v[..w];
+            // 1) Sliding window sums along the row (a serial chain), stored as means.
             let split1 = r.min(w);
             let split2 = w.saturating_sub(r + 1).max(split1);
             for x in 0..split1 {
-                emit(x, &s);
+                means[x] = s.map(|v| v * inv_ny * inv_nx[x]);
                 if x + r + 1 < w {
                     let c = &colsum[x + r + 1];
                     for j in 0..NA {
@@ -226,15 +219,21 @@ impl BoxFilter {
             if split2 > split1 {
                 let adds = &colsum[split1 + r + 1..split2 + r + 1];
                 let subs = &colsum[split1 - r..split2 - r];
-                for ((x, ca), cs) in (split1..split2).zip(adds).zip(subs) {
-                    emit(x, &s);
+                for (((m, ca), cs), ix) in means[split1..split2]
+                    .iter_mut()
+                    .zip(adds)
+                    .zip(subs)
+                    .zip(&inv_nx[split1..split2])
+                {
+                    let inv = inv_ny * ix;
+                    *m = s.map(|v| v * inv);
                     for j in 0..NA {
                         s[j] += ca[j] - cs[j];
                     }
                 }
             }
             for x in split2..w {
-                emit(x, &s);
+                means[x] = s.map(|v| v * inv_ny * inv_nx[x]);
                 if x >= r {
                     let c = &colsum[x - r];
                     for j in 0..NA {
@@ -246,6 +245,13 @@ impl BoxFilter {
                     for j in 0..NA {
                         s[j] += c[j];
                     }
+                }
+            }
+            // 2) The per-pixel finish, free of loop-carried dependencies.
+            for x in 0..w {
+                let o = finish(base + x, &means[x], nx[x] * ny);
+                for k in 0..NO {
+                    orows[k][x] = o[k];
                 }
             }
         }
