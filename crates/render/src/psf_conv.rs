@@ -36,8 +36,9 @@ pub struct PsfBank {
     camera: Camera,
     sampling: PsfSampling,
     wavelengths_m: [f64; 3],
-    kernels: Mutex<HashMap<(usize, i64), Arc<PixelPsf>>>,
-    spectra: Mutex<HashMap<(usize, i64, usize, usize), Arc<Vec<Complex32>>>>,
+    /// Keyed by (wavelength bits, quantised RMS): channels of equal wavelength share kernels.
+    kernels: Mutex<HashMap<(u64, i64), Arc<PixelPsf>>>,
+    spectra: Mutex<HashMap<(u64, i64, usize, usize), Arc<Vec<Complex32>>>>,
 }
 
 impl std::fmt::Debug for PsfBank {
@@ -97,11 +98,12 @@ impl PsfBank {
     }
 
     fn kernel_by_key(&self, ch: usize, key: i64) -> Result<Arc<PixelPsf>> {
-        if let Some(k) = lock(&self.kernels).get(&(ch, key)) {
+        let lam = self.wavelengths_m[ch].to_bits();
+        if let Some(k) = lock(&self.kernels).get(&(lam, key)) {
             return Ok(k.clone());
         }
         let k = Arc::new(pixel_psf(&self.pupil(ch, key)?, &self.sampling)?);
-        lock(&self.kernels).insert((ch, key), k.clone());
+        lock(&self.kernels).insert((lam, key), k.clone());
         Ok(k)
     }
 
@@ -111,7 +113,7 @@ impl PsfBank {
         let key = self.rms_key(t);
         let conv = FftConv::new(img.width, img.height, self.sampling.radius_px);
         for ch in 0..3 {
-            let skey = (ch, key, img.width, img.height);
+            let skey = (self.wavelengths_m[ch].to_bits(), key, img.width, img.height);
             let cached = lock(&self.spectra).get(&skey).cloned();
             let spectrum = match cached {
                 Some(s) => s,
