@@ -3,6 +3,7 @@
 //! Every subcommand lives in its own module. Errors print one line to stderr and exit with
 //! code 2; nothing half-written is left behind.
 
+mod dataset;
 mod figures;
 mod optics;
 mod plot;
@@ -35,6 +36,8 @@ enum Command {
     Render(render::Args),
     /// The paper's experiment: render both scenes, solve, evaluate, print Tables 2 and 3 beside the paper's.
     Reproduce(reproduce::Args),
+    /// Benchmark data: random scenes rendered into stacks with ground truth, NPY copies and a checksummed manifest.
+    Dataset(dataset::Args),
 }
 
 fn main() {
@@ -45,6 +48,7 @@ fn main() {
         Command::Scenes(a) => scenes::run(a),
         Command::Render(a) => render::run(a),
         Command::Reproduce(a) => reproduce::run(a),
+        Command::Dataset(a) => dataset::run(a),
     };
     if let Err(e) = result {
         // One line: the chain of causes joined by ": ".

@@ -32,6 +32,7 @@
 #![deny(missing_docs)]
 #![cfg_attr(test, allow(clippy::unwrap_used))]
 
+pub mod dataset;
 pub mod error;
 pub mod experiment;
 pub mod geometry;

@@ -9,7 +9,7 @@
 //! diffuse (metallic 0, roughness 1).
 
 mod card;
-mod gltf;
+pub(crate) mod gltf;
 pub mod texture;
 mod wallpaper;
 

@@ -1,0 +1,754 @@
+//! Benchmark datasets: N random scenes ([`scene`]) rendered into focal stacks with ground truth,
+//! exported as NPY for Python, and described by a manifest with every file's size and SHA-256
+//! (docs/datasets.md).
+//!
+//! Layout of a dataset folder `DIR`:
+//! ```text
+//! DIR/manifest.json                       (or manifest-shard-I-of-N.json per shard, see merge_shards)
+//! DIR/scenes/000042/scene.json            the scene's record: seed, camera, objects, files
+//! DIR/scenes/000042/scene/scene.gltf      the generated scene (+ scene.bin, tex_K.png)
+//! DIR/scenes/000042/stack/                the focal stack (docs/stack-format.md)
+//! DIR/scenes/000042/npy/frames.npy        (K, H, W, 3) or (K, H, W) uint8/uint16
+//! DIR/scenes/000042/npy/depth.npy         (H, W) float32, m (+inf where nothing was hit)
+//! DIR/scenes/000042/npy/aif.npy           all-in-focus image, like one frame
+//! DIR/scenes/000042/npy/focus_distance_m.npy  (K,) float32, exact in-focus depth per frame
+//! ```
+//!
+//! Determinism: scene `i` depends only on (dataset seed, `i`), the camera configuration, the
+//! render options and the asset folders ([`rng::scene_seed`]); its render uses the same seed.
+//! A shard `I/N` makes the scenes with `i mod N = I`, byte for byte the files an unsharded run
+//! makes for them. Every scene folder is written under a temporary name and renamed when
+//! complete, so an interrupted run is resumed by running it again: complete scene folders whose
+//! record matches are kept.
+
+pub mod merge;
+pub mod rng;
+pub mod scene;
+
+use crate::error::{EvalError, Result};
+use crate::geometry::ViewGeometry;
+use crate::scenes::texture::Texture;
+use lcdepth_dff::npy::{NpyData, encode_npy};
+use lcdepth_optics::CameraConfig;
+use lcdepth_render::io::{StagingDir, read_depth_exr, write_file_atomic};
+use lcdepth_render::stack::{RenderOptions, StackEvent, StackJob, StackManifest, render_stack};
+use scene::{GeneratorContext, ModelAsset, SceneObject, TextureAsset};
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use std::path::{Path, PathBuf};
+
+/// `format` of the manifest.
+pub const MANIFEST_FORMAT: &str = "lcdepth-dataset";
+/// `version` of the manifest layout.
+pub const MANIFEST_VERSION: u32 = 1;
+
+/// A share of a dataset: the scenes whose index `i` has `i mod count == index`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    /// This shard, 0-based (`SLURM_ARRAY_TASK_ID`, `JOB_COMPLETION_INDEX`).
+    pub index: usize,
+    /// Number of shards.
+    pub count: usize,
+}
+
+impl Shard {
+    /// Parses `I/N` (0 ≤ I < N).
+    pub fn parse(text: &str) -> Result<Self> {
+        let bad = |m: &str| EvalError::Spec(format!("--shard '{text}': {m}"));
+        let (i, n) = text
+            .split_once('/')
+            .ok_or_else(|| bad("expected I/N, e.g. 0/4"))?;
+        let index: usize = i
+            .trim()
+            .parse()
+            .map_err(|_| bad("I is not a whole number"))?;
+        let count: usize = n
+            .trim()
+            .parse()
+            .map_err(|_| bad("N is not a whole number"))?;
+        if count == 0 || index >= count {
+            return Err(bad("need 0 ≤ I < N (shards are numbered from 0)"));
+        }
+        Ok(Self { index, count })
+    }
+
+    /// Whether scene `i` belongs to this shard.
+    pub fn contains(&self, i: usize) -> bool {
+        i % self.count == self.index
+    }
+
+    /// `manifest-shard-I-of-N.json`.
+    pub fn manifest_name(&self) -> String {
+        format!("manifest-shard-{}-of-{}.json", self.index, self.count)
+    }
+}
+
+/// What to generate.
+#[derive(Debug, Clone)]
+pub struct DatasetSpec {
+    /// Number of scenes of the whole dataset.
+    pub count: usize,
+    /// Dataset seed.
+    pub seed: u64,
+    /// Camera configuration (frame count and other overrides applied).
+    pub camera: CameraConfig,
+    /// Folder the configuration's relative paths resolve against.
+    pub config_dir: PathBuf,
+    /// Samples per pixel.
+    pub spp: u32,
+    /// Model folder (`.gltf`/`.glb` files, searched recursively), if any.
+    pub models_dir: Option<PathBuf>,
+    /// Texture folder (`.png`/`.jpg` files), if any; otherwise procedural textures.
+    pub textures_dir: Option<PathBuf>,
+    /// Side of procedural textures (texels).
+    pub texture_px: usize,
+    /// Most foreground objects per scene.
+    pub max_objects: usize,
+}
+
+/// One file of a dataset.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FileRecord {
+    /// Path relative to the dataset folder (in the manifest) or to the scene folder (in
+    /// `scene.json`), `/`-separated.
+    pub path: String,
+    /// Size (bytes).
+    pub bytes: u64,
+    /// SHA-256 of the contents (lower-case hex).
+    pub sha256: String,
+}
+
+/// An asset the generator used (a texture or a model file).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct AssetRecord {
+    /// Path relative to its folder.
+    pub name: String,
+    /// SHA-256 of the file.
+    pub sha256: String,
+}
+
+/// `scene.json` of a scene folder, and the scene's entry of the manifest.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneRecord {
+    /// Index in the dataset.
+    pub index: usize,
+    /// Seed of the scene's recipe and of its render.
+    pub seed: u64,
+    /// Folder relative to the dataset folder.
+    pub dir: String,
+    /// The camera configuration it was rendered with.
+    pub camera_config: CameraConfig,
+    /// Samples per pixel.
+    pub spp: u32,
+    /// Nearest and farthest depth of the objects (m).
+    pub depth_range_m: [f64; 2],
+    /// The objects: background plane first.
+    pub objects: Vec<SceneObject>,
+    /// Its files: relative to the scene folder in `scene.json` (which is not listed there),
+    /// relative to the dataset folder in the manifest (including `scene.json`).
+    pub files: Vec<FileRecord>,
+}
+
+/// `software` of the manifest.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SoftwareRecord {
+    /// "lcdepth".
+    pub name: String,
+    /// Version.
+    pub version: String,
+}
+
+/// How the scenes were drawn.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct GeneratorRecord {
+    /// Side of procedural textures (texels).
+    pub texture_px: usize,
+    /// Most foreground objects per scene.
+    pub max_objects: usize,
+    /// Textures of the texture folder (empty: procedural textures).
+    pub textures: Vec<AssetRecord>,
+    /// Models of the model folder.
+    pub models: Vec<AssetRecord>,
+}
+
+/// `manifest.json` (or `manifest-shard-I-of-N.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Manifest {
+    /// [`MANIFEST_FORMAT`].
+    pub format: String,
+    /// [`MANIFEST_VERSION`].
+    pub version: u32,
+    /// Who wrote it.
+    pub software: SoftwareRecord,
+    /// Dataset seed.
+    pub seed: u64,
+    /// Scenes in the whole dataset.
+    pub count: usize,
+    /// The shard this manifest covers; `null` for the whole dataset.
+    pub shard: Option<Shard>,
+    /// Samples per pixel.
+    pub spp: u32,
+    /// The camera configuration of every scene.
+    pub camera_config: CameraConfig,
+    /// The generator's settings and assets.
+    pub generator: GeneratorRecord,
+    /// The scenes of this manifest, by index.
+    pub scenes: Vec<SceneRecord>,
+}
+
+impl Manifest {
+    /// Pretty JSON ending in a newline.
+    pub fn to_json_string(&self) -> String {
+        let mut s = serde_json::to_string_pretty(self).expect("manifests always serialise");
+        s.push('\n');
+        s
+    }
+
+    /// Reads a manifest file.
+    pub fn from_file(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| EvalError::io(path, e))?;
+        let m: Self = serde_json::from_str(&text).map_err(|e| {
+            EvalError::io(
+                path,
+                format!("line {} column {}: {e}", e.line(), e.column()),
+            )
+        })?;
+        if m.format != MANIFEST_FORMAT || m.version != MANIFEST_VERSION {
+            return Err(EvalError::io(
+                path,
+                format!(
+                    "not a {MANIFEST_FORMAT} manifest of version {MANIFEST_VERSION} (format '{}', version {})",
+                    m.format, m.version
+                ),
+            ));
+        }
+        Ok(m)
+    }
+
+    /// Checks every listed file's size and SHA-256 below the dataset folder `dir`; returns the
+    /// number of files checked.
+    pub fn verify(&self, dir: &Path) -> Result<usize> {
+        let mut n = 0;
+        for s in &self.scenes {
+            for f in &s.files {
+                let p = dir.join(&f.path);
+                let got = file_record(&p, &f.path)?;
+                if got != *f {
+                    return Err(EvalError::io(
+                        &p,
+                        format!(
+                            "differs from the manifest ({} bytes, sha256 {}; expected {} bytes, {})",
+                            got.bytes, got.sha256, f.bytes, f.sha256
+                        ),
+                    ));
+                }
+                n += 1;
+            }
+        }
+        Ok(n)
+    }
+}
+
+/// Progress events of [`generate`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DatasetEvent {
+    /// Scene `index` starts (`done` of this shard's `total` scenes are finished).
+    Scene {
+        /// Dataset index of the scene.
+        index: usize,
+        /// Scenes of this run already finished.
+        done: usize,
+        /// Scenes of this run.
+        total: usize,
+    },
+    /// Scene `index` was complete on disk and is kept.
+    Kept {
+        /// Dataset index.
+        index: usize,
+    },
+    /// A render step of the current scene.
+    Render(StackEvent),
+}
+
+/// SHA-256 of bytes, lower-case hex.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    let d = Sha256::digest(bytes);
+    d.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+fn file_record(path: &Path, rel: &str) -> Result<FileRecord> {
+    let bytes = std::fs::read(path).map_err(|e| EvalError::io(path, e))?;
+    Ok(FileRecord {
+        path: rel.to_string(),
+        bytes: bytes.len() as u64,
+        sha256: sha256_hex(&bytes),
+    })
+}
+
+/// Every file below `dir`, relative, `/`-separated, sorted.
+fn list_files(dir: &Path) -> Result<Vec<String>> {
+    fn walk(base: &Path, dir: &Path, out: &mut Vec<String>) -> Result<()> {
+        let rd = std::fs::read_dir(dir).map_err(|e| EvalError::io(dir, e))?;
+        for e in rd {
+            let e = e.map_err(|e| EvalError::io(dir, e))?;
+            let p = e.path();
+            if p.is_dir() {
+                walk(base, &p, out)?;
+            } else {
+                let rel = p.strip_prefix(base).unwrap_or(&p);
+                let parts: Vec<String> = rel
+                    .components()
+                    .map(|c| c.as_os_str().to_string_lossy().into_owned())
+                    .collect();
+                out.push(parts.join("/"));
+            }
+        }
+        Ok(())
+    }
+    let mut out = Vec::new();
+    walk(dir, dir, &mut out)?;
+    out.sort();
+    Ok(out)
+}
+
+/// Files of `dir` (recursively) whose extension is one of `exts`, relative and sorted.
+fn assets(dir: &Path, exts: &[&str]) -> Result<Vec<(String, PathBuf)>> {
+    if !dir.is_dir() {
+        return Err(EvalError::io(dir, "is not a folder"));
+    }
+    Ok(list_files(dir)?
+        .into_iter()
+        .filter(|rel| {
+            Path::new(rel)
+                .extension()
+                .and_then(|e| e.to_str())
+                .is_some_and(|e| exts.contains(&e.to_ascii_lowercase().as_str()))
+        })
+        .map(|rel| (rel.clone(), dir.join(&rel)))
+        .collect())
+}
+
+fn load_textures(dir: &Path) -> Result<(Vec<TextureAsset>, Vec<AssetRecord>)> {
+    let mut out = Vec::new();
+    let mut rec = Vec::new();
+    for (name, path) in assets(dir, &["png", "jpg", "jpeg"])? {
+        let bytes = std::fs::read(&path).map_err(|e| EvalError::io(&path, e))?;
+        let img = image::load_from_memory(&bytes)
+            .map_err(|e| EvalError::io(&path, format!("cannot decode: {e}")))?
+            .to_rgb8();
+        let (w, h) = img.dimensions();
+        out.push(TextureAsset {
+            name: name.clone(),
+            texture: Texture {
+                width: w as usize,
+                height: h as usize,
+                rgb: img.into_raw(),
+            },
+        });
+        rec.push(AssetRecord {
+            name,
+            sha256: sha256_hex(&bytes),
+        });
+    }
+    if out.is_empty() {
+        return Err(EvalError::io(dir, "holds no .png or .jpg texture"));
+    }
+    Ok((out, rec))
+}
+
+/// Loads every model of `dir` once (to check it and measure its bounds).
+fn load_models(dir: &Path) -> Result<(Vec<ModelAsset>, Vec<AssetRecord>)> {
+    let mut out = Vec::new();
+    let mut rec = Vec::new();
+    for (name, path) in assets(dir, &["gltf", "glb"])? {
+        let scene = lcdepth_render::load_gltf(&path)?;
+        if scene.triangles.is_empty() {
+            return Err(EvalError::io(&path, "model has no triangles"));
+        }
+        let (lo, hi) = scene.bounds;
+        let bytes = std::fs::read(&path).map_err(|e| EvalError::io(&path, e))?;
+        out.push(ModelAsset {
+            name: name.clone(),
+            path,
+            bounds: (lo.as_dvec3().to_array(), hi.as_dvec3().to_array()),
+        });
+        rec.push(AssetRecord {
+            name,
+            sha256: sha256_hex(&bytes),
+        });
+    }
+    if out.is_empty() {
+        return Err(EvalError::io(dir, "holds no .gltf or .glb model"));
+    }
+    Ok((out, rec))
+}
+
+/// The generator context and record of a spec.
+pub fn prepare(spec: &DatasetSpec) -> Result<(GeneratorContext, GeneratorRecord)> {
+    if spec.count == 0 {
+        return Err(EvalError::Spec("--count must be at least 1".into()));
+    }
+    if spec.texture_px < 8 {
+        return Err(EvalError::Spec(format!(
+            "texture size {} px: must be at least 8",
+            spec.texture_px
+        )));
+    }
+    let camera = spec
+        .camera
+        .build(&spec.config_dir)
+        .map_err(|e| EvalError::Spec(e.to_string()))?;
+    let (a, b) = (camera.transient.focus_from.0, camera.transient.focus_to.0);
+    let (textures, texture_rec) = match &spec.textures_dir {
+        Some(d) => load_textures(d)?,
+        None => (Vec::new(), Vec::new()),
+    };
+    let (models, model_rec) = match &spec.models_dir {
+        Some(d) => load_models(d)?,
+        None => (Vec::new(), Vec::new()),
+    };
+    let ctx = GeneratorContext {
+        geometry: ViewGeometry::of(&camera),
+        near_m: a.min(b),
+        far_m: a.max(b),
+        textures,
+        models,
+        texture_px: spec.texture_px,
+        max_objects: spec.max_objects,
+    };
+    let rec = GeneratorRecord {
+        texture_px: spec.texture_px,
+        max_objects: spec.max_objects,
+        textures: texture_rec,
+        models: model_rec,
+    };
+    Ok((ctx, rec))
+}
+
+/// `scenes/NNNNNN`.
+pub fn scene_dir_name(index: usize) -> String {
+    format!("scenes/{index:06}")
+}
+
+fn depth_range(objects: &[SceneObject]) -> [f64; 2] {
+    let mut r = [f64::INFINITY, 0.0f64];
+    for o in objects {
+        let d = match o {
+            SceneObject::Plane { depth_range_m, .. } | SceneObject::Model { depth_range_m, .. } => {
+                depth_range_m
+            }
+        };
+        r[0] = r[0].min(d[0]);
+        r[1] = r[1].max(d[1]);
+    }
+    r
+}
+
+/// Writes the NPY copies of a rendered stack into `npy_dir`.
+fn write_npy(stack_dir: &Path, npy_dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(npy_dir).map_err(|e| EvalError::io(npy_dir, e))?;
+    let m = StackManifest::read(stack_dir)?;
+    let decode = |rel: &str| -> Result<image::DynamicImage> {
+        let p = stack_dir.join(rel);
+        image::open(&p).map_err(|e| EvalError::io(&p, format!("cannot decode: {e}")))
+    };
+    enum Px {
+        U8(Vec<u8>),
+        U16(Vec<u16>),
+    }
+    let pixels = |img: image::DynamicImage| -> (usize, Px) {
+        use image::DynamicImage as D;
+        match img {
+            D::ImageLuma8(i) => (1, Px::U8(i.into_raw())),
+            D::ImageRgb8(i) => (3, Px::U8(i.into_raw())),
+            D::ImageLuma16(i) => (1, Px::U16(i.into_raw())),
+            D::ImageRgb16(i) => (3, Px::U16(i.into_raw())),
+            other => (3, Px::U8(other.to_rgb8().into_raw())),
+        }
+    };
+    let shape = |k: Option<usize>, c: usize| -> Vec<usize> {
+        let mut s: Vec<usize> = k.into_iter().collect();
+        s.extend([m.height, m.width]);
+        if c > 1 {
+            s.push(c);
+        }
+        s
+    };
+    let write = |name: &str, bytes: Vec<u8>| -> Result<()> {
+        Ok(write_file_atomic(&npy_dir.join(name), &bytes)?)
+    };
+    // Frames: one array, frame-major.
+    let (mut c8, mut c16, mut channels) = (Vec::new(), Vec::new(), 0);
+    for f in &m.frames {
+        let (c, px) = pixels(decode(&f.file)?);
+        channels = c;
+        match px {
+            Px::U8(v) => c8.extend(v),
+            Px::U16(v) => c16.extend(v),
+        }
+    }
+    let s = shape(Some(m.frames.len()), channels);
+    write(
+        "frames.npy",
+        if c16.is_empty() {
+            encode_npy(&s, NpyData::U8(&c8))
+        } else {
+            encode_npy(&s, NpyData::U16(&c16))
+        },
+    )?;
+    let (c, px) = pixels(decode(&m.aif)?);
+    let s = shape(None, c);
+    write(
+        "aif.npy",
+        match &px {
+            Px::U8(v) => encode_npy(&s, NpyData::U8(v)),
+            Px::U16(v) => encode_npy(&s, NpyData::U16(v)),
+        },
+    )?;
+    let depth = read_depth_exr(&stack_dir.join(&m.depth))?;
+    write(
+        "depth.npy",
+        encode_npy(&[depth.height, depth.width], NpyData::F32(&depth.data)),
+    )?;
+    let focus: Vec<f32> = m
+        .frames
+        .iter()
+        .map(|f| f.focus_distance_m.map_or(f32::NAN, |z| z as f32))
+        .collect();
+    write(
+        "focus_distance_m.npy",
+        encode_npy(&[focus.len()], NpyData::F32(&focus)),
+    )
+}
+
+/// Renders one scene into `out/scenes/NNNNNN` (atomically) and returns its record (files
+/// relative to the scene folder).
+fn make_scene(
+    spec: &DatasetSpec,
+    ctx: &GeneratorContext,
+    index: usize,
+    out: &Path,
+    progress: &mut dyn FnMut(DatasetEvent),
+) -> Result<SceneRecord> {
+    let seed = rng::scene_seed(spec.seed, index as u64);
+    let recipe = ctx.recipe(index, seed);
+    let rel_dir = scene_dir_name(index);
+    let target = out.join(&rel_dir);
+    let mut record = SceneRecord {
+        index,
+        seed,
+        dir: rel_dir,
+        camera_config: spec.camera.clone(),
+        spp: spec.spp,
+        depth_range_m: depth_range(&recipe.objects),
+        objects: recipe.objects.clone(),
+        files: Vec::new(),
+    };
+    // Resume: a complete folder with the same record is kept.
+    let record_path = target.join("scene.json");
+    if let Ok(text) = std::fs::read_to_string(&record_path)
+        && let Ok(old) = serde_json::from_str::<SceneRecord>(&text)
+    {
+        let same = SceneRecord {
+            files: old.files.clone(),
+            ..record.clone()
+        } == old;
+        let sizes_ok = old
+            .files
+            .iter()
+            .all(|f| std::fs::metadata(target.join(&f.path)).is_ok_and(|m| m.len() == f.bytes));
+        if same && sizes_ok {
+            progress(DatasetEvent::Kept { index });
+            return Ok(old);
+        }
+    }
+    let staging = StagingDir::new(&target)?;
+    let dir = staging.path();
+    let scene_dir = dir.join("scene");
+    std::fs::create_dir_all(&scene_dir).map_err(|e| EvalError::io(&scene_dir, e))?;
+    for (name, bytes) in ctx.scene_files(&recipe)? {
+        write_file_atomic(&scene_dir.join(&name), &bytes)?;
+    }
+    let opts = RenderOptions {
+        spp: spec.spp,
+        seed,
+        ..RenderOptions::default()
+    };
+    let stack_dir = dir.join("stack");
+    let gltf = scene_dir.join("scene.gltf");
+    let job = StackJob {
+        scene_path: &gltf,
+        camera_config: &spec.camera,
+        config_dir: &spec.config_dir,
+        options: &opts,
+        out: &stack_dir,
+    };
+    render_stack(&job, |e| progress(DatasetEvent::Render(e)))?;
+    // stack.json records the scene path as given; make it relative to the stack folder so
+    // the bytes do not depend on where the dataset is written.
+    let mut m = StackManifest::read(&stack_dir)?;
+    m.scene = "../scene/scene.gltf".into();
+    let p = stack_dir.join("stack.json");
+    let json = serde_json::to_string_pretty(&m).map_err(|e| EvalError::io(&p, e))?;
+    write_file_atomic(&p, json.as_bytes())?;
+    write_npy(&stack_dir, &dir.join("npy"))?;
+    for rel in list_files(dir)? {
+        record.files.push(file_record(&dir.join(&rel), &rel)?);
+    }
+    let mut text = serde_json::to_string_pretty(&record).expect("records always serialise");
+    text.push('\n');
+    write_file_atomic(&dir.join("scene.json"), text.as_bytes())?;
+    staging.commit()?;
+    Ok(record)
+}
+
+/// The manifest entry of a scene record: paths relative to the dataset, `scene.json` included.
+fn manifest_entry(out: &Path, mut rec: SceneRecord) -> Result<SceneRecord> {
+    let prefix = rec.dir.clone();
+    for f in &mut rec.files {
+        f.path = format!("{prefix}/{}", f.path);
+    }
+    let rel = format!("{prefix}/scene.json");
+    rec.files.push(file_record(&out.join(&rel), &rel)?);
+    rec.files.sort_by(|a, b| a.path.cmp(&b.path));
+    Ok(rec)
+}
+
+/// Generates the dataset's scenes (all, or those of `shard`) into `out` and writes the
+/// manifest (`manifest.json`, or `manifest-shard-I-of-N.json`). Returns the manifest path.
+/// Renders in the current rayon pool.
+pub fn generate(
+    spec: &DatasetSpec,
+    shard: Option<Shard>,
+    out: &Path,
+    progress: &mut dyn FnMut(DatasetEvent),
+) -> Result<PathBuf> {
+    let (ctx, generator) = prepare(spec)?;
+    std::fs::create_dir_all(out).map_err(|e| EvalError::io(out, e))?;
+    let mine: Vec<usize> = (0..spec.count)
+        .filter(|&i| shard.is_none_or(|s| s.contains(i)))
+        .collect();
+    let mut scenes = Vec::new();
+    for (done, &index) in mine.iter().enumerate() {
+        progress(DatasetEvent::Scene {
+            index,
+            done,
+            total: mine.len(),
+        });
+        let rec = make_scene(spec, &ctx, index, out, progress)?;
+        scenes.push(manifest_entry(out, rec)?);
+    }
+    let manifest = Manifest {
+        format: MANIFEST_FORMAT.into(),
+        version: MANIFEST_VERSION,
+        software: SoftwareRecord {
+            name: "lcdepth".into(),
+            version: env!("CARGO_PKG_VERSION").into(),
+        },
+        seed: spec.seed,
+        count: spec.count,
+        shard,
+        spp: spec.spp,
+        camera_config: spec.camera.clone(),
+        generator,
+        scenes,
+    };
+    let name = shard.map_or("manifest.json".to_string(), |s| s.manifest_name());
+    let path = out.join(name);
+    write_file_atomic(&path, manifest.to_json_string().as_bytes())?;
+    Ok(path)
+}
+
+/// Combines the shard manifests `manifest-shard-I-of-N.json` of `dir` (all N of them, from the
+/// same dataset) into `manifest.json` — the same bytes an unsharded run writes. Returns its path.
+pub fn merge_shards(dir: &Path) -> Result<PathBuf> {
+    let rd = std::fs::read_dir(dir).map_err(|e| EvalError::io(dir, e))?;
+    let mut names: Vec<String> = rd
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with("manifest-shard-") && n.ends_with(".json"))
+        .collect();
+    names.sort();
+    if names.is_empty() {
+        return Err(EvalError::io(dir, "holds no manifest-shard-I-of-N.json"));
+    }
+    let mut parts = Vec::new();
+    for n in &names {
+        let p = dir.join(n);
+        let m = Manifest::from_file(&p)?;
+        let s = m
+            .shard
+            .ok_or_else(|| EvalError::io(&p, "is not a shard manifest (shard is null)"))?;
+        if s.manifest_name() != *n {
+            return Err(EvalError::io(
+                &p,
+                format!(
+                    "its shard is {}/{}, not what its name says",
+                    s.index, s.count
+                ),
+            ));
+        }
+        parts.push((p, s, m));
+    }
+    let (first_path, first_shard, first) = &parts[0];
+    let n = first_shard.count;
+    for (p, s, m) in &parts {
+        if s.count != n {
+            return Err(EvalError::io(
+                p,
+                format!(
+                    "is one of {} shards, {} is one of {n}",
+                    s.count,
+                    first_path.display()
+                ),
+            ));
+        }
+        let same = m.seed == first.seed
+            && m.count == first.count
+            && m.spp == first.spp
+            && m.camera_config == first.camera_config
+            && m.generator == first.generator
+            && m.software == first.software;
+        if !same {
+            return Err(EvalError::io(
+                p,
+                format!(
+                    "belongs to another dataset than {} (seed, count, spp, camera, generator or software differ)",
+                    first_path.display()
+                ),
+            ));
+        }
+    }
+    let have: Vec<usize> = parts.iter().map(|(_, s, _)| s.index).collect();
+    if let Some(missing) = (0..n).find(|i| !have.contains(i)) {
+        return Err(EvalError::io(
+            dir,
+            format!("shard {missing}/{n} is missing (manifest-shard-{missing}-of-{n}.json)"),
+        ));
+    }
+    let mut scenes: Vec<SceneRecord> = parts
+        .iter()
+        .flat_map(|(_, _, m)| m.scenes.clone())
+        .collect();
+    scenes.sort_by_key(|s| s.index);
+    let indices: Vec<usize> = scenes.iter().map(|s| s.index).collect();
+    if indices != (0..first.count).collect::<Vec<_>>() {
+        return Err(EvalError::io(
+            dir,
+            format!(
+                "the shards do not hold scenes 0..{} exactly once",
+                first.count
+            ),
+        ));
+    }
+    let merged = Manifest {
+        shard: None,
+        scenes,
+        ..first.clone()
+    };
+    let path = dir.join("manifest.json");
+    write_file_atomic(&path, merged.to_json_string().as_bytes())?;
+    Ok(path)
+}
