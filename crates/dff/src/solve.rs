@@ -227,7 +227,7 @@ impl Lane {
                 }
                 // Running sums leave rounding residue (~1e-12 of the local magnitudes) where the
                 // input is exactly zero; left alone, WTA would rank frames by that residue.
-                let floor = self.fm.iter().fold(0.0f32, |a, &v| a.max(v.abs())) * 1e-6;
+                let floor = max_abs(&self.fm) * 1e-6;
                 for v in self.q.iter_mut() {
                     if v.abs() < floor {
                         *v = 0.0;
@@ -238,6 +238,27 @@ impl Lane {
         self.frame = Some(frame);
         Ok(())
     }
+}
+
+/// Largest |v| (eight independent lanes, so that it vectorises).
+fn max_abs(v: &[f32]) -> f32 {
+    let mut m = [0.0f32; 8];
+    let chunks = v.chunks_exact(8);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for j in 0..8 {
+            m[j] = if c[j].abs() > m[j] { c[j].abs() } else { m[j] };
+        }
+    }
+    let mut out = rest
+        .iter()
+        .fold(0.0f32, |a, x| if x.abs() > a { x.abs() } else { a });
+    for x in m {
+        if x > out {
+            out = x;
+        }
+    }
+    out
 }
 
 /// Rows per parallel chunk of the fold (any value gives the same result).
