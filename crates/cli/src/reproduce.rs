@@ -22,11 +22,11 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Samples per pixel of the full run.
-pub const FULL_SPP: u32 = 8;
+pub const FULL_SPP: u32 = 32;
 /// Samples per pixel of `--quick`.
-pub const QUICK_SPP: u32 = 4;
-/// Frames of `--quick` (over the same 3.3 s switch).
-pub const QUICK_FRAMES: usize = 40;
+pub const QUICK_SPP: u32 = 16;
+/// Sensor binning of both runs (see `--binning`).
+pub const BINNING: usize = 2;
 
 /// Arguments of `lcdepth reproduce`.
 #[derive(Debug, clap::Args)]
@@ -35,31 +35,42 @@ pub struct Args {
     /// it exists; nothing is overwritten).
     #[arg(long, value_name = "DIR", default_value = "runs")]
     pub out: PathBuf,
-    /// Reduced run (about a minute): the sensor binned 2 × 2 (320 × 240 px of 4.4 µm, the same
-    /// view), 40 frames, 4 samples per pixel.
+    /// Reduced run (about a minute): 16 instead of 32 samples per pixel.
     #[arg(long)]
     pub quick: bool,
-    /// Samples per pixel (default 8, or 4 with --quick).
+    /// Samples per pixel (default 32, or 16 with --quick).
     #[arg(long, value_name = "N")]
     pub spp: Option<u32>,
-    /// Frames during the switch (default 80, or 40 with --quick).
+    /// Frames during the switch (default 80, the paper's).
     #[arg(long, value_name = "K")]
     pub frames: Option<usize>,
+    /// Sensor binning: 2 (default) reads the paper's 640 × 480 sensor binned 2 × 2 (320 × 240
+    /// px of 4.4 µm, the same field of view); 1 is the full-resolution sensor (needs many
+    /// more samples per pixel for the same Monte-Carlo noise, see docs/results.md).
+    #[arg(long, value_name = "B", default_value_t = BINNING)]
+    pub binning: usize,
     /// Seed of all sampling and sensor noise.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Worker threads (default: all cores).
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
+    /// Adaptive sampling of the frames: target Monte-Carlo standard error per pixel (DN),
+    /// with --spp as the first batch and --max-spp as the limit.
+    #[arg(long, value_name = "DN")]
+    pub adaptive_dn: Option<f64>,
+    /// Most samples per pixel of adaptive sampling (a power of two).
+    #[arg(long, value_name = "N", default_value_t = 256)]
+    pub max_spp: u32,
+    /// Only these scenes (comma-separated: card, wallpaper).
+    #[arg(long, value_name = "LIST", value_delimiter = ',')]
+    pub scenes: Option<Vec<String>>,
 }
 
 impl Args {
     fn spec(&self) -> RunSpec {
-        let mut s = if self.quick {
-            RunSpec::binned(QUICK_FRAMES, QUICK_SPP)
-        } else {
-            RunSpec::paper(FULL_SPP)
-        };
+        let mut s = RunSpec::paper(if self.quick { QUICK_SPP } else { FULL_SPP });
+        s.binning = self.binning;
         if let Some(n) = self.spp {
             s.spp = n;
         }
@@ -67,6 +78,13 @@ impl Args {
             s.frames = k;
         }
         s.seed = self.seed;
+        if let Some(dn) = self.adaptive_dn {
+            s.adaptive = Some(lcdepth_render::stack::AdaptiveTarget {
+                min_spp: s.spp,
+                max_spp: self.max_spp,
+                target_dn: dn,
+            });
+        }
         s
     }
 }
@@ -249,7 +267,19 @@ pub fn run(a: Args) -> Result<()> {
     let mut stage_s: Vec<(String, f64)> = Vec::new();
     let mut results = Results::default();
     let mut outcomes = Vec::new();
-    for scene in SceneName::ALL {
+    let scenes: Vec<SceneName> = match &a.scenes {
+        None => SceneName::ALL.to_vec(),
+        Some(list) => list
+            .iter()
+            .map(|n| {
+                SceneName::ALL
+                    .into_iter()
+                    .find(|s| s.name() == n.trim())
+                    .with_context(|| format!("--scenes: unknown scene {n:?} (card, wallpaper)"))
+            })
+            .collect::<Result<_>>()?,
+    };
+    for scene in scenes {
         let name = scene.name();
         let gltf = scene_dir.join(format!("{name}.gltf"));
         let regions = scene.regions(&scene_dir)?;
@@ -392,13 +422,20 @@ fn report_markdown(r: &Results, tables: &str) -> String {
         );
         let _ = writeln!(
             s,
-            "Camera: the paper's (Xiao et al. 2023), {}×{} px of {} µm (binning {}), {} frames during the positive → negative switch, {} samples per pixel, seed {}.\n",
+            "Camera: the paper's (Xiao et al. 2023), sensor read out at {}×{} px of {} µm (binning {}), {} frames during the positive → negative switch, {} samples per pixel{}, seed {}.\n",
             run.width_px,
             run.height_px,
             run.pixel_pitch_um,
             run.spec.binning,
             run.spec.frames,
             run.spec.spp,
+            match run.spec.adaptive {
+                Some(a) => format!(
+                    " (adaptive up to {} for a Monte-Carlo error of {} DN)",
+                    a.max_spp, a.target_dn
+                ),
+                None => String::new(),
+            },
             run.spec.seed
         );
         let _ = writeln!(s, "| stage | wall clock (s) |\n|---|---:|");

@@ -19,7 +19,10 @@ use lcdepth_dff::input::{StackInput, open_stack_json};
 use lcdepth_dff::{DepthResult, DffParams, FocusCalibration, SolveEvent};
 use lcdepth_optics::CameraConfig;
 use lcdepth_render::io::{DepthMap, read_depth_exr};
-use lcdepth_render::stack::{RenderOptions, StackEvent, StackJob, StackManifest, render_stack};
+use lcdepth_render::stack::{
+    AdaptiveTarget, QualityOptions, RenderOptions, StackEvent, StackJob, StackManifest,
+    render_stack_with,
+};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -35,6 +38,9 @@ pub struct RunSpec {
     pub spp: u32,
     /// Seed of all sampling and noise.
     pub seed: u64,
+    /// Adaptive sampling of the frames (`spp` is then used for the all-in-focus image only).
+    #[serde(default)]
+    pub adaptive: Option<AdaptiveTarget>,
 }
 
 impl RunSpec {
@@ -45,6 +51,7 @@ impl RunSpec {
             frames: 80,
             spp,
             seed: 0,
+            adaptive: None,
         }
     }
 
@@ -55,6 +62,7 @@ impl RunSpec {
             frames,
             spp,
             seed: 0,
+            adaptive: None,
         }
     }
 
@@ -274,7 +282,10 @@ pub fn render_scene(
         options: &opts,
         out,
     };
-    Ok(render_stack(&job, progress)?)
+    let quality = QualityOptions {
+        adaptive: spec.adaptive,
+    };
+    Ok(render_stack_with(&job, &quality, progress)?)
 }
 
 /// A rendered stack opened for solving and evaluation.
