@@ -12,6 +12,7 @@ mod render;
 mod reproduce;
 mod scenes;
 mod solve;
+mod sweep;
 
 use clap::{Parser, Subcommand};
 
@@ -38,6 +39,8 @@ enum Command {
     Reproduce(reproduce::Args),
     /// Benchmark data: random scenes rendered into stacks with ground truth, NPY copies and a checksummed manifest.
     Dataset(dataset::Args),
+    /// Design sweep: vary config, solver and render keys; render, solve and evaluate every design into sweep.csv and plots.
+    Sweep(sweep::Args),
 }
 
 fn main() {
@@ -49,6 +52,7 @@ fn main() {
         Command::Render(a) => render::run(a),
         Command::Reproduce(a) => reproduce::run(a),
         Command::Dataset(a) => dataset::run(a),
+        Command::Sweep(a) => sweep::run(a),
     };
     if let Err(e) = result {
         // One line: the chain of causes joined by ": ".

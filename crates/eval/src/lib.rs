@@ -41,6 +41,7 @@ pub mod published;
 pub mod regions;
 pub mod report;
 pub mod scenes;
+pub mod sweep;
 pub mod tables;
 
 pub use error::{EvalError, Result};
