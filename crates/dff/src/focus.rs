@@ -125,15 +125,26 @@ impl FocusMeasure {
             Self::Rdf { window_radius } => {
                 let ring = rdf_ring();
                 let centre = ring.len() as f32;
+                let offsets: Vec<isize> = ring.iter().map(|&(u, v)| v * w as isize + u).collect();
                 for y in 0..h {
                     for x in 0..w {
-                        let mut s = 0.0f32;
-                        for &(u, v) in &ring {
-                            let xx = (x as isize + u).clamp(0, w as isize - 1) as usize;
-                            let yy = (y as isize + v).clamp(0, h as isize - 1) as usize;
-                            s += gray[yy * w + xx];
-                        }
-                        a[y * w + x] = (centre * gray[y * w + x] - s).abs();
+                        let i = y * w + x;
+                        let inside = x >= 4 && x + 4 < w && y >= 4 && y + 4 < h;
+                        let s: f32 = if inside {
+                            offsets
+                                .iter()
+                                .map(|&o| gray[(i as isize + o) as usize])
+                                .sum()
+                        } else {
+                            ring.iter()
+                                .map(|&(u, v)| {
+                                    let xx = (x as isize + u).clamp(0, w as isize - 1) as usize;
+                                    let yy = (y as isize + v).clamp(0, h as isize - 1) as usize;
+                                    gray[yy * w + xx]
+                                })
+                                .sum()
+                        };
+                        a[i] = (centre * gray[i] - s).abs();
                     }
                 }
                 mean_replicate(a, w, h, window_radius, out, b);
@@ -265,6 +276,38 @@ mod tests {
             for (u, ch) in row.chars().enumerate() {
                 let on = ring.contains(&(u as isize - 4, v as isize - 4));
                 assert_eq!(on, ch == 'X', "({u},{v})");
+            }
+        }
+    }
+
+    #[test]
+    fn rdf_matches_a_direct_clamped_convolution() {
+        let (w, h) = (17, 13);
+        let g: Vec<f32> = (0..w * h).map(|i| ((i * 7919) % 251) as f32).collect();
+        let mut out = vec![0.0; w * h];
+        FocusMeasure::Rdf { window_radius: 0 }.compute(
+            &g,
+            w,
+            h,
+            &mut out,
+            &mut FocusScratch::default(),
+        );
+        let ring = rdf_ring();
+        for y in 0..h as isize {
+            for x in 0..w as isize {
+                let mut s = 0.0f64;
+                for &(u, v) in &ring {
+                    let xx = (x + u).clamp(0, w as isize - 1) as usize;
+                    let yy = (y + v).clamp(0, h as isize - 1) as usize;
+                    s += g[yy * w + xx] as f64;
+                }
+                let i = y as usize * w + x as usize;
+                let e = (48.0 * g[i] as f64 - s).abs();
+                assert!(
+                    (out[i] as f64 - e).abs() < 1e-2,
+                    "({x},{y}): {} vs {e}",
+                    out[i]
+                );
             }
         }
     }
