@@ -40,8 +40,55 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
+/// 8-bit sRGB value of a linear radiance (1 → 255), the peers' PNG metric.
+fn srgb_dn(l: f64) -> f64 {
+    let v = l.clamp(0.0, 1.0);
+    let e = if v <= 0.003_130_8 {
+        12.92 * v
+    } else {
+        1.055 * v.powf(1.0 / 2.4) - 0.055
+    };
+    (255.0 * e).round()
+}
+
+/// Runs the peer script and returns the JSON records it appended to `results_mitsuba.jsonl`.
+fn mitsuba(run: &Path, peer: &Path, python: &Path, args: &[&str]) -> Option<Vec<String>> {
+    let log = run.join("results_mitsuba.jsonl");
+    let before = std::fs::read_to_string(&log).unwrap_or_default().len();
+    let status = std::process::Command::new(python)
+        .arg(peer.join("mitsuba_bench.py"))
+        .args(args)
+        .current_dir(run)
+        .env("PYTHONPATH", peer)
+        .env(
+            "DRJIT_LIBLLVM_PATH",
+            std::env::var_os("DRJIT_LIBLLVM_PATH").unwrap_or_else(|| {
+                "/work/peer/llvm19/usr/lib/x86_64-linux-gnu/libLLVM.so.19.1".into()
+            }),
+        )
+        .stdout(std::process::Stdio::null())
+        .status()
+        .ok()?;
+    if !status.success() {
+        eprintln!("peer_render: mitsuba_bench.py {args:?} failed ({status})");
+        return None;
+    }
+    let text = std::fs::read_to_string(&log).ok()?;
+    Some(text.get(before..)?.lines().map(str::to_owned).collect())
+}
+
+/// `"key": number` from a JSON line (the records are flat).
+fn json_num(line: &str, key: &str) -> Option<f64> {
+    let v: serde_json::Value = serde_json::from_str(line).ok()?;
+    v.get(key)?.as_f64()
+}
+
 fn main() {
+    let quick = std::env::var_os("LCDEPTH_BENCH_QUICK").is_some();
+    let reps = if quick { 1 } else { 3 };
     let run = env_path("LCDEPTH_PEER_RUN", "/work/peer/run");
+    let peer = env_path("LCDEPTH_PEER_DIR", "/work/shared/bench/peer-render");
+    let python = env_path("LCDEPTH_PEER_PYTHON", "/work/peer/venv-mi/bin/python");
     let scene_path = run.join("scene.gltf");
     if !scene_path.exists() {
         eprintln!(
@@ -51,6 +98,7 @@ fn main() {
         return;
     }
     let mut scene = lcdepth_render::load_gltf(&scene_path).expect("scene");
+    // The peers light the scene with a constant environment of radiance 1.
     scene.set_ambient(Vec3::ONE);
     let cam = camera();
     let r = |spp| FrameRenderer {
@@ -62,20 +110,154 @@ fn main() {
         },
     };
     let threads = rayon::current_num_threads();
-    for spp in [16u32, 64] {
+    let (w, h) = (cam.optics.width_px, cam.optics.height_px);
+    println!("== primary-ray throughput, {w}×{h}, {threads} threads, median of {reps}");
+    let spps = [16u32, 64];
+    let mut ours = Vec::new();
+    for &spp in &spps {
         let mut times = Vec::new();
-        let mut img: Option<RadianceImage> = None;
-        for _ in 0..3 {
+        for _ in 0..reps {
             let t0 = Instant::now();
-            img = Some(r(spp).frame(0));
+            let img: RadianceImage = r(spp).frame(0);
             times.push(t0.elapsed().as_secs_f64());
+            std::hint::black_box(img);
         }
         let med = median(times);
-        let rays = (cam.optics.width_px * cam.optics.height_px) as f64 * spp as f64;
+        let mrays = (w * h) as f64 * spp as f64 / med / 1e6;
+        println!("lcdepth            spp {spp:4}: {med:7.3} s  {mrays:6.2} Mrays/s");
+        ours.push(mrays);
+    }
+    if python.exists() {
+        for integrator in ["path", "unlit"] {
+            let reps_s = reps.to_string();
+            let mut args = vec!["--variant", "llvm_ad_rgb", "--integrator", integrator];
+            args.push("--spp");
+            let spp_s: Vec<String> = spps.iter().map(|s| s.to_string()).collect();
+            args.extend(spp_s.iter().map(String::as_str));
+            args.extend(["--reps", reps_s.as_str(), "--tag", "_lcdepth_bench"]);
+            let Some(lines) = mitsuba(&run, &peer, &python, &args) else {
+                continue;
+            };
+            let frames: Vec<&String> = lines.iter().filter(|l| l.contains("\"frame\"")).collect();
+            for (k, &spp) in spps.iter().enumerate() {
+                let Some(m) = frames.get(k).and_then(|l| json_num(l, "mrays_per_s")) else {
+                    continue;
+                };
+                println!(
+                    "mitsuba llvm {integrator:5} spp {spp:4}: {m:6.2} Mrays/s   lcdepth / mitsuba = {:.2}",
+                    ours[k] / m
+                );
+            }
+        }
+    } else {
         println!(
-            "ours  spp {spp:4}: {med:.3} s  {:.2} Mrays/s ({threads} threads)",
-            rays / med / 1e6
+            "mitsuba: skipped ({} not found; see docs/performance.md for the venv)",
+            python.display()
         );
-        drop(img);
+    }
+    println!("(quoted from the bench README, not measured here: Blender Cycles ≈ 3.6 Mrays/s)");
+
+    // Monte-Carlo noise: RMSE against a 4096-spp reference on every 4th pixel of every 4th row
+    // (the pixels are independent, so a regular subset estimates the full-image RMSE).
+    let step = if quick { 8 } else { 4 };
+    let pix: Vec<(usize, usize)> = (0..h)
+        .step_by(step)
+        .flat_map(|row| (0..w).step_by(step).map(move |col| (col, row)))
+        .collect();
+    let render_set = |spp: u32| -> Vec<[f64; 3]> {
+        use rayon::prelude::*;
+        let rr = r(spp);
+        pix.par_iter()
+            .map(|&(c, row)| {
+                let (s, _) = rr.pixel_samples(0, c, row, 0, spp);
+                (s / spp as f64).to_array()
+            })
+            .collect()
+    };
+    let n_ref = if quick { 1024 } else { 4096 };
+    let t0 = Instant::now();
+    let reference = render_set(n_ref);
+    println!(
+        "\n== Monte-Carlo noise ({} pixels, reference {n_ref} spp in {:.1} s)",
+        pix.len(),
+        t0.elapsed().as_secs_f64()
+    );
+    // The sensor's linear 8-bit DN: white under ambient 1 at 80 % (default exposure_scale).
+    let lin = 0.8 * 255.0;
+    let rmse = |img: &[[f64; 3]], f: &dyn Fn(f64) -> f64, n: u32| {
+        let se: f64 = img
+            .iter()
+            .zip(&reference)
+            .map(|(a, b)| (0..3).map(|c| (f(a[c]) - f(b[c])).powi(2)).sum::<f64>())
+            .sum();
+        // Remove the reference's own noise (variance ∝ 1/N), as the peers' script does.
+        (se / (3 * img.len()) as f64).sqrt() / (1.0 + n as f64 / n_ref as f64).sqrt()
+    };
+    println!("spp   RMSE sRGB-8bit DN   RMSE linear sensor DN   (peers, quoted: Cycles 2.5/0.9, Mitsuba ldsampler 2.9/1.5 at 64/256)");
+    let mut curve = Vec::new();
+    for spp in [4u32, 16, 64, 256, 1024] {
+        let img = render_set(spp);
+        let a = rmse(&img, &srgb_dn, spp);
+        let b = rmse(&img, &|l| (l * lin).round(), spp);
+        println!("{spp:5} {a:12.2} {b:20.2}");
+        curve.push((spp as f64, a, b));
+    }
+    for (k, label) in [(1usize, "sRGB"), (2, "linear")] {
+        let need = curve
+            .windows(2)
+            .find_map(|p| {
+                let (a, b) = (p[0], p[1]);
+                let (ya, yb) = if k == 1 { (a.1, b.1) } else { (a.2, b.2) };
+                (ya > 0.5 && yb <= 0.5).then(|| {
+                    // Log-log interpolation between the bracketing points.
+                    let t = (0.5f64.ln() - ya.ln()) / (yb.ln() - ya.ln());
+                    (a.0.ln() + t * (b.0.ln() - a.0.ln())).exp()
+                })
+            })
+            .or_else(|| {
+                let first = curve[0];
+                let y = if k == 1 { first.1 } else { first.2 };
+                (y <= 0.5).then_some(first.0)
+            });
+        match need {
+            Some(n) => println!("spp for ≤ 0.5 DN ({label}): ≈ {n:.0}"),
+            None => println!("spp for ≤ 0.5 DN ({label}): > 1024"),
+        }
+    }
+    // Adaptive: stop each pixel when its estimated error is ≤ 0.5 DN (linear sensor DN).
+    let a = lcdepth_render::film::AdaptiveSampling {
+        min_spp: 8,
+        max_spp: 1024,
+        target_dn: 0.5,
+        dn_per_unit: lin,
+    };
+    let t0 = Instant::now();
+    let rr = r(0);
+    let res: Vec<([f64; 3], u32)> = {
+        use rayon::prelude::*;
+        pix.par_iter()
+            .map(|&(c, row)| {
+                let (v, n) = rr.pixel_adaptive(0, c, row, &a);
+                (v.as_dvec3().to_array(), n)
+            })
+            .collect()
+    };
+    let dt = t0.elapsed().as_secs_f64();
+    let img: Vec<[f64; 3]> = res.iter().map(|x| x.0).collect();
+    let mean_spp = res.iter().map(|x| x.1 as f64).sum::<f64>() / res.len() as f64;
+    let e = rmse(&img, &|l| (l * lin).round(), mean_spp as u32);
+    println!(
+        "adaptive (target 0.5 DN linear, 8..1024 spp): mean {mean_spp:.1} spp, RMSE {e:.2} linear DN, {:.2} s per full frame (extrapolated)",
+        dt * (w * h) as f64 / pix.len() as f64
+    );
+    // Sensor noise at the default settings (8-bit, 6000 e⁻ full well) for comparison.
+    let k = cam.optics.sensor.gain_dn_per_e;
+    for frac in [0.2, 0.5, 0.8] {
+        let e = frac * cam.optics.sensor.full_well_e;
+        let sd = k * (e + cam.optics.sensor.read_noise_e.powi(2)).sqrt();
+        println!(
+            "sensor temporal noise at {:.0} % of full well: {sd:.2} DN (8-bit default)",
+            frac * 100.0
+        );
     }
 }
