@@ -194,36 +194,35 @@ impl Lane {
             });
         }
         let frame = frame.to_channels(s.channels);
-        frame.gray_into(&mut self.gray);
+        // Gray frames are their own gray plane; RGB frames get their luma.
+        let gray: &[f32] = match frame.channels {
+            Channels::Gray => &frame.data,
+            Channels::Rgb => {
+                frame.gray_into(&mut self.gray);
+                &self.gray
+            }
+        };
         self.fm.resize(w * h, 0.0);
         s.params
             .measure
-            .compute(&self.gray, w, h, &mut self.fm, &mut self.fs);
+            .compute(gray, w, h, &mut self.fm, &mut self.fs);
         self.q.resize(w * h, 0.0);
         match &s.gf {
             None => self.q.copy_from_slice(&self.fm),
             Some(gf) => {
+                // The guide stays in 8-bit units: `gf` was built with ε·255², which gives the
+                // same filter as a guide in [0, 1] with ε (q is invariant under I → sI, ε → s²ε).
                 let color =
                     gf.params().guide == GuideKind::Color && frame.channels == Channels::Rgb;
                 if color {
                     for (c, g) in self.guide.iter_mut().enumerate() {
                         g.clear();
-                        g.extend(
-                            frame
-                                .data
-                                .iter()
-                                .skip(c)
-                                .step_by(3)
-                                .map(|v| v * (1.0 / 255.0)),
-                        );
+                        g.extend(frame.data.iter().skip(c).step_by(3));
                     }
                     let [r, g, b] = &self.guide;
                     gf.filter_color([r, g, b], &self.fm, &mut self.q, &mut self.gs);
                 } else {
-                    let g = &mut self.guide[0];
-                    g.clear();
-                    g.extend(self.gray.iter().map(|v| v * (1.0 / 255.0)));
-                    gf.filter_gray(g, &self.fm, &mut self.q, &mut self.gs);
+                    gf.filter_gray(gray, &self.fm, &mut self.q, &mut self.gs);
                 }
                 // Running sums leave rounding residue (~1e-12 of the local magnitudes) where the
                 // input is exactly zero; left alone, WTA would rank frames by that residue.
@@ -409,9 +408,16 @@ pub fn solve(
     let setup = Setup {
         source,
         params,
-        gf: params
-            .aggregation
-            .map(|g| GuidedFilter::new(width, height, g)),
+        gf: params.aggregation.map(|g| {
+            GuidedFilter::new(
+                width,
+                height,
+                GuidedFilterParams {
+                    eps: g.eps * 255.0 * 255.0,
+                    ..g
+                },
+            )
+        }),
         width,
         height,
         channels,
