@@ -22,7 +22,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Samples per pixel of the full run.
-pub const FULL_SPP: u32 = 32;
+pub const FULL_SPP: u32 = 64;
 /// Samples per pixel of `--quick`.
 pub const QUICK_SPP: u32 = 16;
 /// Sensor binning of both runs (see `--binning`).
@@ -35,10 +35,10 @@ pub struct Args {
     /// it exists; nothing is overwritten).
     #[arg(long, value_name = "DIR", default_value = "runs")]
     pub out: PathBuf,
-    /// Reduced run (about a minute): 16 instead of 32 samples per pixel.
+    /// Reduced run (about a minute): 16 instead of 64 samples per pixel.
     #[arg(long)]
     pub quick: bool,
-    /// Samples per pixel (default 32, or 16 with --quick).
+    /// Samples per pixel (default 64, or 16 with --quick).
     #[arg(long, value_name = "N")]
     pub spp: Option<u32>,
     /// Frames during the switch (default 80, the paper's).
