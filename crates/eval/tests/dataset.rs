@@ -114,7 +114,12 @@ fn ground_truth_is_the_analytic_ray_cast_of_the_recipe() {
     let man = Manifest::from_file(&m).unwrap();
     let cam = s.camera.build(&s.config_dir).unwrap();
     let g = ViewGeometry::of(&cam);
-    let (near, far) = (cam.transient.focus_from.0, cam.transient.focus_to.0);
+    let focus: Vec<f64> = cam
+        .frame_calibration()
+        .iter()
+        .map(|f| f.focus_distance_m)
+        .collect();
+    let (near, far) = (focus[0], focus[focus.len() - 1]);
     let mut tilted = 0;
     let mut cards = 0;
     for sc in &man.scenes {
@@ -265,5 +270,13 @@ fn bad_shards_and_folders_are_one_line_errors() {
         .unwrap()
         .to_string();
     assert!(e.contains("no .gltf or .glb model"), "{e}");
+    let _ = std::fs::remove_dir_all(&out);
+    let mut s = spec(1, 2, false);
+    s.texture_px = 48;
+    let e = generate(&s, None, &out, &mut |_| {})
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("--texture-px 48"), "{e}");
     let _ = std::fs::remove_dir_all(&out);
 }

@@ -390,9 +390,9 @@ pub fn prepare(spec: &DatasetSpec) -> Result<(GeneratorContext, GeneratorRecord)
     if spec.count == 0 {
         return Err(EvalError::Spec("--count must be at least 1".into()));
     }
-    if spec.texture_px < 8 {
+    if spec.texture_px < 32 || !spec.texture_px.is_multiple_of(32) {
         return Err(EvalError::Spec(format!(
-            "texture size {} px: must be at least 8",
+            "--texture-px {}: must be a multiple of 32 (the print textures' noise repeats every 32 texels)",
             spec.texture_px
         )));
     }
@@ -400,7 +400,22 @@ pub fn prepare(spec: &DatasetSpec) -> Result<(GeneratorContext, GeneratorRecord)
         .camera
         .build(&spec.config_dir)
         .map_err(|e| EvalError::Spec(e.to_string()))?;
-    let (a, b) = (camera.transient.focus_from.0, camera.transient.focus_to.0);
+    // The depths the frames focus: objects stay where the stack can resolve them.
+    let focus: Vec<f64> = camera
+        .frame_calibration()
+        .iter()
+        .map(|f| f.focus_distance_m)
+        .filter(|z| z.is_finite() && *z > 0.0)
+        .collect();
+    let (a, b) = (
+        focus.iter().cloned().fold(f64::INFINITY, f64::min),
+        focus.iter().cloned().fold(0.0, f64::max),
+    );
+    if focus.len() < 2 || a >= b {
+        return Err(EvalError::Spec(
+            "the camera's frames focus fewer than two distinct depths".into(),
+        ));
+    }
     let (textures, texture_rec) = match &spec.textures_dir {
         Some(d) => load_textures(d)?,
         None => (Vec::new(), Vec::new()),
