@@ -111,6 +111,31 @@ fn main() {
     };
     let threads = rayon::current_num_threads();
     let (w, h) = (cam.optics.width_px, cam.optics.height_px);
+    {
+        // Cost of the image-formation stages on one 640×480 frame (after a warm-up that fills
+        // the kernel cache, as in a stack where the RMS aberration repeats).
+        let mut img = r(1).frame(0);
+        let bank = lcdepth_render::psf_conv::PsfBank::new(&cam.optics);
+        let t = cam.optics.timing.frame_mid_time(0);
+        let t0 = Instant::now();
+        bank.apply(&mut img.clone(), t).expect("psf");
+        let first = t0.elapsed().as_secs_f64();
+        let mut times = Vec::new();
+        for _ in 0..reps {
+            let t0 = Instant::now();
+            bank.apply(&mut img, t).expect("psf");
+            times.push(t0.elapsed().as_secs_f64());
+        }
+        let sensor =
+            lcdepth_render::formation::SensorPipeline::new(&cam.optics, 0.8, 0).expect("sensor");
+        let t0 = Instant::now();
+        std::hint::black_box(sensor.expose(&img, 0, true));
+        println!(
+            "== image formation per {w}×{h} frame: PSF (3 channels, FFT) {:.3} s (first, with kernels: {first:.3} s), sensor {:.3} s",
+            median(times),
+            t0.elapsed().as_secs_f64()
+        );
+    }
     println!("== primary-ray throughput, {w}×{h}, {threads} threads, median of {reps}");
     let spps = [16u32, 64];
     let mut ours = Vec::new();
@@ -193,12 +218,17 @@ fn main() {
         // Remove the reference's own noise (variance ∝ 1/N), as the peers' script does.
         (se / (3 * img.len()) as f64).sqrt() / (1.0 + n as f64 / n_ref as f64).sqrt()
     };
-    println!("spp   RMSE sRGB-8bit DN   RMSE linear sensor DN   (peers, quoted: Cycles 2.5/0.9, Mitsuba ldsampler 2.9/1.5 at 64/256)");
+    println!(
+        "spp   RMSE sRGB-8bit DN (rounded, the peers' metric)   RMSE linear sensor DN (unrounded)"
+    );
+    println!(
+        "      (peers, quoted from the bench README: Cycles 2.5/0.9, Mitsuba ldsampler 2.9/1.5 at 64/256)"
+    );
     let mut curve = Vec::new();
     for spp in [4u32, 16, 64, 256, 1024] {
         let img = render_set(spp);
         let a = rmse(&img, &srgb_dn, spp);
-        let b = rmse(&img, &|l| (l * lin).round(), spp);
+        let b = rmse(&img, &|l| l * lin, spp);
         println!("{spp:5} {a:12.2} {b:20.2}");
         curve.push((spp as f64, a, b));
     }
@@ -226,7 +256,7 @@ fn main() {
     }
     // Adaptive: stop each pixel when its estimated error is ≤ 0.5 DN (linear sensor DN).
     let a = lcdepth_render::film::AdaptiveSampling {
-        min_spp: 8,
+        min_spp: 32,
         max_spp: 1024,
         target_dn: 0.5,
         dn_per_unit: lin,
@@ -245,9 +275,9 @@ fn main() {
     let dt = t0.elapsed().as_secs_f64();
     let img: Vec<[f64; 3]> = res.iter().map(|x| x.0).collect();
     let mean_spp = res.iter().map(|x| x.1 as f64).sum::<f64>() / res.len() as f64;
-    let e = rmse(&img, &|l| (l * lin).round(), mean_spp as u32);
+    let e = rmse(&img, &|l| l * lin, mean_spp as u32);
     println!(
-        "adaptive (target 0.5 DN linear, 8..1024 spp): mean {mean_spp:.1} spp, RMSE {e:.2} linear DN, {:.2} s per full frame (extrapolated)",
+        "adaptive (target 0.5 DN linear, 32..1024 spp): mean {mean_spp:.1} spp, RMSE {e:.2} linear DN, {:.2} s per full frame (extrapolated)",
         dt * (w * h) as f64 / pix.len() as f64
     );
     // Sensor noise at the default settings (8-bit, 6000 e⁻ full well) for comparison.

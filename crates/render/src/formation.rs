@@ -174,6 +174,9 @@ pub struct SensorPipeline {
     pub radiometry: Radiometry,
     /// Seed of the noise.
     pub seed: u64,
+    /// The fixed pattern (PRNU gain, DSNU offset) of every pixel and channel of the camera's
+    /// sensor size, computed once (the same values as computing them per frame).
+    fixed: Option<std::sync::Arc<(usize, Vec<[f64; 2]>)>>,
 }
 
 /// A uniform `[0, 1)` stream (SplitMix64) from a key.
@@ -210,13 +213,26 @@ pub fn bayer_channel(x: usize, y: usize) -> usize {
 impl SensorPipeline {
     /// The sensor of `camera`, `exposure_scale` setting the radiance unit ([`Radiometry`]).
     pub fn new(camera: &Camera, exposure_scale: f64, seed: u64) -> Result<Self> {
-        Ok(Self {
+        let mut s = Self {
             model: camera.sensor,
             color: camera.color,
             exposure_s: camera.timing.exposure.0,
             radiometry: Radiometry::new(camera, exposure_scale)?,
             seed,
-        })
+            fixed: None,
+        };
+        if s.model.prnu != 0.0 || s.model.dsnu_e != 0.0 {
+            let n = camera.width_px * camera.height_px;
+            let table: Vec<[f64; 2]> = (0..n * 3)
+                .into_par_iter()
+                .map(|i| {
+                    let (g, d) = s.fixed_pattern(i / 3, i % 3);
+                    [g, d]
+                })
+                .collect();
+            s.fixed = Some(std::sync::Arc::new((n, table)));
+        }
+        Ok(s)
     }
 
     /// DN per electron times electrons per unit radiance of channel `ch`: the mean-signal slope
@@ -239,10 +255,13 @@ impl SensorPipeline {
 
     /// One pixel-channel's DN (before gamma) from its mean electrons.
     fn digitize(&self, model: &SensorModel, frame_key: u64, p: usize, ch: usize, e: f64) -> f64 {
-        let (g, d) = if model.noise {
-            self.fixed_pattern(p, ch)
-        } else {
-            (1.0, 0.0)
+        let (g, d) = match (&self.fixed, model.noise) {
+            (_, false) => (1.0, 0.0),
+            (Some(t), true) if p < t.0 => {
+                let [g, d] = t.1[3 * p + ch];
+                (g, d)
+            }
+            (_, true) => self.fixed_pattern(p, ch),
         };
         let mut s = Stream::new(&[self.seed, TAG_TEMPORAL, frame_key, p as u64, ch as u64]);
         let mut u = || s.next();
