@@ -45,6 +45,9 @@ pub struct Args {
     /// Only redraw the plots from DIR/sweep.csv.
     #[arg(long)]
     pub plot_only: bool,
+    /// Folder for the plots (default DIR/plots).
+    #[arg(long, value_name = "DIR")]
+    pub plots: Option<PathBuf>,
     /// Worker threads (default: all cores); results do not depend on it.
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
@@ -163,7 +166,7 @@ pub fn run(a: Args) -> Result<()> {
         eprintln!("{skipped} of {total} designs were already in the CSV");
     }
     let csv_path = a.out.join("sweep.csv");
-    let plots = a.out.join("plots");
+    let plots = a.plots.clone().unwrap_or_else(|| a.out.join("plots"));
     std::fs::create_dir_all(&plots).with_context(|| plots.display().to_string())?;
     let n = write_plots(&plan, &csv_path, &plots)?;
     println!(
@@ -203,10 +206,12 @@ fn write_plots(plan: &SweepPlan, csv: &Path, dir: &Path) -> Result<usize> {
     let col = |name: &str| header.iter().position(|h| h == name);
     let num = |r: &[String], c: usize| r[c].parse::<f64>().ok();
     let n_axes = plan.axes.len();
+    // Legends name only the axes with more than one value.
     let label = |r: &[String]| {
         plan.axes
             .iter()
             .enumerate()
+            .filter(|(_, a)| a.values.len() > 1)
             .map(|(k, a)| format!("{}={}", short(&a.key), r[1 + k]))
             .collect::<Vec<_>>()
             .join(", ")
@@ -285,7 +290,7 @@ fn write_plots(plan: &SweepPlan, csv: &Path, dir: &Path) -> Result<usize> {
             let mut groups: Vec<(Vec<String>, Vec<(f64, f64)>)> = Vec::new();
             for r in &rows {
                 let others: Vec<String> = (0..n_axes)
-                    .filter(|&j| j != k)
+                    .filter(|&j| j != k && plan.axes[j].values.len() > 1)
                     .map(|j| format!("{}={}", short(&plan.axes[j].key), r[1 + j]))
                     .collect();
                 let (Some(x), Some(y)) = (num(r, 1 + k), num(r, mc)) else {

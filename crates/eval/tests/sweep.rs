@@ -11,9 +11,10 @@ use lcdepth_eval::geometry::ViewGeometry;
 use lcdepth_eval::report::PipelineResults;
 use lcdepth_eval::sweep::keys::DesignSettings;
 use lcdepth_eval::sweep::{
-    Axis, SweepCsv, SweepEvent, SweepPlan, SweepScene, regions_for_view, run_sweep,
+    Axis, DesignEvent, SweepCsv, SweepEvent, SweepPlan, SweepScene, regions_for_view, run_sweep,
 };
 use lcdepth_optics::{Camera, CameraConfig};
+use lcdepth_render::stack::StackEvent;
 use std::path::{Path, PathBuf};
 
 fn scenes_dir() -> PathBuf {
@@ -126,6 +127,30 @@ fn sweep_rows_match_the_reproduce_evaluation_of_each_design() {
     assert_eq!(csv.rows.len(), 3);
     let after = std::fs::read(out.join("sweep.csv")).unwrap();
     assert!(after.starts_with(&before));
+
+    // Designs that differ only in solver keys share one render; the shared stack gives the
+    // same numbers as a design rendered on its own.
+    let out2 = tmp("measures");
+    let mut p2 = plan("3");
+    p2.axes.push(Axis::parse("measure=mlap,rdf").unwrap());
+    let mut renders = 0;
+    let csv2 = run_sweep(&p2, &out2, false, &mut |e| {
+        if let SweepEvent::Step(DesignEvent::Render(_, StackEvent::Step { done: 1, .. })) = e {
+            renders += 1
+        }
+    })
+    .unwrap();
+    assert_eq!(renders, 1);
+    assert_eq!(csv2.rows.len(), 2);
+    let first = SweepCsv::open(&out.join("sweep.csv"), plan("3,4,5").header()).unwrap();
+    let n = csv2.header().len() - 2; // without the times
+    assert_eq!(csv2.rows[0][4..n], first.rows[0][3..n - 1]);
+    assert_ne!(csv2.rows[0][4..n], csv2.rows[1][4..n]);
+    assert_eq!(
+        csv2.rows[0][csv2.header().len() - 2],
+        csv2.rows[1][csv2.header().len() - 2]
+    );
+    std::fs::remove_dir_all(&out2).unwrap();
 
     // Another sweep in the same folder is refused (its header differs).
     let mut other = plan("3");

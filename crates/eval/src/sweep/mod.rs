@@ -24,6 +24,7 @@ use crate::regions::{EvalRegions, PixelBox};
 use crate::report::PipelineResults;
 use keys::DesignSettings;
 use lcdepth_dff::SolveEvent;
+use lcdepth_optics::CameraConfig;
 use lcdepth_render::stack::{RenderOptions, StackEvent, StackJob, render_stack};
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
@@ -297,8 +298,83 @@ pub enum DesignEvent<'a> {
     Solve(&'a str, SolveEvent),
 }
 
-/// Renders, solves and evaluates one design on every scene, in the current rayon pool. Stacks
-/// go to `work/<scene>` (kept if `keep_stacks`, removed otherwise).
+/// Renders every scene of a design into `work/<scene>` (atomically), in the current rayon
+/// pool; returns the wall-clock seconds.
+pub fn render_design(
+    design: &DesignSettings,
+    config_dir: &Path,
+    scenes: &[SweepScene],
+    seed: u64,
+    work: &Path,
+    progress: &mut dyn FnMut(DesignEvent<'_>),
+) -> Result<f64> {
+    let opts = RenderOptions {
+        spp: design.spp,
+        seed,
+        ..RenderOptions::default()
+    };
+    let t = Instant::now();
+    for s in scenes {
+        let stack_dir = work.join(&s.name);
+        let job = StackJob {
+            scene_path: &s.gltf,
+            camera_config: &design.camera,
+            config_dir,
+            options: &opts,
+            out: &stack_dir,
+        };
+        render_stack(&job, |e| progress(DesignEvent::Render(&s.name, e)))?;
+    }
+    Ok(t.elapsed().as_secs_f64())
+}
+
+/// Solves the stacks `work/<scene>` of a design with its solver parameters (exact frame
+/// calibration) and evaluates them; returns the results and the wall-clock seconds solving.
+pub fn evaluate_stacks(
+    design: &DesignSettings,
+    scenes: &[SweepScene],
+    work: &Path,
+    progress: &mut dyn FnMut(DesignEvent<'_>),
+) -> Result<(Vec<(String, PipelineResults)>, f64)> {
+    let mut out = Vec::new();
+    let mut solve_s = 0.0;
+    for s in scenes {
+        let stack_dir = work.join(&s.name);
+        let t = Instant::now();
+        let stack = OpenStack::open(&stack_dir)?;
+        let cal = stack.calibration(Calibration::Exact)?;
+        let r = lcdepth_dff::solve(&stack.input.frames, &cal, &design.dff, &mut |e| {
+            progress(DesignEvent::Solve(&s.name, e))
+        })?;
+        solve_s += t.elapsed().as_secs_f64();
+        let (w, h) = (stack.truth.width, stack.truth.height);
+        let estimate = DepthView::new("estimate", w, h, &r.depth_m)?;
+        let truth = DepthView::new("ground truth", w, h, &stack.truth.data)?;
+        let mut pr = PipelineResults::default();
+        match &s.regions {
+            Some(reg) => {
+                let system = design
+                    .camera
+                    .lens_system()
+                    .map_err(|e| EvalError::Spec(e.to_string()))?;
+                let view = ViewGeometry::from_parts(&system, w, h, stack.manifest.pixel_pitch_m);
+                pr.add_scene(&s.name, &regions_for_view(reg, &view)?, estimate, truth)?;
+            }
+            None => {
+                pr.metrics.insert(
+                    s.name.clone(),
+                    crate::metrics::depth_metrics(estimate, truth)?,
+                );
+            }
+        }
+        out.push((s.name.clone(), pr));
+    }
+    Ok((out, solve_s))
+}
+
+/// Renders, solves and evaluates one design on every scene ([`render_design`] then
+/// [`evaluate_stacks`]), in the current rayon pool. Stacks go to `work/<scene>` (kept if
+/// `keep_stacks`, removed otherwise).
 pub fn evaluate_design(
     design: &DesignSettings,
     config_dir: &Path,
@@ -308,72 +384,16 @@ pub fn evaluate_design(
     keep_stacks: bool,
     progress: &mut dyn FnMut(DesignEvent<'_>),
 ) -> Result<DesignResult> {
-    let mut out = DesignResult {
-        scenes: Vec::new(),
-        render_s: 0.0,
-        solve_s: 0.0,
-    };
-    let opts = RenderOptions {
-        spp: design.spp,
-        seed,
-        ..RenderOptions::default()
-    };
-    for s in scenes {
-        let stack_dir = work.join(&s.name);
-        let t = Instant::now();
-        let job = StackJob {
-            scene_path: &s.gltf,
-            camera_config: &design.camera,
-            config_dir,
-            options: &opts,
-            out: &stack_dir,
-        };
-        render_stack(&job, |e| progress(DesignEvent::Render(&s.name, e)))?;
-        out.render_s += t.elapsed().as_secs_f64();
-        let t = Instant::now();
-        let stack = OpenStack::open(&stack_dir)?;
-        let cal = stack.calibration(Calibration::Exact)?;
-        let r = lcdepth_dff::solve(&stack.input.frames, &cal, &design.dff, &mut |e| {
-            progress(DesignEvent::Solve(&s.name, e))
-        })?;
-        out.solve_s += t.elapsed().as_secs_f64();
-        let (w, h) = (stack.truth.width, stack.truth.height);
-        let estimate = DepthView::new("estimate", w, h, &r.depth_m)?;
-        let truth = DepthView::new("ground truth", w, h, &stack.truth.data)?;
-        let mut pr = PipelineResults::default();
-        match &s.regions {
-            Some(reg) => {
-                let mapped = regions_for_view(
-                    reg,
-                    &ViewGeometry::from_parts(
-                        &design
-                            .camera
-                            .lens_system()
-                            .map_err(|e| EvalError::Spec(e.to_string()))?,
-                        w,
-                        h,
-                        stack.manifest.pixel_pitch_m,
-                    ),
-                )?;
-                pr.add_scene(&s.name, &mapped, estimate, truth)?;
-            }
-            None => {
-                pr.metrics.insert(
-                    s.name.clone(),
-                    crate::metrics::depth_metrics(estimate, truth)?,
-                );
-            }
-        }
-        drop(stack);
-        if !keep_stacks {
-            std::fs::remove_dir_all(&stack_dir).map_err(|e| EvalError::io(&stack_dir, e))?;
-        }
-        out.scenes.push((s.name.clone(), pr));
-    }
+    let render_s = render_design(design, config_dir, scenes, seed, work, progress)?;
+    let (scenes_out, solve_s) = evaluate_stacks(design, scenes, work, progress)?;
     if !keep_stacks {
-        let _ = std::fs::remove_dir(work);
+        std::fs::remove_dir_all(work).map_err(|e| EvalError::io(work, e))?;
     }
-    Ok(out)
+    Ok(DesignResult {
+        scenes: scenes_out,
+        render_s,
+        solve_s,
+    })
 }
 
 /// The metric values of a design, in [`metric_columns`] order (shortest round-trip decimal).
@@ -558,6 +578,17 @@ pub fn run_sweep(
         .collect::<Result<_>>()?;
     let mut csv = SweepCsv::open(&out.join("sweep.csv"), plan.header())?;
     let total = designs.len();
+    // Designs that differ only in solver keys share their stacks: the last render is kept
+    // until the camera or the samples per pixel change.
+    let mut last: Option<(CameraConfig, u32, PathBuf, f64)> = None;
+    let drop_stacks = |l: &Option<(CameraConfig, u32, PathBuf, f64)>| -> Result<()> {
+        match l {
+            Some((_, _, dir, _)) if !keep_stacks && dir.exists() => {
+                std::fs::remove_dir_all(dir).map_err(|e| EvalError::io(dir, e))
+            }
+            _ => Ok(()),
+        }
+    };
     for (i, (values, design)) in designs.iter().zip(&settings).enumerate() {
         let skipped = csv.has(values, plan.seed);
         progress(SweepEvent::Design {
@@ -568,16 +599,33 @@ pub fn run_sweep(
         if skipped {
             continue;
         }
-        let work = out.join("designs").join(format!("{i:04}"));
-        let r = evaluate_design(
-            design,
-            &plan.config_dir,
-            &plan.scenes,
-            plan.seed,
-            &work,
-            keep_stacks,
-            &mut |e| progress(SweepEvent::Step(e)),
-        )?;
+        let reuse = last
+            .as_ref()
+            .is_some_and(|(c, spp, _, _)| *c == design.camera && *spp == design.spp);
+        if !reuse {
+            drop_stacks(&last)?;
+            let work = out.join("designs").join(format!("{i:04}"));
+            let t = render_design(
+                design,
+                &plan.config_dir,
+                &plan.scenes,
+                plan.seed,
+                &work,
+                &mut |e| progress(SweepEvent::Step(e)),
+            )?;
+            last = Some((design.camera.clone(), design.spp, work, t));
+        }
+        let Some((_, _, work, render_s)) = &last else {
+            unreachable!("a render was just made or reused")
+        };
+        let (scenes_out, solve_s) = evaluate_stacks(design, &plan.scenes, work, &mut |e| {
+            progress(SweepEvent::Step(e))
+        })?;
+        let r = DesignResult {
+            scenes: scenes_out,
+            render_s: *render_s,
+            solve_s,
+        };
         let mut row = vec![i.to_string()];
         row.extend(values.iter().cloned());
         row.push(plan.seed.to_string());
@@ -586,6 +634,7 @@ pub fn run_sweep(
         row.push(format!("{:.3}", r.solve_s));
         csv.append(row)?;
     }
+    drop_stacks(&last)?;
     if !keep_stacks {
         let _ = std::fs::remove_dir(out.join("designs"));
     }
