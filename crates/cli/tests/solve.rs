@@ -279,3 +279,63 @@ fn stack_json_input_and_escaping_paths() {
     let out2 = d.join("out2");
     assert_rejected(&solve(&d, &out2, &[]), &out2, "frames[1].file");
 }
+
+#[test]
+fn sixteen_bit_and_rgb_frames_are_read_in_8_bit_units() {
+    let d8 = tmp("bits8");
+    let csv = write_stack(&d8);
+    let d16 = tmp("bits16");
+    let drgb = tmp("rgb");
+    for i in 0..focus().len() {
+        let img = image::open(d8.join(format!("frame_{i}.png")))
+            .expect("frame")
+            .to_luma8();
+        let wide: Vec<u16> = img.as_raw().iter().map(|&v| v as u16 * 257).collect();
+        let buf = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(W as u32, H as u32, wide)
+            .expect("buffer");
+        buf.save(d16.join(format!("frame_{i}.png")))
+            .expect("write 16-bit");
+        let rgb: Vec<u8> = img.as_raw().iter().flat_map(|&v| [v, v, v]).collect();
+        image::save_buffer(
+            drgb.join(format!("frame_{i}.png")),
+            &rgb,
+            W as u32,
+            H as u32,
+            image::ExtendedColorType::Rgb8,
+        )
+        .expect("write rgb");
+    }
+    let depth_of = |dir: &Path, extra: &[&str]| {
+        let out = dir.join("out");
+        let mut args = vec![
+            "--focus-distances",
+            csv.to_str().expect("utf8"),
+            "--gf-radius",
+            "4",
+        ];
+        args.extend_from_slice(extra);
+        let o = solve(dir, &out, &args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let bytes = std::fs::read(out.join("depth.npy")).expect("npy");
+        lcdepth_dff::npy::decode_npy_f32(&bytes, &out.join("depth.npy"))
+            .expect("npy")
+            .1
+    };
+    let z8 = depth_of(&d8, &[]);
+    // v·257 scaled by 255/65535 is v again: the same depth, bit for bit.
+    assert_eq!(depth_of(&d16, &[]), z8);
+    // Gray stored as RGB: luma = v up to f32 rounding of the Rec. 601 weights.
+    let zrgb = depth_of(&drgb, &["--color-guide"]);
+    let same = zrgb
+        .iter()
+        .zip(&z8)
+        .filter(|(a, b)| (**a - **b).abs() < 1e-3)
+        .count();
+    assert!(
+        same as f64 > 0.95 * z8.len() as f64,
+        "{same} of {} pixels agree",
+        z8.len()
+    );
+    let aif = image::open(drgb.join("out/aif.png")).expect("aif");
+    assert_eq!(aif.color(), image::ColorType::Rgb8);
+}
