@@ -556,17 +556,14 @@ mod tests {
             let mut out = vec![0.0; w * h];
             gf.filter_gray(&g, &p, &mut out, &mut GfScratch::default());
             let q = brute_gray(&g, &p, w, h, r, eps);
-            let scale = 200.0;
             let err = out
                 .iter()
                 .zip(&q)
                 .map(|(a, b)| (*a as f64 - b).abs())
                 .fold(0.0, f64::max);
-            assert!(
-                err / scale < 1e-4,
-                "{w}x{h} r{r}: max rel error {}",
-                err / scale
-            );
+            eprintln!("gray {w}x{h} r{r}: max abs error {err:.2e}");
+            // Absolute, on focus-measure-like values up to 200 (8-bit ML units).
+            assert!(err < 1e-4, "{w}x{h} r{r}: max abs error {err}");
         }
     }
 
@@ -585,7 +582,8 @@ mod tests {
             .zip(&q)
             .map(|(a, b)| (*a as f64 - b).abs())
             .fold(0.0, f64::max);
-        assert!(err / 100.0 < 1e-4, "max rel error {}", err / 100.0);
+        eprintln!("colour: max abs error {err:.2e}");
+        assert!(err < 1e-4, "max abs error {err}");
     }
 
     #[test]

@@ -29,6 +29,8 @@
 //! assert!((r.depth_m[12 * w + 16] - 0.2).abs() < 1e-6);
 //! ```
 #![deny(missing_docs)]
+// `!(x > 0.0)` is used on purpose: it is also true for NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod boxfilter;
 mod error;

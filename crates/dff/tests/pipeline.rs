@@ -113,7 +113,7 @@ fn gaussian_interpolation_recovers_continuous_depth_within_a_fifth_of_a_frame() 
         let f = t - i as f64;
         1.0 / ((1.0 - f) / focus[i] + f / focus[i + 1])
     });
-    let (depth, mask) = quadrants(w, h, z, 8);
+    let (depth, mask) = quadrants(w, h, z, 10);
     let tex = texture(w, h, 5);
     let s = stack(w, h, &tex, &depth, &focus);
     let mut p = DffParams::refined();
@@ -139,6 +139,10 @@ fn gaussian_interpolation_recovers_continuous_depth_within_a_fifth_of_a_frame() 
         errs.last().unwrap_or(&0.0)
     );
     assert!(p95 < 0.2, "95% of pixels within 0.2 frames: p95 = {p95}");
+    assert!(
+        *errs.last().unwrap_or(&0.0) < 0.25,
+        "every pixel within 0.25 frames"
+    );
     assert!(mean < 0.5 * mean_wta, "interpolation must beat integer WTA");
     // Depth in metres follows from the index through the calibration.
     for i in (0..w * h).step_by(97) {
