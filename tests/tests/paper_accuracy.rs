@@ -101,8 +101,10 @@ fn card_scene_paper_pipeline_within_table_2() {
     );
 }
 
-/// Does not hold (docs/results.md): on the card scene both pipelines carry the same ROI bias,
-/// so the refined one is only marginally better. Run with `--ignored` to see the numbers.
+/// Does not hold at these settings (docs/results.md): at 16 spp the sampling noise leaves both
+/// pipelines with the same bias on the 15 and 25 cm cards, so the refined one is only
+/// marginally better (1.7 % against 1.8 %); in the 64-spp full run it halves the error.
+/// Run with `--ignored` to see the numbers.
 #[test]
 #[ignore = "known to fail: on the card scene the refined pipeline is not clearly better (docs/results.md)"]
 fn card_scene_refined_pipeline_clearly_better() {
