@@ -254,6 +254,57 @@ fn main() {
             None => println!("spp for ≤ 0.5 DN ({label}): > 1024"),
         }
     }
+    // With the default image formation: the in-focus PSF (on by default) low-pass filters the
+    // Monte-Carlo noise of the radiance image. A 152×152 crop of the textured plane, PSF
+    // applied to the crop, RMSE over its inner 128×128 (12-px margin = the kernel radius).
+    {
+        use rayon::prelude::*;
+        let (c0, r0, n, m) = (256usize, 200usize, 152usize, 12usize);
+        let bank = lcdepth_render::psf_conv::PsfBank::new(&cam.optics);
+        let t = cam.optics.timing.frame_mid_time(0);
+        let crop = |spp: u32| -> RadianceImage {
+            let rr = r(spp);
+            let data: Vec<Vec3> = (0..n * n)
+                .into_par_iter()
+                .map(|i| {
+                    let (s, _) = rr.pixel_samples(0, c0 + i % n, r0 + i / n, 0, spp);
+                    (s / spp as f64).as_vec3()
+                })
+                .collect();
+            let mut img = RadianceImage {
+                width: n,
+                height: n,
+                data,
+            };
+            bank.apply(&mut img, t).expect("psf");
+            img
+        };
+        let reference = crop(n_ref);
+        let inner = |img: &RadianceImage, f: &dyn Fn(f64) -> f64, spp: u32| {
+            let mut se = 0.0;
+            let mut k = 0usize;
+            for y in m..n - m {
+                for x in m..n - m {
+                    let (a, b) = (img.at(x, y), reference.at(x, y));
+                    for c in 0..3 {
+                        se += (f(a[c] as f64) - f(b[c] as f64)).powi(2);
+                        k += 1;
+                    }
+                }
+            }
+            (se / k as f64).sqrt() / (1.0 + spp as f64 / n_ref as f64).sqrt()
+        };
+        println!("with the in-focus PSF (default), {0}×{0} crop:", n - 2 * m);
+        println!("spp   RMSE sRGB-8bit DN (rounded)   RMSE linear sensor DN (unrounded)");
+        for spp in [4u32, 16, 64, 256] {
+            let img = crop(spp);
+            println!(
+                "{spp:5} {:12.2} {:20.2}",
+                inner(&img, &srgb_dn, spp),
+                inner(&img, &|l| l * lin, spp)
+            );
+        }
+    }
     // Adaptive: stop each pixel when its estimated error is ≤ 0.5 DN (linear sensor DN).
     let a = lcdepth_render::film::AdaptiveSampling {
         min_spp: 32,
