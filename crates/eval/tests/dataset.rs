@@ -263,7 +263,7 @@ fn bad_shards_and_folders_are_one_line_errors() {
     }
     assert_eq!(Shard::parse("3/8").unwrap(), Shard { index: 3, count: 8 });
     let mut s = spec(1, 2, false);
-    s.models_dir = Some(root().join("datasets/example")); // holds no model
+    s.models_dir = Some(root().join("crates/eval/src")); // holds no model
     let out = tmp("bad");
     let e = generate(&s, None, &out, &mut |_| {})
         .err()
@@ -279,4 +279,39 @@ fn bad_shards_and_folders_are_one_line_errors() {
         .to_string();
     assert!(e.contains("--texture-px 48"), "{e}");
     let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn folder_textures_are_used_texel_for_texel() {
+    let mut s = spec(4, 2, false);
+    let tex_dir = root().join("tests/fixtures/gltf/TextureTransformTest");
+    s.textures_dir = Some(tex_dir.clone());
+    let out = tmp("textures");
+    let m = generate(&s, None, &out, &mut |_| {}).unwrap();
+    let man = Manifest::from_file(&m).unwrap();
+    assert_eq!(man.generator.textures.len(), 5);
+    let mut used = 0;
+    for sc in &man.scenes {
+        for obj in &sc.objects {
+            let SceneObject::Plane {
+                texture_file,
+                texture,
+                ..
+            } = obj
+            else {
+                continue;
+            };
+            let lcdepth_eval::dataset::scene::TextureSource::File { name } = texture else {
+                panic!("procedural texture although a folder was given")
+            };
+            let written = image::open(out.join(&sc.dir).join("scene").join(texture_file))
+                .unwrap()
+                .to_rgb8();
+            let source = image::open(tex_dir.join(name)).unwrap().to_rgb8();
+            assert_eq!(written, source, "{name}");
+            used += 1;
+        }
+    }
+    assert!(used >= 4);
+    std::fs::remove_dir_all(&out).unwrap();
 }
