@@ -197,8 +197,8 @@ impl Stream {
 }
 
 /// Domain tags of the random streams.
-const TAG_TEMPORAL: u64 = 0x6e6f_6973_65;
-const TAG_FIXED: u64 = 0x6670_6e;
+const TAG_TEMPORAL: u64 = 0x6e_6f69_7365;
+const TAG_FIXED: u64 = 0x66_706e;
 
 /// The Bayer RGGB channel of pixel (x, y).
 #[inline]

@@ -38,8 +38,11 @@ pub struct PsfBank {
     wavelengths_m: [f64; 3],
     /// Keyed by (wavelength bits, quantised RMS): channels of equal wavelength share kernels.
     kernels: Mutex<HashMap<(u64, i64), Arc<PixelPsf>>>,
-    spectra: Mutex<HashMap<(u64, i64, usize, usize), Arc<Vec<Complex32>>>>,
+    spectra: Mutex<HashMap<SpectrumKey, Arc<Vec<Complex32>>>>,
 }
+
+/// (wavelength bits, quantised RMS, image width, image height).
+type SpectrumKey = (u64, i64, usize, usize);
 
 impl std::fmt::Debug for PsfBank {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
