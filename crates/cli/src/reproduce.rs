@@ -163,10 +163,8 @@ fn solve_with_progress(
     let k = lcdepth_dff::FrameSource::len(&stack.input.frames);
     let mut bar = Some(Progress::new(label, k as u64));
     let mut on_event = |ev: SolveEvent| {
-        if let SolveEvent::Frame { .. } = ev {
-            if let Some(b) = bar.as_mut() {
-                b.inc("");
-            }
+        if let (SolveEvent::Frame { .. }, Some(b)) = (ev, bar.as_mut()) {
+            b.inc("");
         }
     };
     let r = stack.solve(pipeline, calibration, &mut on_event);
@@ -456,6 +454,7 @@ fn report_markdown(r: &Results, tables: &str) -> String {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
 

@@ -70,7 +70,7 @@ impl RunSpec {
     pub fn camera_config(&self) -> Result<CameraConfig> {
         let mut c = CameraConfig::default();
         let b = self.binning;
-        if b == 0 || c.sensor.width_px % b != 0 || c.sensor.height_px % b != 0 {
+        if b == 0 || !c.sensor.width_px.is_multiple_of(b) || !c.sensor.height_px.is_multiple_of(b) {
             return Err(EvalError::Spec(format!(
                 "binning {b} does not divide the {}×{} sensor",
                 c.sensor.width_px, c.sensor.height_px
@@ -229,7 +229,7 @@ impl EvalRegions {
                 self.width_px, self.height_px
             ))
         };
-        if width == 0 || self.width_px % width != 0 {
+        if width == 0 || !self.width_px.is_multiple_of(width) {
             return Err(bad());
         }
         let f = self.width_px / width;
