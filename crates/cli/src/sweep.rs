@@ -217,44 +217,74 @@ fn write_plots(plan: &SweepPlan, csv: &Path, dir: &Path) -> Result<usize> {
             .join(", ")
     };
     let mut charts = 0;
-    // Error vs distance, per scene with ROIs.
+    // Error vs distance, per scene with ROIs: one chart, or with more designs than colours one
+    // chart per value of the first varied key.
+    let multi: Vec<usize> = (0..n_axes)
+        .filter(|&k| plan.axes[k].values.len() > 1)
+        .collect();
+    let split = (rows.len() > PALETTE.len() && multi.len() >= 2).then(|| multi[0]);
+    let groups: Vec<(String, Vec<&Vec<String>>)> = match split {
+        Some(k) => plan.axes[k]
+            .values
+            .iter()
+            .map(|v| {
+                (
+                    format!("{}={v}", short(&plan.axes[k].key)),
+                    rows.iter().filter(|r| r[1 + k] == *v).collect(),
+                )
+            })
+            .collect(),
+        None => vec![(String::new(), rows.iter().collect())],
+    };
     for s in &plan.scenes {
         let Some(reg) = &s.regions else { continue };
         if reg.rois.is_empty() {
             continue;
         }
-        let mut series = Vec::new();
-        for (i, r) in rows.iter().enumerate() {
-            let pts: Vec<(f64, f64)> = reg
-                .rois
-                .iter()
-                .filter_map(|roi| {
-                    let c = col(&format!("{}.{}.rel_err", s.name, roi.name))?;
-                    Some((100.0 * roi.true_depth_m, 100.0 * num(r, c)?))
-                })
-                .collect();
-            let (color, dashed) = style(i);
-            series.push(Series {
-                name: label(r),
-                points: pts,
-                color,
-                dashed,
-            });
+        for (title, group) in &groups {
+            let mut series = Vec::new();
+            for (i, r) in group.iter().enumerate() {
+                let pts: Vec<(f64, f64)> = reg
+                    .rois
+                    .iter()
+                    .filter_map(|roi| {
+                        let c = col(&format!("{}.{}.rel_err", s.name, roi.name))?;
+                        Some((100.0 * roi.true_depth_m, 100.0 * num(r, c)?))
+                    })
+                    .collect();
+                let (color, dashed) = style(i);
+                let name = label(r)
+                    .split(", ")
+                    .filter(|p| *p != title.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ");
+                series.push(Series {
+                    name,
+                    points: pts,
+                    color,
+                    dashed,
+                });
+            }
+            let (stem, what) = if title.is_empty() {
+                (format!("{}_error_vs_distance", s.name), String::new())
+            } else {
+                (
+                    format!("{}_error_vs_distance_{}", s.name, title.replace('=', "_")),
+                    format!(", {title}"),
+                )
+            };
+            write_chart(
+                dir,
+                &stem,
+                &Chart {
+                    title: format!("{}: relative error of the mean ROI depth{what}", s.name),
+                    x_label: "true distance (cm)".into(),
+                    y_label: "relative error (%)".into(),
+                    series,
+                },
+            )?;
+            charts += 1;
         }
-        write_chart(
-            dir,
-            &format!("{}_error_vs_distance", s.name),
-            &Chart {
-                title: format!(
-                    "{}: relative error of the mean ROI depth, per design",
-                    s.name
-                ),
-                x_label: "true distance (cm)".into(),
-                y_label: "relative error (%)".into(),
-                series,
-            },
-        )?;
-        charts += 1;
     }
     // Headline metrics vs each numeric axis; one curve per combination of the other axes.
     let mut metrics: Vec<(String, String, f64)> = Vec::new();
