@@ -393,6 +393,51 @@ mod tests {
     }
 
     #[test]
+    fn mono_and_bayer_agree_with_rgb_on_grey_without_noise() {
+        // Noise off: a grey radiance image gives the same DN in every layout, and a
+        // channel-coloured image is mosaicked per channel.
+        let mut cfg = CameraConfig::default();
+        cfg.sensor.width_px = 8;
+        cfg.sensor.height_px = 6;
+        cfg.sensor.noise = false;
+        let cam = cfg.build(Path::new(".")).unwrap();
+        let img = RadianceImage {
+            width: 8,
+            height: 6,
+            data: (0..48)
+                .map(|i| glam::Vec3::splat(0.1 + 0.015 * i as f32))
+                .collect(),
+        };
+        let rgb = SensorPipeline::new(&cam, 0.8, 1)
+            .unwrap()
+            .expose(&img, 0, true);
+        let mut mono = SensorPipeline::new(&cam, 0.8, 1).unwrap();
+        mono.color = ColorMode::Mono;
+        let m = mono.expose(&img, 0, true);
+        assert_eq!(m.channels, 1);
+        for p in 0..48 {
+            // 4800 e⁻ per unit, gain 255/6000: DN = round(204·L).
+            let want = (204.0 * img.data[p].x as f64).round() as u16;
+            assert_eq!(rgb.data[3 * p + 1], want);
+            assert!((m.data[p] as i32 - want as i32).abs() <= 1, "{p}");
+        }
+        let mut bayer = mono.clone();
+        bayer.color = ColorMode::BayerRggb;
+        let flat = RadianceImage {
+            width: 8,
+            height: 6,
+            data: vec![glam::Vec3::new(0.2, 0.5, 0.9); 48],
+        };
+        let b = bayer.expose(&flat, 0, true);
+        assert_eq!(b.channels, 3);
+        for p in 0..48 {
+            for (c, l) in [0.2f64, 0.5, 0.9].iter().enumerate() {
+                assert_eq!(b.data[3 * p + c], (204.0 * l).round() as u16, "{p} {c}");
+            }
+        }
+    }
+
+    #[test]
     fn demosaic_reproduces_a_smooth_ramp_inside() {
         // A linear ramp per channel is reproduced exactly by bilinear interpolation away from
         // the border.
