@@ -1,7 +1,8 @@
-//! Image formation: the linear radiance image of a frame → sensor values.
+//! The ideal sensor: a fixed exposure maps radiance linearly to the 8-bit range and saturates.
 //!
-//! This is the stage where diffraction, noise and readout effects belong. For now the sensor
-//! is ideal: a fixed exposure maps radiance linearly to the 8-bit range and saturates.
+//! Its `exposure_scale` fixes the default radiance unit of [`crate::stack::RenderOptions`];
+//! frames and the all-in-focus image are formed by the physical chain of [`crate::formation`]
+//! (the all-in-focus image with diffraction and noise off).
 
 use crate::film::RadianceImage;
 use crate::io::IoError;
