@@ -131,10 +131,10 @@ pub fn run(a: Args) -> Result<()> {
     let path = pool.install(|| {
         generate(&spec, shard, &a.out, &mut |ev| match ev {
             DatasetEvent::Scene { index, done, .. } => {
-                if done > 0 {
-                    if let Some(i) = current {
-                        bar.inc(&format!("scene {i}"));
-                    }
+                if done > 0
+                    && let Some(i) = current
+                {
+                    bar.inc(&format!("scene {i}"));
                 }
                 current = Some(index);
             }

@@ -178,6 +178,9 @@ pub fn run(a: Args) -> Result<()> {
     Ok(())
 }
 
+/// A curve: the values of the other varied keys, and its points.
+type Group = (Vec<String>, Vec<(f64, f64)>);
+
 /// Reads the CSV: header and rows.
 fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>)> {
     let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
@@ -317,7 +320,7 @@ fn write_plots(plan: &SweepPlan, csv: &Path, dir: &Path) -> Result<usize> {
         }
         for (metric, ylabel, scale) in &metrics {
             let Some(mc) = col(metric) else { continue };
-            let mut groups: Vec<(Vec<String>, Vec<(f64, f64)>)> = Vec::new();
+            let mut groups: Vec<Group> = Vec::new();
             for r in &rows {
                 let others: Vec<String> = (0..n_axes)
                     .filter(|&j| j != k && plan.axes[j].values.len() > 1)

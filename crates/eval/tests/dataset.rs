@@ -3,6 +3,8 @@
 //! are merged completely, NPY copies equal the stack files, interrupted runs resume, and bad
 //! shard sets are refused.
 
+#![allow(clippy::unwrap_used)]
+
 use lcdepth_dff::npy::decode_npy_f32;
 use lcdepth_eval::dataset::scene::SceneObject;
 use lcdepth_eval::dataset::{DatasetSpec, Manifest, Shard, generate, merge_shards};

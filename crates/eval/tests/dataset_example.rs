@@ -4,6 +4,8 @@
 //! manifest check only: they change whenever the renderer's image formation changes, and the
 //! example is then regenerated with the command in docs/datasets.md.
 
+#![allow(clippy::unwrap_used)]
+
 use lcdepth_eval::dataset::{DatasetSpec, Manifest, generate};
 use lcdepth_optics::CameraConfig;
 use std::path::{Path, PathBuf};

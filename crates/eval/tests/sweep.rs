@@ -2,6 +2,8 @@
 //! (experiment::render_scene → OpenStack::solve → OpenStack::evaluate) gives for each design
 //! alone; reruns skip finished designs; cut-off lines are dropped; regions follow the view.
 
+#![allow(clippy::unwrap_used)]
+
 use lcdepth_dff::DffParams;
 use lcdepth_eval::EvalRegions;
 use lcdepth_eval::experiment::{

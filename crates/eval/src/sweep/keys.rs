@@ -160,7 +160,7 @@ pub fn set_camera_key(cfg: &CameraConfig, key: &str, value: &str) -> Result<Came
 /// added in quadrature (× b). The same rule as `lcdepth reproduce --quick`.
 pub fn bin_sensor(cfg: &CameraConfig, b: usize) -> Result<CameraConfig> {
     let s = &cfg.sensor;
-    if b == 0 || s.width_px % b != 0 || s.height_px % b != 0 {
+    if b == 0 || !s.width_px.is_multiple_of(b) || !s.height_px.is_multiple_of(b) {
         return Err(EvalError::Spec(format!(
             "sensor.binning={b}: does not divide the {}×{} sensor",
             s.width_px, s.height_px
