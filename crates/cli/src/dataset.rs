@@ -10,7 +10,7 @@ use lcdepth_optics::CameraConfig;
 use std::path::{Path, PathBuf};
 
 /// Default samples per pixel of dataset renders.
-pub const DEFAULT_SPP: u32 = 4;
+pub const DEFAULT_SPP: u32 = 16;
 
 /// Arguments of `lcdepth dataset`.
 #[derive(Debug, clap::Args)]

@@ -33,8 +33,9 @@ pub struct Args {
     /// Base solver pipeline.
     #[arg(long, value_enum, default_value_t = BasePipeline::Paper)]
     pub pipeline: BasePipeline,
-    /// Base samples per pixel.
-    #[arg(long, value_name = "N", default_value_t = 4)]
+    /// Base samples per pixel (fewer leave Monte-Carlo noise in defocused frames that focus
+    /// measures respond to; docs/sweeps.md).
+    #[arg(long, value_name = "N", default_value_t = 16)]
     pub spp: u32,
     /// Seed of every render; part of a design's identity in the CSV.
     #[arg(long, default_value_t = 0)]
