@@ -166,6 +166,8 @@ struct Lane {
     guide: [Vec<f32>; 3],
     fm: Vec<f32>,
     q: Vec<f32>,
+    /// FM_c values with |v| < floor count as 0.
+    floor: f32,
     fs: FocusScratch,
     gs: GfScratch,
 }
@@ -207,6 +209,7 @@ impl Lane {
             .measure
             .compute(gray, w, h, &mut self.fm, &mut self.fs);
         self.q.resize(w * h, 0.0);
+        self.floor = 0.0;
         match &s.gf {
             None => self.q.copy_from_slice(&self.fm),
             Some(gf) => {
@@ -225,13 +228,9 @@ impl Lane {
                     gf.filter_gray(gray, &self.fm, &mut self.q, &mut self.gs);
                 }
                 // Running sums leave rounding residue (~1e-12 of the local magnitudes) where the
-                // input is exactly zero; left alone, WTA would rank frames by that residue.
-                let floor = max_abs(&self.fm) * 1e-6;
-                for v in self.q.iter_mut() {
-                    if v.abs() < floor {
-                        *v = 0.0;
-                    }
-                }
+                // input is exactly zero; left alone, WTA would rank frames by that residue. The
+                // fold reads |FM_c| < floor as 0.
+                self.floor = max_abs(&self.fm) * 1e-6;
             }
         }
         self.frame = Some(frame);
@@ -263,71 +262,195 @@ fn max_abs(v: &[f32]) -> f32 {
 /// Rows per parallel chunk of the fold (any value gives the same result).
 const FOLD_ROWS: usize = 32;
 
+/// The fold's per-pixel running state, one plane per field (so that the fold vectorises).
+struct FoldState {
+    d0_best: Vec<f32>,
+    best: Vec<f32>,
+    left: Vec<f32>,
+    right: Vec<f32>,
+    lm1: Vec<f32>,
+    lm2: Vec<f32>,
+    prev1: Vec<f32>,
+    prev2: Vec<f32>,
+    d0_idx: Vec<u32>,
+    idx: Vec<u32>,
+}
+
+/// One band of rows of [`FoldState`] (and of the AIF).
+struct FoldBand<'a> {
+    d0_best: &'a mut [f32],
+    best: &'a mut [f32],
+    left: &'a mut [f32],
+    right: &'a mut [f32],
+    lm1: &'a mut [f32],
+    lm2: &'a mut [f32],
+    prev1: &'a mut [f32],
+    prev2: &'a mut [f32],
+    d0_idx: &'a mut [u32],
+    idx: &'a mut [u32],
+    aif: &'a mut [f32],
+}
+
+impl FoldState {
+    fn new(len: usize) -> Self {
+        let i = PixelState::INIT;
+        Self {
+            d0_best: vec![i.d0_best; len],
+            best: vec![i.best; len],
+            left: vec![i.left; len],
+            right: vec![i.right; len],
+            lm1: vec![i.lm1; len],
+            lm2: vec![i.lm2; len],
+            prev1: vec![i.prev1; len],
+            prev2: vec![i.prev2; len],
+            d0_idx: vec![i.d0_idx as u32; len],
+            idx: vec![i.idx as u32; len],
+        }
+    }
+
+    /// Bands of `chunk` pixels.
+    fn bands<'a>(&'a mut self, aif: &'a mut [f32], chunk: usize, nc: usize) -> Vec<FoldBand<'a>> {
+        let mut it = (
+            self.d0_best.chunks_mut(chunk),
+            self.best.chunks_mut(chunk),
+            self.left.chunks_mut(chunk),
+            self.right.chunks_mut(chunk),
+            self.lm1.chunks_mut(chunk),
+            self.lm2.chunks_mut(chunk),
+            self.prev1.chunks_mut(chunk),
+            self.prev2.chunks_mut(chunk),
+            self.d0_idx.chunks_mut(chunk),
+            self.idx.chunks_mut(chunk),
+            aif.chunks_mut(chunk * nc),
+        );
+        let mut out = Vec::new();
+        while let Some(d0_best) = it.0.next() {
+            out.push(FoldBand {
+                d0_best,
+                best: it.1.next().expect("band"),
+                left: it.2.next().expect("band"),
+                right: it.3.next().expect("band"),
+                lm1: it.4.next().expect("band"),
+                lm2: it.5.next().expect("band"),
+                prev1: it.6.next().expect("band"),
+                prev2: it.7.next().expect("band"),
+                d0_idx: it.8.next().expect("band"),
+                idx: it.9.next().expect("band"),
+                aif: it.10.next().expect("band"),
+            });
+        }
+        out
+    }
+
+    fn pixel(&self, k: usize) -> PixelState {
+        PixelState {
+            d0_best: self.d0_best[k],
+            best: self.best[k],
+            left: self.left[k],
+            right: self.right[k],
+            lm1: self.lm1[k],
+            lm2: self.lm2[k],
+            prev1: self.prev1[k],
+            prev2: self.prev2[k],
+            d0_idx: self.d0_idx[k] as u16,
+            idx: self.idx[k] as u16,
+        }
+    }
+}
+
 /// Folds frames `start..start + lanes.len()` (in that order) into the per-pixel state, in one
 /// pass over the state.
 fn fold(
-    state: &mut [PixelState],
+    state: &mut FoldState,
     aif: &mut [f32],
     lanes: &[Lane],
     start: usize,
     width: usize,
     nc: usize,
 ) {
-    let frames: Vec<(&[f32], &[f32], &[f32])> = lanes
+    let frames: Vec<(&[f32], &[f32], f32, &[f32])> = lanes
         .iter()
         .map(|l| {
             (
                 l.fm.as_slice(),
                 l.q.as_slice(),
+                l.floor,
                 l.frame.as_ref().expect("processed lane").data.as_slice(),
             )
         })
         .collect();
     let chunk = FOLD_ROWS * width;
     state
-        .par_chunks_mut(chunk)
-        .zip(aif.par_chunks_mut(chunk * nc))
+        .bands(aif, chunk, nc)
+        .into_par_iter()
         .enumerate()
-        .for_each(|(c, (st, ai))| {
+        .for_each(|(c, mut band)| {
             let base = c * chunk;
-            let n = st.len();
             // Frame-major inside the band: the band's state stays in cache across the chunk.
-            for (j, &(fm, q, data)) in frames.iter().enumerate() {
-                let index = start + j;
-                let i = index as u16;
-                let fm = &fm[base..base + n];
-                let q = &q[base..base + n];
-                let data = &data[base * nc..(base + n) * nc];
-                for k in 0..n {
-                    let s = &mut st[k];
-                    let f = fm[k];
-                    if f > s.d0_best {
-                        s.d0_best = f;
-                        s.d0_idx = i;
-                    }
-                    let v = q[k];
-                    if index >= 1 {
-                        // Is frame index-1 a local maximum of the FM_c curve? (top-2 update)
-                        let is_lm = (index == 1 || s.prev1 > s.prev2) && s.prev1 >= v;
-                        let m = if is_lm { s.prev1 } else { f32::NEG_INFINITY };
-                        s.lm2 = s.lm2.max(s.lm1.min(m));
-                        s.lm1 = s.lm1.max(m);
-                        if s.idx == i - 1 {
-                            s.right = v;
-                        }
-                    }
-                    if v > s.best {
-                        s.best = v;
-                        s.idx = i;
-                        s.left = s.prev1;
-                        s.right = f32::NAN;
-                        ai[k * nc..(k + 1) * nc].copy_from_slice(&data[k * nc..(k + 1) * nc]);
-                    }
-                    s.prev2 = s.prev1;
-                    s.prev1 = v;
+            for (j, &(fm, q, floor, data)) in frames.iter().enumerate() {
+                if nc == 3 {
+                    fold_band::<3>(&mut band, base, start + j, fm, q, floor, data);
+                } else {
+                    fold_band::<1>(&mut band, base, start + j, fm, q, floor, data);
                 }
             }
         });
+}
+
+/// Folds frame `index` into one band; branch-free per pixel, same operations as the scalar rules:
+/// strict `>` for the winners, the top-2 local maxima of the FM_c curve, the winner's neighbours.
+#[inline(always)]
+fn fold_band<const NC: usize>(
+    b: &mut FoldBand<'_>,
+    base: usize,
+    index: usize,
+    fm: &[f32],
+    q: &[f32],
+    floor: f32,
+    data: &[f32],
+) {
+    let n = b.best.len();
+    let i = index as u32;
+    let fm = &fm[base..base + n];
+    let q = &q[base..base + n];
+    let data = &data[base * NC..(base + n) * NC];
+    let (d0_best, d0_idx) = (&mut b.d0_best[..n], &mut b.d0_idx[..n]);
+    let (best, idx) = (&mut b.best[..n], &mut b.idx[..n]);
+    let (left, right) = (&mut b.left[..n], &mut b.right[..n]);
+    let (lm1, lm2) = (&mut b.lm1[..n], &mut b.lm2[..n]);
+    let (prev1, prev2) = (&mut b.prev1[..n], &mut b.prev2[..n]);
+    let aif = &mut b.aif[..n * NC];
+    for k in 0..n {
+        let f = fm[k];
+        let up0 = f > d0_best[k];
+        d0_best[k] = if up0 { f } else { d0_best[k] };
+        d0_idx[k] = if up0 { i } else { d0_idx[k] };
+        let v = if q[k].abs() < floor { 0.0 } else { q[k] };
+        let (p1, p2) = (prev1[k], prev2[k]);
+        let mut r = right[k];
+        if index >= 1 {
+            // Is frame index-1 a local maximum of the FM_c curve? (top-2 update)
+            let is_lm = (index == 1 || p1 > p2) && p1 >= v;
+            let m = if is_lm { p1 } else { f32::NEG_INFINITY };
+            lm2[k] = lm2[k].max(lm1[k].min(m));
+            lm1[k] = lm1[k].max(m);
+            r = if idx[k] == i - 1 { v } else { r };
+        }
+        let win = v > best[k];
+        best[k] = if win { v } else { best[k] };
+        idx[k] = if win { i } else { idx[k] };
+        left[k] = if win { p1 } else { left[k] };
+        right[k] = if win { f32::NAN } else { r };
+        for c in 0..NC {
+            aif[k * NC + c] = if win {
+                data[k * NC + c]
+            } else {
+                aif[k * NC + c]
+            };
+        }
+        prev2[k] = p1;
+        prev1[k] = v;
+    }
 }
 
 /// Gaussian fit through three samples (x_i, F_i) of a focus curve (Nayar & Nakagawa 1994;
@@ -423,7 +546,7 @@ pub fn solve(
         channels,
     };
     let len = width * height;
-    let mut state = vec![PixelState::INIT; len];
+    let mut fold_state = FoldState::new(len);
     let mut aif = vec![0.0f32; len * nc];
     // Frames in flight per chunk: enough to keep every thread busy and to fold several frames
     // per pass over the state. Any value gives the same result.
@@ -440,7 +563,7 @@ pub fn solve(
         for r in results {
             r?;
         }
-        fold(&mut state, &mut aif, &lanes[..n], start, width, nc);
+        fold(&mut fold_state, &mut aif, &lanes[..n], start, width, nc);
         for j in 0..n {
             progress(SolveEvent::Frame {
                 done: start + j + 1,
@@ -450,6 +573,11 @@ pub fn solve(
         start += n;
     }
     drop(lanes);
+    let mut state: Vec<PixelState> = (0..len)
+        .into_par_iter()
+        .map(|k| fold_state.pixel(k))
+        .collect();
+    drop(fold_state);
     // The last frame may be a local maximum.
     state.par_iter_mut().for_each(|s| {
         if s.prev1 > s.prev2 {
