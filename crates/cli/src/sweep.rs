@@ -316,9 +316,35 @@ fn write_plots(plan: &SweepPlan, csv: &Path, dir: &Path) -> Result<usize> {
         ));
     }
     for (k, axis) in plan.axes.iter().enumerate() {
-        if axis.values.len() < 2 || axis.values.iter().any(|v| v.parse::<f64>().is_err()) {
+        if axis.values.len() < 2 {
             continue;
         }
+        // A key with names for values (dff.measure, …) is plotted against the value's position.
+        let categorical = axis.values.iter().any(|v| v.parse::<f64>().is_err());
+        let x_of = |r: &[String]| -> Option<f64> {
+            if categorical {
+                axis.values
+                    .iter()
+                    .position(|v| *v == r[1 + k])
+                    .map(|i| i as f64)
+            } else {
+                num(r, 1 + k)
+            }
+        };
+        let x_label = if categorical {
+            format!(
+                "{} ({})",
+                axis.key,
+                axis.values
+                    .iter()
+                    .enumerate()
+                    .map(|(i, v)| format!("{i} = {v}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        } else {
+            axis.key.clone()
+        };
         for (metric, ylabel, scale) in &metrics {
             let Some(mc) = col(metric) else { continue };
             let mut groups: Vec<Group> = Vec::new();
@@ -327,7 +353,7 @@ fn write_plots(plan: &SweepPlan, csv: &Path, dir: &Path) -> Result<usize> {
                     .filter(|&j| j != k && plan.axes[j].values.len() > 1)
                     .map(|j| format!("{}={}", short(&plan.axes[j].key), r[1 + j]))
                     .collect();
-                let (Some(x), Some(y)) = (num(r, 1 + k), num(r, mc)) else {
+                let (Some(x), Some(y)) = (x_of(r), num(r, mc)) else {
                     continue;
                 };
                 match groups.iter_mut().find(|g| g.0 == others) {
@@ -359,7 +385,7 @@ fn write_plots(plan: &SweepPlan, csv: &Path, dir: &Path) -> Result<usize> {
                 &stem,
                 &Chart {
                     title: format!("{ylabel} vs {}", axis.key),
-                    x_label: axis.key.clone(),
+                    x_label: x_label.clone(),
                     y_label: ylabel.clone(),
                     series,
                 },
