@@ -391,7 +391,20 @@ fn fold(
                 if nc == 3 {
                     fold_band::<3>(&mut band, base, start + j, fm, q, floor, data);
                 } else {
-                    fold_band::<1>(&mut band, base, start + j, fm, q, floor, data);
+                    let n = band.best.len();
+                    let b = &mut band;
+                    fold_gray(
+                        start + j,
+                        &fm[base..base + n],
+                        &q[base..base + n],
+                        floor,
+                        &data[base..base + n],
+                        [
+                            b.d0_best, b.best, b.left, b.right, b.lm1, b.lm2, b.prev1, b.prev2,
+                            b.aif,
+                        ],
+                        [b.d0_idx, b.idx],
+                    );
                 }
             }
         });
@@ -450,6 +463,79 @@ fn fold_band<const NC: usize>(
         }
         prev2[k] = p1;
         prev1[k] = v;
+    }
+}
+
+#[inline(always)]
+fn sel(m: u32, a: f32, b: f32) -> f32 {
+    f32::from_bits((a.to_bits() & m) | (b.to_bits() & !m))
+}
+
+#[inline(always)]
+fn mask(c: bool) -> u32 {
+    (c as u32).wrapping_neg()
+}
+
+/// [`fold_band`] for gray frames, the same rules written with bit masks so that the loop
+/// vectorises (one pixel per SIMD lane).
+#[inline(never)]
+fn fold_gray(
+    index: usize,
+    fm: &[f32],
+    q: &[f32],
+    floor: f32,
+    data: &[f32],
+    planes: [&mut [f32]; 9],
+    labels: [&mut [u32]; 2],
+) {
+    let [d0_best, best, left, right, lm1, lm2, prev1, prev2, aif] = planes;
+    let [d0_idx, idx] = labels;
+    let i = index as u32;
+    let first = mask(index == 1);
+    let prev_i = i.wrapping_sub(1);
+    let it = fm
+        .iter()
+        .zip(q)
+        .zip(data)
+        .zip(d0_best.iter_mut())
+        .zip(d0_idx.iter_mut())
+        .zip(best.iter_mut())
+        .zip(idx.iter_mut())
+        .zip(left.iter_mut())
+        .zip(right.iter_mut())
+        .zip(lm1.iter_mut())
+        .zip(lm2.iter_mut())
+        .zip(prev1.iter_mut())
+        .zip(prev2.iter_mut())
+        .zip(aif.iter_mut());
+    for (
+        (
+            (((((((((((&f, &q), &px), d0b), d0i), best), idx), left), right), lm1), lm2), prev1),
+            prev2,
+        ),
+        aif,
+    ) in it
+    {
+        let up0 = mask(f > *d0b);
+        *d0b = sel(up0, f, *d0b);
+        *d0i = (i & up0) | (*d0i & !up0);
+        let v = sel(mask(q.abs() < floor), 0.0, q);
+        let (p1, p2) = (*prev1, *prev2);
+        // Frame index-1 is a local maximum of the FM_c curve (at index 0, p1 is NaN: never).
+        let is_lm = (first | mask(p1 > p2)) & mask(p1 >= v);
+        let m = sel(is_lm, p1, f32::NEG_INFINITY);
+        let lo = sel(mask(m < *lm1), m, *lm1);
+        *lm2 = sel(mask(lo > *lm2), lo, *lm2);
+        *lm1 = sel(mask(m > *lm1), m, *lm1);
+        let r = sel(mask(*idx == prev_i), v, *right);
+        let win = mask(v > *best);
+        *best = sel(win, v, *best);
+        *idx = (i & win) | (*idx & !win);
+        *left = sel(win, p1, *left);
+        *right = sel(win, f32::NAN, r);
+        *aif = sel(win, px, *aif);
+        *prev2 = p1;
+        *prev1 = v;
     }
 }
 
