@@ -14,6 +14,7 @@ use lcdepth_dff::{
     Channels, DepthResult, DffParams, FocusMeasure, FrameSource, GuideKind, SolveEvent, solve,
 };
 use lcdepth_render::io::{DepthMap, StagingDir, write_depth_exr, write_file_atomic};
+use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -181,7 +182,7 @@ pub fn run(a: Args) -> Result<()> {
     }
     let result = result?;
     let staging = StagingDir::new(&a.out)?;
-    write_outputs(staging.path(), &result, &input, &params, &a)?;
+    pool.install(|| write_outputs(staging.path(), &result, &input, &params, &a))?;
     let out = staging.commit()?;
     let (zmin, zmax) = min_max(&result.depth_m);
     let refine = match &result.refine {
@@ -229,6 +230,8 @@ fn png(
         .with_context(|| path.display().to_string())
 }
 
+/// Writes every output file into `dir`, the files in parallel (each file is written by one task,
+/// so the bytes do not depend on the thread count).
 pub(crate) fn write_outputs(
     dir: &Path,
     r: &DepthResult,
@@ -237,57 +240,75 @@ pub(crate) fn write_outputs(
     a: &Args,
 ) -> Result<()> {
     let (w, h) = (r.width, r.height);
-    write_depth_exr(
-        &dir.join("depth.exr"),
-        &DepthMap {
-            width: w,
-            height: h,
-            data: r.depth_m.clone(),
-        },
-    )?;
-    let (img, iw, ih) = depth_png(&r.depth_m, w, h);
-    png(
-        &dir.join("depth.png"),
-        iw,
-        ih,
-        &img,
-        image::ExtendedColorType::Rgb8,
-    )?;
-    let aif: Vec<u8> = r
-        .aif
-        .data
-        .iter()
-        .map(|v| v.round().clamp(0.0, 255.0) as u8)
-        .collect();
-    let ct = match r.aif.channels {
-        Channels::Gray => image::ExtendedColorType::L8,
-        Channels::Rgb => image::ExtendedColorType::Rgb8,
-    };
-    png(&dir.join("aif.png"), w, h, &aif, ct)?;
-    let conf: Vec<u8> = r
-        .confidence
-        .iter()
-        .map(|v| (v * 255.0).round().clamp(0.0, 255.0) as u8)
-        .collect();
-    png(
-        &dir.join("confidence.png"),
-        w,
-        h,
-        &conf,
-        image::ExtendedColorType::L8,
-    )?;
-    write_file_atomic(
-        &dir.join("depth.npy"),
-        &encode_npy(&[h, w], NpyData::F32(&r.depth_m)),
-    )?;
-    write_file_atomic(
-        &dir.join("index.npy"),
-        &encode_npy(&[h, w], NpyData::F32(&r.depth_index)),
-    )?;
-    write_file_atomic(
-        &dir.join("confidence.npy"),
-        &encode_npy(&[h, w], NpyData::F32(&r.confidence)),
-    )?;
+    let jobs: Vec<Box<dyn Fn() -> Result<()> + Send + Sync + '_>> = vec![
+        Box::new(|| {
+            write_depth_exr(
+                &dir.join("depth.exr"),
+                &DepthMap {
+                    width: w,
+                    height: h,
+                    data: r.depth_m.clone(),
+                },
+            )?;
+            Ok(())
+        }),
+        Box::new(|| {
+            let (img, iw, ih) = depth_png(&r.depth_m, w, h);
+            png(
+                &dir.join("depth.png"),
+                iw,
+                ih,
+                &img,
+                image::ExtendedColorType::Rgb8,
+            )
+        }),
+        Box::new(|| {
+            let aif: Vec<u8> = r
+                .aif
+                .data
+                .iter()
+                .map(|v| v.round().clamp(0.0, 255.0) as u8)
+                .collect();
+            let ct = match r.aif.channels {
+                Channels::Gray => image::ExtendedColorType::L8,
+                Channels::Rgb => image::ExtendedColorType::Rgb8,
+            };
+            png(&dir.join("aif.png"), w, h, &aif, ct)
+        }),
+        Box::new(|| {
+            let conf: Vec<u8> = r
+                .confidence
+                .iter()
+                .map(|v| (v * 255.0).round().clamp(0.0, 255.0) as u8)
+                .collect();
+            png(
+                &dir.join("confidence.png"),
+                w,
+                h,
+                &conf,
+                image::ExtendedColorType::L8,
+            )
+        }),
+        Box::new(|| {
+            write_file_atomic(
+                &dir.join("depth.npy"),
+                &encode_npy(&[h, w], NpyData::F32(&r.depth_m)),
+            )?;
+            write_file_atomic(
+                &dir.join("index.npy"),
+                &encode_npy(&[h, w], NpyData::F32(&r.depth_index)),
+            )?;
+            write_file_atomic(
+                &dir.join("confidence.npy"),
+                &encode_npy(&[h, w], NpyData::F32(&r.confidence)),
+            )?;
+            Ok(())
+        }),
+    ];
+    let results: Vec<Result<()>> = jobs.par_iter().map(|job| job()).collect();
+    for res in results {
+        res?;
+    }
     let summary = serde_json::json!({
         "schema_version": 1,
         "software_version": env!("CARGO_PKG_VERSION"),

@@ -110,6 +110,11 @@ pub trait FrameSource: Sync {
     fn channels(&self) -> Channels;
     /// Loads frame `index`.
     fn load(&self, index: usize) -> Result<Frame, DffError>;
+    /// Loads frame `index` into `frame`, reusing its buffer where the source can.
+    fn load_into(&self, index: usize, frame: &mut Frame) -> Result<(), DffError> {
+        *frame = self.load(index)?;
+        Ok(())
+    }
     /// A name for frame `index` in error messages (e.g. its file).
     fn describe(&self, index: usize) -> String {
         format!("frame {index}")

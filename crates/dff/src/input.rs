@@ -142,6 +142,46 @@ pub fn load_frame(path: &Path) -> Result<Frame, DffError> {
     })
 }
 
+thread_local! {
+    /// Decoded 8-bit samples of the last frame read on this thread (reused buffer).
+    static SAMPLES_U8: std::cell::RefCell<Vec<u8>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// [`load_frame`] into `frame`, reusing its buffer: 8-bit gray and RGB files are decoded straight
+/// into a per-thread byte buffer and widened into `frame.data` (no per-frame allocation); other
+/// layouts go through [`load_frame`]. Gives the same frame as [`load_frame`].
+pub fn load_frame_into(path: &Path, frame: &mut Frame) -> Result<(), DffError> {
+    let bytes = std::fs::read(path).map_err(|e| DffError::io(path, e))?;
+    let decoder = ImageReader::new(std::io::Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| DffError::image(path, e))?
+        .into_decoder()
+        .map_err(|e| DffError::image(path, e))?;
+    let channels = match decoder.color_type() {
+        ColorType::L8 => Channels::Gray,
+        ColorType::Rgb8 => Channels::Rgb,
+        _ => {
+            *frame = load_frame(path)?;
+            return Ok(());
+        }
+    };
+    let (w, h) = decoder.dimensions();
+    SAMPLES_U8.with_borrow_mut(|buf| {
+        let n = usize::try_from(decoder.total_bytes())
+            .map_err(|_| DffError::image(path, "image too large"))?;
+        buf.resize(n, 0);
+        decoder
+            .read_image(buf)
+            .map_err(|e| DffError::image(path, e))?;
+        frame.width = w as usize;
+        frame.height = h as usize;
+        frame.channels = channels;
+        frame.data.clear();
+        frame.data.extend(buf.iter().map(|&v| v as f32));
+        Ok(())
+    })
+}
+
 impl FrameSource for ImageFolder {
     fn len(&self) -> usize {
         self.files.len()
@@ -154,6 +194,9 @@ impl FrameSource for ImageFolder {
     }
     fn load(&self, index: usize) -> Result<Frame, DffError> {
         load_frame(&self.files[index])
+    }
+    fn load_into(&self, index: usize, frame: &mut Frame) -> Result<(), DffError> {
+        load_frame_into(&self.files[index], frame)
     }
     fn describe(&self, index: usize) -> String {
         self.files[index].display().to_string()

@@ -184,7 +184,13 @@ struct Setup<'a> {
 impl Lane {
     fn process(&mut self, s: &Setup<'_>, index: usize) -> Result<(), DffError> {
         let (w, h) = (s.width, s.height);
-        let frame = s.source.load(index)?;
+        let mut frame = self.frame.take().unwrap_or_else(|| Frame {
+            width: 0,
+            height: 0,
+            channels: s.channels,
+            data: Vec::new(),
+        });
+        s.source.load_into(index, &mut frame)?;
         if frame.width != w || frame.height != h {
             return Err(DffError::FrameSize {
                 what: s.source.describe(index),

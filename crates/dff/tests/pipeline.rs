@@ -252,3 +252,35 @@ fn refinement_reduces_error_where_texture_is_missing() {
         "refinement must reduce the whole-image error"
     );
 }
+
+#[test]
+fn decoding_into_a_reused_frame_gives_the_same_frame_as_a_fresh_decode() {
+    use lcdepth_dff::input::{load_frame, load_frame_into};
+    let dir = std::env::temp_dir().join(format!("lcdepth-dff-load-into-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let (w, h) = (13u32, 7u32);
+    let v = |i: u32| ((i * 37 + 11) % 256) as u8;
+    let gray = image::GrayImage::from_fn(w, h, |x, y| image::Luma([v(y * w + x)]));
+    let rgb = image::RgbImage::from_fn(w, h, |x, y| {
+        let i = 3 * (y * w + x);
+        image::Rgb([v(i), v(i + 1), v(i + 2)])
+    });
+    let gray16 = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_fn(w, h, |x, y| {
+        image::Luma([(y * w + x) as u16 * 499])
+    });
+    let files = [dir.join("g.png"), dir.join("c.png"), dir.join("g16.png")];
+    gray.save(&files[0]).expect("write gray");
+    rgb.save(&files[1]).expect("write rgb");
+    gray16.save(&files[2]).expect("write gray16");
+    // One frame reused across files of different layouts, starting from stale contents.
+    let mut frame = load_frame(&files[1]).expect("decode");
+    frame.data.iter_mut().for_each(|x| *x = -1.0);
+    for f in files.iter().chain(files.iter().rev()) {
+        load_frame_into(f, &mut frame).expect("decode into");
+        assert_eq!(frame, load_frame(f).expect("decode"), "{}", f.display());
+    }
+    assert_eq!(frame.data[1], v(1) as f32);
+    load_frame_into(&files[2], &mut frame).expect("decode into");
+    assert!((frame.data[1] - 499.0 * 255.0 / 65535.0).abs() < 1e-4);
+    std::fs::remove_dir_all(&dir).ok();
+}
