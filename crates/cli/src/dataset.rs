@@ -7,7 +7,7 @@ use crate::progress::Progress;
 use anyhow::{Context, Result, bail};
 use lcdepth_eval::dataset::{DatasetEvent, DatasetSpec, Manifest, Shard, generate, merge_shards};
 use lcdepth_optics::CameraConfig;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// Default samples per pixel of dataset renders.
 pub const DEFAULT_SPP: u32 = 16;
@@ -87,16 +87,7 @@ pub fn run(a: Args) -> Result<()> {
     }
     let count = a.count.context("--count is required")?;
     let shard = a.shard.as_deref().map(Shard::parse).transpose()?;
-    let (mut camera, config_dir) = match &a.config {
-        Some(p) => (
-            CameraConfig::from_toml_file(p)?,
-            p.parent()
-                .filter(|d| !d.as_os_str().is_empty())
-                .unwrap_or(Path::new("."))
-                .to_owned(),
-        ),
-        None => (CameraConfig::default(), PathBuf::from(".")),
-    };
+    let (mut camera, config_dir) = CameraConfig::load(a.config.as_deref())?;
     if let Some(k) = a.frames {
         if k < 2 {
             bail!("--frames {k}: a stack needs at least 2 frames");

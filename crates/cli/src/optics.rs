@@ -60,13 +60,7 @@ struct Report {
 }
 
 fn load(config: Option<&Path>) -> Result<(CameraConfig, Camera)> {
-    let (cfg, base) = match config {
-        Some(p) => (
-            CameraConfig::from_toml_file(p)?,
-            p.parent().map(Path::to_owned).unwrap_or_default(),
-        ),
-        None => (CameraConfig::default(), PathBuf::from(".")),
-    };
+    let (cfg, base) = CameraConfig::load(config)?;
     let cam = cfg.build(&base).with_context(|| {
         config.map_or_else(|| "default camera".to_owned(), |p| p.display().to_string())
     })?;

@@ -4,7 +4,7 @@ use crate::progress::Progress;
 use anyhow::{Context, Result, bail};
 use lcdepth_optics::CameraConfig;
 use lcdepth_render::stack::{DEFAULT_SPP, RenderOptions, StackEvent, StackJob, render_stack};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 /// Arguments of `lcdepth render`.
@@ -69,16 +69,7 @@ fn parse_rgb(flag: &str, s: &str) -> Result<[f32; 3]> {
 
 /// Runs the subcommand.
 pub fn run(a: Args) -> Result<()> {
-    let (mut cfg, config_dir) = match &a.config {
-        Some(p) => (
-            CameraConfig::from_toml_file(p)?,
-            p.parent()
-                .filter(|d| !d.as_os_str().is_empty())
-                .unwrap_or(Path::new("."))
-                .to_owned(),
-        ),
-        None => (CameraConfig::default(), PathBuf::from(".")),
-    };
+    let (mut cfg, config_dir) = CameraConfig::load(a.config.as_deref())?;
     if let Some(n) = a.frames {
         cfg.capture.frame_count = n;
     }

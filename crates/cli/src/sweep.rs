@@ -64,16 +64,7 @@ pub enum BasePipeline {
 }
 
 fn plan(a: &Args) -> Result<SweepPlan> {
-    let (camera, config_dir) = match &a.config {
-        Some(p) => (
-            CameraConfig::from_toml_file(p)?,
-            p.parent()
-                .filter(|d| !d.as_os_str().is_empty())
-                .unwrap_or(Path::new("."))
-                .to_owned(),
-        ),
-        None => (CameraConfig::default(), PathBuf::from(".")),
-    };
+    let (camera, config_dir) = CameraConfig::load(a.config.as_deref())?;
     let axes: Vec<Axis> = a
         .vary
         .iter()

@@ -382,6 +382,21 @@ impl CameraConfig {
         Self::from_toml_str(&text, path)
     }
 
+    /// The configuration in `path` and the folder its relative paths resolve against, or the
+    /// paper's camera and `.` when no file is given.
+    pub fn load(path: Option<&Path>) -> Result<(Self, PathBuf)> {
+        match path {
+            Some(p) => {
+                let dir = p
+                    .parent()
+                    .filter(|d| !d.as_os_str().is_empty())
+                    .unwrap_or(Path::new("."));
+                Ok((Self::from_toml_file(p)?, dir.to_owned()))
+            }
+            None => Ok((Self::default(), PathBuf::from("."))),
+        }
+    }
+
     /// Parses TOML text; `origin` names it in errors.
     pub fn from_toml_str(text: &str, origin: &Path) -> Result<Self> {
         toml::from_str(text).map_err(|e| toml_error(origin, text, &e))

@@ -40,6 +40,16 @@ pub mod transient;
 pub mod units;
 pub mod zernike;
 
+#[cfg(test)]
+pub(crate) mod test_util {
+    /// Rounds to 4 significant digits (how DESIGN.md states its test values).
+    pub fn sig4(x: f64) -> f64 {
+        let e = x.abs().log10().floor();
+        let s = 10f64.powf(3.0 - e);
+        (x * s).round() / s
+    }
+}
+
 pub use calibration::FrameFocus;
 pub use config::{Camera, CameraConfig};
 pub use error::{OpticsError, Result};

@@ -135,12 +135,7 @@ impl LensSystem {
 mod tests {
     use super::*;
 
-    /// Rounds to 4 significant digits.
-    fn sig4(x: f64) -> f64 {
-        let e = x.abs().log10().floor();
-        let s = 10f64.powf(3.0 - e);
-        (x * s).round() / s
-    }
+    use crate::test_util::sig4;
 
     #[test]
     fn image_distance_matches_design() {

@@ -107,8 +107,8 @@ impl PixelPsf {
     }
 }
 
-fn smooth_size_at_least(n: usize) -> usize {
-    // Smallest 2^a·3^b ≥ n: fast for rustfft.
+/// The smallest `2^a·3^b ≥ n`: an FFT length rustfft handles fast.
+pub fn fft_size_at_least(n: usize) -> usize {
     let mut best = usize::MAX;
     let mut p2 = 1usize;
     while p2 < 2 * n.max(1) {
@@ -163,7 +163,7 @@ pub fn sampled_psf(pupil: &PupilSpec, s: &PsfSampling) -> Result<SampledPsf> {
     let per_n = dx / lam_nw; // pupil samples across D per FFT point
     let half_field = (s.radius_px + 1) * s.oversample;
     let n_min = (s.min_pupil_samples as f64 / per_n).ceil() as usize;
-    let n = smooth_size_at_least(n_min.max(4 * half_field + 4).max(64));
+    let n = fft_size_at_least(n_min.max(4 * half_field + 4).max(64));
     let samples_across = per_n * n as f64;
     if samples_across > n as f64 / 2.0 {
         return Err(OpticsError::invalid(

@@ -298,11 +298,7 @@ pub fn refract_thin_lens(t: DVec2, h: DVec2, p: Diopters) -> DVec2 {
 mod tests {
     use super::*;
 
-    fn sig4(x: f64) -> f64 {
-        let e = x.abs().log10().floor();
-        let s = 10f64.powf(3.0 - e);
-        (x * s).round() / s
-    }
+    use crate::test_util::sig4;
 
     #[test]
     fn exact_focus_distances_match_design() {

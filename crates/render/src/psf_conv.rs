@@ -141,21 +141,6 @@ fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-/// Smallest `2^a·3^b ≥ n`.
-fn smooth_size(n: usize) -> usize {
-    let mut best = usize::MAX;
-    let mut p2 = 1usize;
-    while p2 < 2 * n.max(1) {
-        let mut v = p2;
-        while v < n {
-            v *= 3;
-        }
-        best = best.min(v);
-        p2 *= 2;
-    }
-    best
-}
-
 /// A zero-padded 2D FFT convolution of a `w × h` plane with a `(2r+1)²` kernel.
 pub struct FftConv {
     w: usize,
@@ -172,7 +157,10 @@ pub struct FftConv {
 impl FftConv {
     /// Plans the transforms for a `w × h` image and kernel radius `r`.
     pub fn new(w: usize, h: usize, r: usize) -> Self {
-        let (pw, ph) = (smooth_size(w + 2 * r), smooth_size(h + 2 * r));
+        let (pw, ph) = (
+            lcdepth_optics::psf::fft_size_at_least(w + 2 * r),
+            lcdepth_optics::psf::fft_size_at_least(h + 2 * r),
+        );
         let mut planner = FftPlanner::<f32>::new();
         Self {
             w,
@@ -306,10 +294,10 @@ mod tests {
 
     #[test]
     fn smooth_sizes() {
-        assert_eq!(smooth_size(664), 729); // 3⁶
-        assert_eq!(smooth_size(504), 512);
-        assert_eq!(smooth_size(1), 1);
-        assert_eq!(smooth_size(7), 8);
-        assert_eq!(smooth_size(10), 12);
+        assert_eq!(lcdepth_optics::psf::fft_size_at_least(664), 729); // 3⁶
+        assert_eq!(lcdepth_optics::psf::fft_size_at_least(504), 512);
+        assert_eq!(lcdepth_optics::psf::fft_size_at_least(1), 1);
+        assert_eq!(lcdepth_optics::psf::fft_size_at_least(7), 8);
+        assert_eq!(lcdepth_optics::psf::fft_size_at_least(10), 12);
     }
 }
