@@ -330,7 +330,7 @@ impl FoldState {
             aif.chunks_mut(chunk * nc),
         );
         let mut out = Vec::new();
-        while let Some(d0_best) = it.0.next() {
+        for d0_best in it.0.by_ref() {
             out.push(FoldBand {
                 d0_best,
                 best: it.1.next().expect("band"),
@@ -374,7 +374,9 @@ fn fold(
     width: usize,
     nc: usize,
 ) {
-    let frames: Vec<(&[f32], &[f32], f32, &[f32])> = lanes
+    // Per frame: FM, FM_c, its zero floor, the frame's samples.
+    type FoldInput<'a> = (&'a [f32], &'a [f32], f32, &'a [f32]);
+    let frames: Vec<FoldInput<'_>> = lanes
         .iter()
         .map(|l| {
             (
