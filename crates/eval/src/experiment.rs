@@ -69,28 +69,16 @@ impl RunSpec {
     /// The camera configuration: the paper's, with this spec's binning and frame count.
     pub fn camera_config(&self) -> Result<CameraConfig> {
         let mut c = CameraConfig::default();
-        let b = self.binning;
-        if b == 0 || !c.sensor.width_px.is_multiple_of(b) || !c.sensor.height_px.is_multiple_of(b) {
-            return Err(EvalError::Spec(format!(
-                "binning {b} does not divide the {}×{} sensor",
-                c.sensor.width_px, c.sensor.height_px
-            )));
-        }
         if self.frames < 3 {
             return Err(EvalError::Spec(format!(
                 "{} frames: depth from focus needs at least 3",
                 self.frames
             )));
         }
-        let (n, bf) = ((b * b) as f64, b as f64);
-        let s = &mut c.sensor;
-        s.width_px /= b;
-        s.height_px /= b;
-        s.pixel_pitch_um *= bf;
-        s.full_well_e *= n;
-        s.dark_current_e_per_s *= n;
-        s.read_noise_e *= bf;
-        s.dsnu_e *= bf;
+        c.sensor = c
+            .sensor
+            .binned(self.binning)
+            .map_err(|e| EvalError::Spec(format!("binning: {e}")))?;
         c.capture.frame_count = self.frames;
         Ok(c)
     }

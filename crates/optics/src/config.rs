@@ -232,6 +232,32 @@ impl Default for SensorConfig {
 }
 
 impl SensorConfig {
+    /// The same sensor read out binned `b × b`: `b`-times fewer pixels of `b`-times the pitch
+    /// (the same field of view), each collecting the electrons of `b²` pixels (full well and
+    /// dark current × b²), with read noise and DSNU added in quadrature (× b).
+    pub fn binned(&self, b: usize) -> Result<SensorConfig> {
+        if b == 0 || !self.width_px.is_multiple_of(b) || !self.height_px.is_multiple_of(b) {
+            return Err(OpticsError::invalid(
+                "sensor.binning",
+                format!(
+                    "{b} does not divide the {}×{} sensor",
+                    self.width_px, self.height_px
+                ),
+            ));
+        }
+        let (n, bf) = ((b * b) as f64, b as f64);
+        Ok(SensorConfig {
+            width_px: self.width_px / b,
+            height_px: self.height_px / b,
+            pixel_pitch_um: self.pixel_pitch_um * bf,
+            full_well_e: self.full_well_e * n,
+            dark_current_e_per_s: self.dark_current_e_per_s * n,
+            read_noise_e: self.read_noise_e * bf,
+            dsnu_e: self.dsnu_e * bf,
+            ..self.clone()
+        })
+    }
+
     /// The sensor model in physical units, validated.
     pub fn model(&self) -> Result<SensorModel> {
         if !(1..=16).contains(&self.bit_depth) {
@@ -901,5 +927,24 @@ mod tests {
         assert!((cam.transient.p_lc(Seconds(1.0)).0 - 2.0).abs() < 1e-12);
         assert!((cam.transient.rms_aberration(Seconds(1.0)) - 0.09).abs() < 1e-12);
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn binning_keeps_the_view_and_pools_electrons() {
+        let s = SensorConfig::default();
+        let b = s.binned(2).unwrap();
+        assert_eq!((b.width_px, b.height_px), (320, 240));
+        assert!(
+            (b.width_px as f64 * b.pixel_pitch_um - s.width_px as f64 * s.pixel_pitch_um).abs()
+                < 1e-9
+        );
+        assert!((b.full_well_e - 4.0 * s.full_well_e).abs() < 1e-9);
+        assert!((b.read_noise_e - 2.0 * s.read_noise_e).abs() < 1e-12);
+        assert!(
+            s.binned(7)
+                .unwrap_err()
+                .to_string()
+                .starts_with("sensor.binning")
+        );
     }
 }

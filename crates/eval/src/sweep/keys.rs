@@ -154,28 +154,14 @@ pub fn set_camera_key(cfg: &CameraConfig, key: &str, value: &str) -> Result<Came
     serde_json::from_value(v).map_err(|e| bad(key, value, e.to_string().replace('\n', " ")))
 }
 
-/// The paper's sensor binned `b × b` from `cfg`'s sensor: the same view with `1/b` of the
-/// pixels per side of `b`-times the pitch, each collecting the electrons of `b²` pixels (full
-/// well and dark current × b²) with the read noise and dark-signal non-uniformity of `b²` reads
-/// added in quadrature (× b). The same rule as `lcdepth reproduce --quick`.
+/// `cfg` with its sensor read out binned `b × b` ([`lcdepth_optics::config::SensorConfig::binned`],
+/// the rule `lcdepth reproduce` uses too).
 pub fn bin_sensor(cfg: &CameraConfig, b: usize) -> Result<CameraConfig> {
-    let s = &cfg.sensor;
-    if b == 0 || !s.width_px.is_multiple_of(b) || !s.height_px.is_multiple_of(b) {
-        return Err(EvalError::Spec(format!(
-            "sensor.binning={b}: does not divide the {}×{} sensor",
-            s.width_px, s.height_px
-        )));
-    }
     let mut c = cfg.clone();
-    let (n, bf) = ((b * b) as f64, b as f64);
-    let s = &mut c.sensor;
-    s.width_px /= b;
-    s.height_px /= b;
-    s.pixel_pitch_um *= bf;
-    s.full_well_e *= n;
-    s.dark_current_e_per_s *= n;
-    s.read_noise_e *= bf;
-    s.dsnu_e *= bf;
+    c.sensor = cfg
+        .sensor
+        .binned(b)
+        .map_err(|e| EvalError::Spec(e.to_string()))?;
     Ok(c)
 }
 
