@@ -52,6 +52,20 @@ impl Default for GuidedFilterParams {
     }
 }
 
+/// Regularised colour covariance `Σ + ε·U` (packed `[xx, xy, xz, yy, yz, zz]`) from the window
+/// means `mu` and the window means of the products `sq` (same packing).
+#[inline]
+pub fn regularised_cov3(mu: [f64; 3], sq: [f64; 6], eps: f64) -> [f64; 6] {
+    [
+        sq[0] - mu[0] * mu[0] + eps,
+        sq[1] - mu[0] * mu[1],
+        sq[2] - mu[0] * mu[2],
+        sq[3] - mu[1] * mu[1] + eps,
+        sq[4] - mu[1] * mu[2],
+        sq[5] - mu[2] * mu[2] + eps,
+    ]
+}
+
 /// Inverse of the symmetric 3×3 matrix `[[a, b, c], [b, d, e], [c, e, f]]`, returned as the
 /// six unique entries in the same order (adjugate / determinant).
 #[inline]
@@ -322,14 +336,7 @@ fn color_ab(bf: &BoxFilter, g: [&[f32]; 3], p: &[f32], eps: f64, out: [&mut Vec<
         ],
         |_, m, _| {
             let mu = [m[0], m[1], m[2]];
-            let sigma = [
-                m[4] - mu[0] * mu[0] + eps,
-                m[5] - mu[0] * mu[1],
-                m[6] - mu[0] * mu[2],
-                m[7] - mu[1] * mu[1] + eps,
-                m[8] - mu[1] * mu[2],
-                m[9] - mu[2] * mu[2] + eps,
-            ];
+            let sigma = regularised_cov3(mu, [m[4], m[5], m[6], m[7], m[8], m[9]], eps);
             let cov = [
                 m[10] - mu[0] * m[3],
                 m[11] - mu[1] * m[3],

@@ -17,7 +17,7 @@
 //! matting using large kernel matting Laplacian matrices", CVPR 2010), O(N) for any radius.
 
 use crate::boxfilter::BoxFilter;
-use crate::guided::{GuideKind, inverse_sym3};
+use crate::guided::{GuideKind, inverse_sym3, regularised_cov3};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -124,14 +124,11 @@ impl<'a> MattingLaplacian<'a> {
                         outs,
                         |_, s, n| {
                             let e = eps / n;
-                            let sig = [
-                                s[3] - s[0] * s[0] + e,
-                                s[4] - s[0] * s[1],
-                                s[5] - s[0] * s[2],
-                                s[6] - s[1] * s[1] + e,
-                                s[7] - s[1] * s[2],
-                                s[8] - s[2] * s[2] + e,
-                            ];
+                            let sig = regularised_cov3(
+                                [s[0], s[1], s[2]],
+                                [s[3], s[4], s[5], s[6], s[7], s[8]],
+                                e,
+                            );
                             let i = inverse_sym3(sig);
                             [
                                 s[0] as f32,
