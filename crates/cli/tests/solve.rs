@@ -61,6 +61,15 @@ fn solve(input: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
         .expect("run lcdepth")
 }
 
+/// `lcdepth solve INPUT --out OUT --focus-distances CSV`.
+fn solve_csv(input: &Path, out: &Path, csv: &Path) -> std::process::Output {
+    solve(
+        input,
+        out,
+        &["--focus-distances", csv.to_str().expect("utf8")],
+    )
+}
+
 fn assert_rejected(o: &std::process::Output, out: &Path, needle: &str) {
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "stderr: {err}");
@@ -143,15 +152,7 @@ fn frames_of_different_sizes_are_rejected() {
     )
     .expect("write");
     let out = d.join("out");
-    assert_rejected(
-        &solve(
-            &d,
-            &out,
-            &["--focus-distances", csv.to_str().expect("utf8")],
-        ),
-        &out,
-        "frame_3.png",
-    );
+    assert_rejected(&solve_csv(&d, &out, &csv), &out, "frame_3.png");
 }
 
 #[test]
@@ -163,15 +164,7 @@ fn fewer_than_three_frames_are_rejected() {
     }
     std::fs::write(&csv, "0.1\n0.12\n").expect("csv");
     let out = d.join("out");
-    assert_rejected(
-        &solve(
-            &d,
-            &out,
-            &["--focus-distances", csv.to_str().expect("utf8")],
-        ),
-        &out,
-        "2 frame(s)",
-    );
+    assert_rejected(&solve_csv(&d, &out, &csv), &out, "2 frame(s)");
 }
 
 #[test]
@@ -179,46 +172,15 @@ fn focus_lists_with_the_wrong_count_or_bad_values_are_rejected() {
     let d = tmp("csv");
     let csv = write_stack(&d);
     let out = d.join("out");
-    std::fs::write(&csv, "0.1\n0.12\n0.15\n0.19\n").expect("csv");
-    assert_rejected(
-        &solve(
-            &d,
-            &out,
-            &["--focus-distances", csv.to_str().expect("utf8")],
-        ),
-        &out,
-        "4 focus distances for 5 frames",
-    );
-    std::fs::write(&csv, "0.1\n0.12\nNaN\n0.19\n0.25\n").expect("csv");
-    assert_rejected(
-        &solve(
-            &d,
-            &out,
-            &["--focus-distances", csv.to_str().expect("utf8")],
-        ),
-        &out,
-        "line 3",
-    );
-    std::fs::write(&csv, "0.1\n0.12\n0.15\ninf\n0.25\n").expect("csv");
-    assert_rejected(
-        &solve(
-            &d,
-            &out,
-            &["--focus-distances", csv.to_str().expect("utf8")],
-        ),
-        &out,
-        "line 4",
-    );
-    std::fs::write(&csv, "0.1\n0.12\n0.15\n-0.2\n0.25\n").expect("csv");
-    assert_rejected(
-        &solve(
-            &d,
-            &out,
-            &["--focus-distances", csv.to_str().expect("utf8")],
-        ),
-        &out,
-        "line 4",
-    );
+    for (text, needle) in [
+        ("0.1\n0.12\n0.15\n0.19\n", "4 focus distances for 5 frames"),
+        ("0.1\n0.12\nNaN\n0.19\n0.25\n", "line 3"),
+        ("0.1\n0.12\n0.15\ninf\n0.25\n", "line 4"),
+        ("0.1\n0.12\n0.15\n-0.2\n0.25\n", "line 4"),
+    ] {
+        std::fs::write(&csv, text).expect("csv");
+        assert_rejected(&solve_csv(&d, &out, &csv), &out, needle);
+    }
 }
 
 #[test]
@@ -227,30 +189,14 @@ fn unreadable_images_are_rejected() {
     let csv = write_stack(&d);
     std::fs::write(d.join("frame_1.png"), b"not a png at all").expect("write");
     let out = d.join("out");
-    assert_rejected(
-        &solve(
-            &d,
-            &out,
-            &["--focus-distances", csv.to_str().expect("utf8")],
-        ),
-        &out,
-        "frame_1.png",
-    );
+    assert_rejected(&solve_csv(&d, &out, &csv), &out, "frame_1.png");
     // A valid header with a truncated body fails only when decoded: still nothing written.
     let d = tmp("truncated");
     let csv = write_stack(&d);
     let bytes = std::fs::read(d.join("frame_2.png")).expect("read");
     std::fs::write(d.join("frame_2.png"), &bytes[..bytes.len() / 2]).expect("write");
     let out = d.join("out");
-    assert_rejected(
-        &solve(
-            &d,
-            &out,
-            &["--focus-distances", csv.to_str().expect("utf8")],
-        ),
-        &out,
-        "frame_2.png",
-    );
+    assert_rejected(&solve_csv(&d, &out, &csv), &out, "frame_2.png");
 }
 
 #[test]
