@@ -105,14 +105,7 @@ pub fn run(a: Args) -> Result<()> {
         texture_px: a.texture_px,
         max_objects: a.max_objects,
     };
-    let mut builder = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = a.threads {
-        if n == 0 {
-            bail!("--threads 0: must be ≥ 1");
-        }
-        builder = builder.num_threads(n);
-    }
-    let pool = builder.build().context("cannot start the worker threads")?;
+    let pool = crate::pool::thread_pool(a.threads)?;
     let mine = (0..count)
         .filter(|&i| shard.is_none_or(|s| s.contains(i)))
         .count();

@@ -7,6 +7,7 @@ mod dataset;
 mod figures;
 mod optics;
 mod plot;
+mod pool;
 mod progress;
 mod render;
 mod reproduce;

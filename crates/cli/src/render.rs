@@ -94,11 +94,7 @@ pub fn run(a: Args) -> Result<()> {
     if a.threads == Some(0) {
         bail!("--threads must be at least 1");
     }
-    let mut builder = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = a.threads {
-        builder = builder.num_threads(n);
-    }
-    let pool = builder.build().context("cannot start the worker threads")?;
+    let pool = crate::pool::thread_pool(a.threads)?;
     let start = Instant::now();
     // Step 1 is the depth map and the all-in-focus image, then one step per frame.
     let mut progress = Some(Progress::new("frames", cfg.capture.frame_count as u64 + 1));

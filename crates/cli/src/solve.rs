@@ -141,14 +141,7 @@ pub fn run(a: Args) -> Result<()> {
     let t0 = Instant::now();
     let params = params(&a)?;
     let input = open_input(&a)?;
-    let mut builder = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = a.threads {
-        if n == 0 {
-            bail!("--threads 0: must be ≥ 1");
-        }
-        builder = builder.num_threads(n);
-    }
-    let pool = builder.build().context("thread pool")?;
+    let pool = crate::pool::thread_pool(a.threads)?;
     let k = input.frames.len();
     let (w, h) = input.frames.size();
     let mut bar = Some(Progress::new("frames", k as u64));

@@ -114,14 +114,7 @@ pub fn run(a: Args) -> Result<()> {
     let plan = plan(&a)?;
     let total = plan.designs().len();
     if !a.plot_only {
-        let mut builder = rayon::ThreadPoolBuilder::new();
-        if let Some(n) = a.threads {
-            if n == 0 {
-                bail!("--threads 0: must be ≥ 1");
-            }
-            builder = builder.num_threads(n);
-        }
-        let pool = builder.build().context("cannot start the worker threads")?;
+        let pool = crate::pool::thread_pool(a.threads)?;
         eprintln!(
             "sweep: {total} designs × {} scene(s), {} threads → {}",
             plan.scenes.len(),
