@@ -15,7 +15,7 @@
 use crate::abcd::Abcd;
 use crate::error::{OpticsError, Result};
 use crate::units::{Diopters, Meters};
-use glam::{DVec2, DVec3};
+use glam::{DVec2, DVec3, Vec2};
 use serde::{Deserialize, Serialize};
 
 /// The physical lens system, in SI units. Build it from a [`crate::LensConfig`] or with
@@ -251,6 +251,23 @@ impl LensSystem {
         }
     }
 
+    /// The coefficients of [`Self::trace_from_sensor`] written as one affine map, for fast
+    /// evaluation of many rays: refraction by both thin lenses is linear in slope space, so
+    /// the slope of the ray leaving the LC lens is
+    /// `t = film·p_film + stop·p_stop − P_LC·p_stop` with
+    /// `stop = (1 − v·P_main)/b`, `film = −((1 − v·P_main)(1 − d·P_main)/b + P_main)` and
+    /// `b = v + d − d·P_main·v` (the same algebra as `trace_from_sensor`, expanded once).
+    pub fn sensor_ray_coefficients(&self) -> SensorRayCoefficients {
+        let (v, d, pm) = (self.image_distance.0, self.lc_to_main.0, self.main_power.0);
+        let b = v + d - d * pm * v;
+        let stop = (1.0 - v * pm) / b;
+        SensorRayCoefficients {
+            film: -(stop * (1.0 - d * pm) + pm),
+            stop,
+            lc_to_main_m: d,
+        }
+    }
+
     /// The exit pupil (the stop imaged by the main lens); `None` if the stop sits in the main
     /// lens' front focal plane (telecentric: exit pupil at infinity).
     pub fn exit_pupil(&self) -> Option<ExitPupil> {
@@ -284,6 +301,35 @@ impl LensSystem {
     }
 }
 
+/// [`LensSystem::trace_from_sensor`] as an affine map of the film point, the stop point and
+/// the LC power (see [`LensSystem::sensor_ray_coefficients`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorRayCoefficients {
+    /// Slope per metre of film position (m⁻¹).
+    pub film: f64,
+    /// Slope per metre of stop position before the LC lens (m⁻¹).
+    pub stop: f64,
+    /// Distance LC lens → main lens, d (m): the ray leaves from z = d.
+    pub lc_to_main_m: f64,
+}
+
+impl SensorRayCoefficients {
+    /// Exact slope (dx/dz, dy/dz) of the ray leaving the LC lens at `p_stop` (m) from film
+    /// point `p_film` (m) with LC power `p_lc` (m⁻¹).
+    #[inline]
+    pub fn slope(&self, p_film: DVec2, p_stop: DVec2, p_lc: Diopters) -> DVec2 {
+        p_film * self.film + p_stop * (self.stop - p_lc.0)
+    }
+
+    /// [`Self::slope`] in f32 for the renderer's camera rays. Film and stop points are at
+    /// most millimetres and the coefficients tens of m⁻¹, so the relative error is a few f32
+    /// ulps (≈ 1e-7): an angular error of ≈ 1e-8 rad, far below one pixel (≈ 1e-4 rad).
+    #[inline]
+    pub fn slope_f32(&self, p_film: Vec2, p_stop: Vec2, p_lc_dpt: f32) -> Vec2 {
+        p_film * self.film as f32 + p_stop * (self.stop as f32 - p_lc_dpt)
+    }
+}
+
 /// Refraction of a ray by an ideal thin lens of power `p`, in slope space: `t' = t − P·h`.
 ///
 /// `t` is the slope (dx/ds, dy/ds) along the direction of travel and `h` the height where the
@@ -299,6 +345,33 @@ mod tests {
     use super::*;
 
     use crate::test_util::sig4;
+
+    #[test]
+    fn affine_ray_coefficients_reproduce_the_trace() {
+        // The expanded map against the step-by-step trace (two refractions), f64 and f32.
+        let sys = LensSystem::paper();
+        let c = sys.sensor_ray_coefficients();
+        assert_eq!(c.lc_to_main_m, sys.lc_to_main.0);
+        for k in 0..200 {
+            let f = |j: u32| ((k * 7919 + j * 104_729) % 1000) as f64 / 1000.0 - 0.5;
+            let p_film = DVec2::new(f(1), f(2)) * 4e-3;
+            let p_stop = DVec2::new(f(3), f(4)) * 2e-3;
+            let p_lc = Diopters(12.0 * f(5));
+            let r = sys.trace_from_sensor(p_film, p_stop, p_lc);
+            let t = c.slope(p_film, p_stop, p_lc);
+            let dir = DVec3::new(t.x, t.y, 1.0).normalize();
+            assert!(
+                (dir - r.direction).length() < 1e-14,
+                "{k}: {dir} vs {}",
+                r.direction
+            );
+            let t32 = c.slope_f32(p_film.as_vec2(), p_stop.as_vec2(), p_lc.0 as f32);
+            assert!(
+                (t32.as_dvec2() - t).length() < 1e-7 * (1.0 + t.length()),
+                "{k}"
+            );
+        }
+    }
 
     #[test]
     fn exact_focus_distances_match_design() {

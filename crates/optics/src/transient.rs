@@ -233,6 +233,33 @@ impl AberrationModel {
     }
 }
 
+/// P_LC(t) sampled at equal steps over one time window, linearly interpolated (see
+/// [`Transient::power_table`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PowerTable {
+    /// Table coordinate of the window's start (0 = first node, 1 = last node).
+    pub a: f32,
+    /// Table coordinates per unit of window fraction.
+    pub b: f32,
+    /// P_LC (m⁻¹) at the nodes k/SEGMENTS, k = 0..=SEGMENTS.
+    pub p_dpt: [f32; PowerTable::SEGMENTS + 1],
+}
+
+impl PowerTable {
+    /// Number of linear segments.
+    pub const SEGMENTS: usize = 16;
+
+    /// P_LC (m⁻¹) at fraction `u ∈ [0, 1]` of the window.
+    #[inline]
+    pub fn eval(&self, u: f32) -> f32 {
+        let x = (self.a + self.b * u).clamp(0.0, 1.0) * Self::SEGMENTS as f32;
+        let i = (x as usize).min(Self::SEGMENTS - 1);
+        let f = x - i as f32;
+        let (a, b) = (self.p_dpt[i], self.p_dpt[i + 1]);
+        a + (b - a) * f
+    }
+}
+
 /// A fully specified transient.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Transient {
@@ -284,6 +311,50 @@ impl Transient {
         }
     }
 
+    /// The time interval over which P_LC changes (s): `[0, duration]` for the model curves,
+    /// the first to last sample of a measured curve. Outside it P_LC is constant.
+    pub fn active_interval(&self) -> (Seconds, Seconds) {
+        match &self.shape {
+            TransientShape::Measured(c) => (
+                Seconds(c.t_s.first().copied().unwrap_or(0.0)),
+                Seconds(c.t_s.last().copied().unwrap_or(0.0)),
+            ),
+            _ => (Seconds(0.0), self.duration),
+        }
+    }
+
+    /// P_LC over a time window (a row's exposure) as a piecewise-linear table, for fast
+    /// per-sample evaluation in f32 ([`PowerTable::eval`]). The table spans the part of the
+    /// window inside [`Self::active_interval`] (where the curve is smooth) and the sample
+    /// time is clamped to it, so the curve's kinks at the start and end of the switch are
+    /// exact. The nodes are exact ([`Self::p_lc`]); between them the error of linear
+    /// interpolation is at most `h²/8·max|P''|` with `h` = window / [`PowerTable::SEGMENTS`]:
+    /// a row is exposed for milliseconds of a switch that takes seconds, so this is ≲ 1e-8 m⁻¹
+    /// for the built-in curves (a blur change of ≲ 1e-12 m); f32 storage adds ≈ 6e-8
+    /// relative.
+    pub fn power_table(&self, window: crate::timing::TimeWindow) -> PowerTable {
+        let (lo, hi) = self.active_interval();
+        let (ws, we) = (window.start.0, window.end.0);
+        let c0 = ws.clamp(lo.0, hi.0);
+        let c1 = we.clamp(lo.0, hi.0);
+        let span = c1 - c0;
+        let (a, b) = if span > 0.0 {
+            ((ws - c0) / span, (we - ws) / span)
+        } else {
+            (0.0, 0.0)
+        };
+        let mut p_dpt = [0f32; PowerTable::SEGMENTS + 1];
+        for (k, p) in p_dpt.iter_mut().enumerate() {
+            let t = c0 + span * (k as f64 / PowerTable::SEGMENTS as f64);
+            *p = self.p_lc(Seconds(t)).0 as f32;
+        }
+        PowerTable {
+            a: a as f32,
+            b: b as f32,
+            p_dpt,
+        }
+    }
+
     /// RMS wavefront error (waves at `aberration.wavelength_m`) at time `t`.
     pub fn rms_aberration(&self, t: Seconds) -> f64 {
         if let TransientShape::Measured(MeasuredCurve {
@@ -306,6 +377,45 @@ impl Transient {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn power_table_agrees_with_the_exact_curve() {
+        use crate::config::{CameraConfig, TransientModel};
+        use crate::timing::TimeWindow;
+        for model in [
+            TransientModel::FocusLinear,
+            TransientModel::PowerLinear,
+            TransientModel::Exponential,
+            TransientModel::Logistic,
+        ] {
+            let mut cfg = CameraConfig::default();
+            cfg.transient.model = model;
+            let cam = cfg.build(Path::new(".")).expect("camera");
+            let tr = &cam.transient;
+            let mut windows: Vec<TimeWindow> = (0..cam.timing.frame_count)
+                .flat_map(|f| [0, cam.height_px - 1].map(|r| cam.timing.row_window(f, r)))
+                .collect();
+            // Windows containing the start and the end of the switch (the curve's kinks).
+            let e = cam.timing.exposure.0;
+            for t in [0.0, tr.duration.0] {
+                windows.push(TimeWindow {
+                    start: Seconds(t - 0.3 * e),
+                    end: Seconds(t + 0.7 * e),
+                });
+            }
+            let mut worst = 0.0f64;
+            for w in &windows {
+                let table = tr.power_table(*w);
+                for k in 0..=200 {
+                    let u = k as f64 / 200.0;
+                    let exact = tr.p_lc(w.lerp(u)).0;
+                    worst = worst.max((table.eval(u as f32) as f64 - exact).abs());
+                }
+            }
+            // f32 storage of |P| ≤ 6 m⁻¹ (≈ 5e-7 m⁻¹) dominates.
+            assert!(worst < 2e-6, "{model:?}: {worst} m⁻¹");
+        }
+    }
 
     #[test]
     fn pchip_is_monotone_and_interpolates() {
