@@ -258,6 +258,148 @@ impl BoxFilter {
     }
 }
 
+impl BoxFilter {
+    /// True if [`BoxFilter::moments_u8`] cannot overflow for inputs `p ≤ p_max`: every window
+    /// sum of I·p (I ≤ 255) must fit in an `i32`.
+    pub fn moments_fit(&self, p_max: u16) -> bool {
+        let side = (2 * self.radius + 1) as i64;
+        let n_max = side.min(self.width as i64) * side.min(self.height as i64);
+        n_max * 255 * p_max as i64 <= i32::MAX as i64
+    }
+
+    /// The guided filter's first pass for an 8-bit guide `guide` and an integer input `p`:
+    /// exact clipped window sums `[ΣI, Σp, ΣI², ΣI·p]` (integer running sums, so free of
+    /// rounding and of drift), handed as f64 to `finish(sums, N_r)`, which returns the two outputs
+    /// of the pixel. Requires [`BoxFilter::moments_fit`] for the largest `p`.
+    ///
+    /// Same banding as [`BoxFilter::run`]; the sums are exact, so the result does not depend on
+    /// the band partition either.
+    pub fn moments_u8<F>(&self, guide: &[u8], p: &[u16], outputs: [&mut [f32]; 2], finish: F)
+    where
+        F: Fn(&[f64; 4], f64) -> [f32; 2] + Sync,
+    {
+        let (w, h) = (self.width, self.height);
+        assert!(
+            guide.len() == w * h && p.len() == w * h,
+            "box filter input size"
+        );
+        assert!(
+            self.moments_fit(p.iter().copied().max().unwrap_or(0)),
+            "window sums overflow i32"
+        );
+        let [o0, o1] = outputs;
+        assert!(
+            o0.len() == w * h && o1.len() == w * h,
+            "box filter output size"
+        );
+        o0.par_chunks_mut(BAND_ROWS * w)
+            .zip(o1.par_chunks_mut(BAND_ROWS * w))
+            .enumerate()
+            .for_each(|(b, (o0, o1))| {
+                let y0 = b * BAND_ROWS;
+                let y1 = (y0 + BAND_ROWS).min(h);
+                self.moments_band(y0, y1, guide, p, [o0, o1], &finish);
+            });
+    }
+
+    fn moments_band<F>(
+        &self,
+        y0: usize,
+        y1: usize,
+        guide: &[u8],
+        p: &[u16],
+        outs: [&mut [f32]; 2],
+        finish: &F,
+    ) where
+        F: Fn(&[f64; 4], f64) -> [f32; 2],
+    {
+        let (w, h, r) = (self.width, self.height, self.radius);
+        let [o0, o1] = outs;
+        // Column sums over rows [y-r, y+r] ∩ [0, h): I, p, I², I·p (one plane each, so that
+        // the row updates vectorise), and their horizontal window sums.
+        let mut col = [vec![0i32; w], vec![0i32; w], vec![0i32; w], vec![0i32; w]];
+        let mut win = [vec![0i32; w], vec![0i32; w], vec![0i32; w], vec![0i32; w]];
+        let row = |y: usize| (&guide[y * w..][..w], &p[y * w..][..w]);
+        for yy in y0.saturating_sub(r)..=(y0 + r).min(h - 1) {
+            let (g, q) = row(yy);
+            moments_row_update::<1>(&mut col, g, q);
+        }
+        for y in y0..y1 {
+            if y > y0 {
+                if y + r < h {
+                    let (g, q) = row(y + r);
+                    moments_row_update::<1>(&mut col, g, q);
+                }
+                if let Some(s) = y.checked_sub(r + 1) {
+                    let (g, q) = row(s);
+                    moments_row_update::<-1>(&mut col, g, q);
+                }
+            }
+            for (c, s) in col.iter().zip(win.iter_mut()) {
+                window_sum_row(c, r, s);
+            }
+            let ny = self.ny[y];
+            let out = (y - y0) * w;
+            let (r0, r1) = (&mut o0[out..][..w], &mut o1[out..][..w]);
+            let [si, sp, sii, sip] = &win;
+            for x in 0..w {
+                let m = [si[x] as f64, sp[x] as f64, sii[x] as f64, sip[x] as f64];
+                let [a, b] = finish(&m, self.nx[x] * ny);
+                r0[x] = a;
+                r1[x] = b;
+            }
+        }
+    }
+}
+
+/// Adds (`SIGN` = 1) or subtracts (`SIGN` = −1) one row's I, p, I², I·p to the column sums.
+#[inline(always)]
+fn moments_row_update<const SIGN: i32>(col: &mut [Vec<i32>; 4], g: &[u8], p: &[u16]) {
+    let [ci, cp, cii, cip] = col;
+    let w = g.len();
+    let (ci, cp, cii, cip) = (&mut ci[..w], &mut cp[..w], &mut cii[..w], &mut cip[..w]);
+    let p = &p[..w];
+    for x in 0..w {
+        let (i, q) = (g[x] as i32, p[x] as i32);
+        ci[x] += SIGN * i;
+        cp[x] += SIGN * q;
+        cii[x] += SIGN * (i * i);
+        cip[x] += SIGN * (i * q);
+    }
+}
+
+/// Clipped horizontal window sums of radius `r` along one row of column sums.
+fn window_sum_row(col: &[i32], r: usize, out: &mut [i32]) {
+    let w = col.len();
+    let mut s: i32 = col[..=r.min(w - 1)].iter().sum();
+    // Left border: the window grows; middle: it slides; right border: it shrinks.
+    let split1 = r.min(w);
+    let split2 = w.saturating_sub(r + 1).max(split1);
+    for x in 0..split1 {
+        out[x] = s;
+        if x + r + 1 < w {
+            s += col[x + r + 1];
+        }
+    }
+    if split2 > split1 {
+        let adds = &col[split1 + r + 1..split2 + r + 1];
+        let subs = &col[split1 - r..split2 - r];
+        for ((o, a), d) in out[split1..split2].iter_mut().zip(adds).zip(subs) {
+            *o = s;
+            s += a - d;
+        }
+    }
+    for x in split2..w {
+        out[x] = s;
+        if x >= r {
+            s -= col[x - r];
+        }
+        if x + r + 1 < w {
+            s += col[x + r + 1];
+        }
+    }
+}
+
 /// Mean over (2r+1)² windows with replicated border pixels, summed directly (for small r).
 /// `tmp` is scratch of the same size.
 pub fn mean_replicate(
@@ -393,6 +535,45 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn integer_moments_are_the_exact_window_sums() {
+        for &(w, h, r) in &[(37usize, 141usize, 4usize), (9, 5, 10), (70, 66, 0)] {
+            let g: Vec<u8> = (0..w * h).map(|i| ((i * 2654435761) >> 7) as u8).collect();
+            let p: Vec<u16> = (0..w * h).map(|i| ((i * 40503) % 9181) as u16).collect();
+            let bf = BoxFilter::new(w, h, r);
+            assert!(bf.moments_fit(9180));
+            // Each f32 output carries one sum exactly: below 2^24 as it is, the larger ones
+            // modulo 2^23 (ΣI·p); N_r (mod 64) is checked through ΣI + 2^17·N_r.
+            let lo = |v: i64| (v % (1 << 23)) as f32;
+            let sums = |pick: fn(&[f64; 4], f64) -> [i64; 2]| {
+                let (mut o0, mut o1) = (vec![0.0f32; w * h], vec![0.0f32; w * h]);
+                bf.moments_u8(&g, &p, [&mut o0, &mut o1], |m, n| pick(m, n).map(lo));
+                (o0, o1)
+            };
+            let (si, sp) = sums(|m, n| [m[0] as i64 + (n as i64) * (1 << 17), m[1] as i64]);
+            let (sii, sip) = sums(|m, _| [m[2] as i64, m[3] as i64]);
+            for y in 0..h {
+                for x in 0..w {
+                    let mut s = [0i64; 4];
+                    let mut n = 0i64;
+                    for yy in y.saturating_sub(r)..=(y + r).min(h - 1) {
+                        for xx in x.saturating_sub(r)..=(x + r).min(w - 1) {
+                            let (i, q) = (g[yy * w + xx] as i64, p[yy * w + xx] as i64);
+                            s = [s[0] + i, s[1] + q, s[2] + i * i, s[3] + i * q];
+                            n += 1;
+                        }
+                    }
+                    let k = y * w + x;
+                    let got = [si[k], sp[k], sii[k], sip[k]];
+                    let want = [lo(s[0] + n * (1 << 17)), lo(s[1]), lo(s[2]), lo(s[3])];
+                    assert_eq!(got, want, "{w}x{h} r{r} at {x},{y}");
+                }
+            }
+        }
+        // 441 · 255 · 65535 does not fit in 32 bits.
+        assert!(!BoxFilter::new(100, 100, 10).moments_fit(u16::MAX));
     }
 
     #[test]

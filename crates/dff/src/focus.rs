@@ -94,7 +94,7 @@ impl FocusMeasure {
     ) {
         let (w, h) = (width, height);
         assert!(gray.len() == w * h && out.len() == w * h);
-        let FocusScratch { a, b, c } = scratch;
+        let FocusScratch { a, b, c, .. } = scratch;
         a.resize(w * h, 0.0);
         match *self {
             Self::Mlap {
@@ -196,18 +196,98 @@ impl FocusMeasure {
     }
 }
 
+impl FocusMeasure {
+    /// The measure of an 8-bit frame as exact integers, where it has such a form: writes
+    /// `n · FM` into `out` and returns `n`; `None` (and `out` untouched) for the other measures.
+    ///
+    /// Covered: MLAP with a 3×3 window (the paper's), on frames of at least 2×2 pixels: the
+    /// modified Laplacian of integers is an integer (≤ 1020), so 9·FM is the integer sum of nine
+    /// of them (≤ 9180). [`FocusMeasure::compute`] of the same frame (as f32) gives
+    /// `out[k] as f32 * (1.0 / n as f32)` exactly.
+    pub fn compute_u8_sums(
+        &self,
+        gray: &[u8],
+        width: usize,
+        height: usize,
+        out: &mut [u16],
+        scratch: &mut FocusScratch,
+    ) -> Option<u16> {
+        let (w, h) = (width, height);
+        assert!(gray.len() == w * h && out.len() == w * h);
+        let Self::Mlap {
+            t1,
+            t2,
+            window_radius: 1,
+        } = *self
+        else {
+            return None;
+        };
+        if w < 2 || h < 2 {
+            return None;
+        }
+        // The kept values form an interval of integers [lo, hi] (empty if lo > hi).
+        let keep = |v: i16| v as f32 >= t1 && v as f32 <= t2;
+        let lo = (0..=MLAP_MAX).find(|&v| keep(v)).unwrap_or(1);
+        let hi = (0..=MLAP_MAX).rev().find(|&v| keep(v)).unwrap_or(0);
+        let FocusScratch { ml, row3, .. } = scratch;
+        ml.resize(w * h, 0);
+        row3.resize(w * h, 0);
+        for y in 0..h {
+            let up = &gray[y.saturating_sub(1) * w..][..w];
+            let dn = &gray[(y + 1).min(h - 1) * w..][..w];
+            let row = &gray[y * w..][..w];
+            let dst = &mut ml[y * w..][..w];
+            let f = |c: u8, l: u8, r: u8, u: u8, d: u8| -> u16 {
+                let c2 = 2 * c as i16;
+                let v = (c2 - l as i16 - r as i16).abs() + (c2 - u as i16 - d as i16).abs();
+                if v >= lo && v <= hi { v as u16 } else { 0 }
+            };
+            dst[0] = f(row[0], row[0], row[1], up[0], dn[0]);
+            for x in 1..w - 1 {
+                dst[x] = f(row[x], row[x - 1], row[x + 1], up[x], dn[x]);
+            }
+            dst[w - 1] = f(row[w - 1], row[w - 2], row[w - 1], up[w - 1], dn[w - 1]);
+        }
+        // 3×3 sums with replicated borders (rows, then columns).
+        for y in 0..h {
+            let src = &ml[y * w..][..w];
+            let dst = &mut row3[y * w..][..w];
+            dst[0] = 2 * src[0] + src[1];
+            for x in 1..w - 1 {
+                dst[x] = src[x - 1] + src[x] + src[x + 1];
+            }
+            dst[w - 1] = src[w - 2] + 2 * src[w - 1];
+        }
+        for y in 0..h {
+            let a = &row3[y.saturating_sub(1) * w..][..w];
+            let b = &row3[y * w..][..w];
+            let c = &row3[(y + 1).min(h - 1) * w..][..w];
+            let dst = &mut out[y * w..][..w];
+            for x in 0..w {
+                dst[x] = a[x] + b[x] + c[x];
+            }
+        }
+        Some(9)
+    }
+}
+
+/// Largest modified Laplacian of 8-bit samples: 2·|2·255 − 0 − 0|.
+const MLAP_MAX: i16 = 1020;
+
 impl Default for FocusMeasure {
     fn default() -> Self {
         Self::paper()
     }
 }
 
-/// Reusable temporaries for [`FocusMeasure::compute`].
+/// Reusable temporaries for [`FocusMeasure::compute`] and [`FocusMeasure::compute_u8_sums`].
 #[derive(Debug, Default)]
 pub struct FocusScratch {
     a: Vec<f32>,
     b: Vec<f32>,
     c: Vec<f32>,
+    ml: Vec<u16>,
+    row3: Vec<u16>,
 }
 
 /// `mean_W(X²) − mean_W(X)²` (population variance) into `out`, using `t1`, `t2` as scratch.
@@ -332,6 +412,43 @@ mod tests {
         FocusMeasure::paper().compute(&g, w, h, &mut out, &mut FocusScratch::default());
         // Window of pixel (1,2): ML is 100 at (2,1), (1,2), (2,3); the centre (400) is cut.
         assert!((out[11] - 300.0 / 9.0).abs() < 1e-4, "{}", out[11]);
+    }
+
+    #[test]
+    fn integer_mlap_sums_equal_the_float_measure_bit_for_bit() {
+        let (w, h) = (29, 17);
+        // Full 8-bit range with sharp steps, so that both thresholds and the borders matter.
+        let g: Vec<u8> = (0..w * h)
+            .map(|i| ((i * 7919 + (i / w) * 31) % 256) as u8)
+            .collect();
+        let gf: Vec<f32> = g.iter().map(|&v| v as f32).collect();
+        for (t1, t2) in [(20.0, 230.0), (0.0, 2000.0), (19.5, 60.5), (300.0, 100.0)] {
+            let m = FocusMeasure::Mlap {
+                t1,
+                t2,
+                window_radius: 1,
+            };
+            let mut sums = vec![0u16; w * h];
+            let n = m
+                .compute_u8_sums(&g, w, h, &mut sums, &mut FocusScratch::default())
+                .expect("MLAP 3x3 has an integer form");
+            let mut f = vec![0.0; w * h];
+            m.compute(&gf, w, h, &mut f, &mut FocusScratch::default());
+            for (k, (&s, &v)) in sums.iter().zip(&f).enumerate() {
+                assert_eq!(
+                    (s as f32 * (1.0 / n as f32)).to_bits(),
+                    v.to_bits(),
+                    "({t1}, {t2}) pixel {k}: {s}/{n} vs {v}"
+                );
+            }
+            assert!(t1 > t2 || sums.iter().any(|&s| s > 0));
+        }
+        let other = FocusMeasure::Teng { window_radius: 1 };
+        let mut sums = vec![0u16; w * h];
+        assert_eq!(
+            other.compute_u8_sums(&g, w, h, &mut sums, &mut FocusScratch::default()),
+            None
+        );
     }
 
     #[test]

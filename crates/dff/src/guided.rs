@@ -203,6 +203,60 @@ impl GuidedFilter {
         }
     }
 
+    /// [`GuidedFilter::filter_gray`] for an 8-bit guide and an integer-valued input: filters
+    /// `p_scale · p` with the guide `guide` (in the guide units that ε refers to) into `out`.
+    ///
+    /// The first pass (the window means of I, p, I², I·p) runs on exact integer sums, so the
+    /// local variances and covariances are free of the cancellation and drift of floating-point
+    /// running sums; the second pass is that of [`GuidedFilter::filter_gray`]. Inputs too large
+    /// for 32-bit window sums, and the subsampled variant, go through
+    /// [`GuidedFilter::filter_gray`] on f32 copies.
+    pub fn filter_gray_u8(
+        &self,
+        guide: &[u8],
+        p: &[u16],
+        p_scale: f64,
+        out: &mut [f32],
+        scratch: &mut GfScratch,
+    ) {
+        let len = self.width * self.height;
+        assert!(guide.len() == len && p.len() == len && out.len() == len);
+        let p_max = p.iter().copied().max().unwrap_or(0);
+        if self.coarse.is_some() || !self.full.moments_fit(p_max) {
+            let mut pl = scratch.take(2, len);
+            let [g, pf] = pl.get_disjoint_mut([0, 1]).expect("two planes");
+            g.iter_mut().zip(guide).for_each(|(d, &v)| *d = v as f32);
+            pf.iter_mut()
+                .zip(p)
+                .for_each(|(d, &v)| *d = (v as f64 * p_scale) as f32);
+            let (g, pf) = (std::mem::take(g), std::mem::take(pf));
+            scratch.planes = pl;
+            self.filter_gray(&g, &pf, out, scratch);
+            return;
+        }
+        let eps = self.params.eps;
+        let mut pl = scratch.take(2, len);
+        {
+            let [a, b] = pl.get_disjoint_mut([0, 1]).expect("two planes");
+            self.full.moments_u8(guide, p, [a, b], |m, n| {
+                // n²·var and n²·cov exactly (integers below 2^53), then scaled.
+                let var_n2 = n * m[2] - m[0] * m[0];
+                let cov_n2 = n * m[3] - m[0] * m[1];
+                // a is stored as f32: an f32 division is accurate enough and twice as fast.
+                let a = ((cov_n2 * p_scale) as f32 / (var_n2 + eps * n * n) as f32) as f64;
+                [a as f32, ((m[1] * p_scale - a * m[0]) / n) as f32]
+            });
+        }
+        let (a, b) = (&pl[0], &pl[1]);
+        self.full.run(
+            [a.as_slice(), b.as_slice()],
+            |v| [v[0] as f64, v[1] as f64],
+            [out],
+            |i, m, _| [(m[0] * guide[i] as f64 + m[1]) as f32],
+        );
+        scratch.planes = pl;
+    }
+
     /// Filters `p` with the colour guide `guide` (three planes R, G, B in [0, 1]) into `out`.
     pub fn filter_color(
         &self,
@@ -571,6 +625,41 @@ mod tests {
             eprintln!("gray {w}x{h} r{r}: max abs error {err:.2e}");
             // Absolute, on focus-measure-like values up to 200 (8-bit ML units).
             assert!(err < 1e-4, "{w}x{h} r{r}: max abs error {err}");
+        }
+    }
+
+    #[test]
+    fn integer_gray_path_matches_brute_force() {
+        for &(w, h, r) in &[(40usize, 150usize, 10usize), (23, 50, 4), (9, 7, 10)] {
+            // An 8-bit guide and 9·FM-like integer sums up to 9180 (FM up to 1020).
+            let g8: Vec<u8> = noise(w, h, 3).iter().map(|v| (v * 255.99) as u8).collect();
+            let p9: Vec<u16> = noise(w, h, 4).iter().map(|v| (v * 9180.0) as u16).collect();
+            // Some all-zero windows, as behind the focus measure's thresholds.
+            let p9: Vec<u16> = p9
+                .iter()
+                .enumerate()
+                .map(|(i, &v)| if (i % w) < w / 3 { 0 } else { v })
+                .collect();
+            let eps = 1e-3 * 255.0 * 255.0;
+            let gf = GuidedFilter::new(w, h, params(r, eps, GuideKind::Gray, 1));
+            let mut out = vec![0.0; w * h];
+            gf.filter_gray_u8(&g8, &p9, 1.0 / 9.0, &mut out, &mut GfScratch::default());
+            let g: Vec<f32> = g8.iter().map(|&v| v as f32).collect();
+            let p: Vec<f32> = p9.iter().map(|&v| (v as f64 / 9.0) as f32).collect();
+            let q = brute_gray(&g, &p, w, h, r, eps);
+            let err = out
+                .iter()
+                .zip(&q)
+                .map(|(a, b)| (*a as f64 - b).abs())
+                .fold(0.0, f64::max);
+            eprintln!("integer gray {w}x{h} r{r}: max abs error {err:.2e}");
+            assert!(err < 1e-4, "{w}x{h} r{r}: max abs error {err}");
+            // The subsampled variant goes through the float path.
+            let fast = GuidedFilter::new(w, h, params(r, eps, GuideKind::Gray, 2));
+            let (mut a, mut b) = (vec![0.0; w * h], vec![0.0; w * h]);
+            fast.filter_gray_u8(&g8, &p9, 1.0 / 9.0, &mut a, &mut GfScratch::default());
+            fast.filter_gray(&g, &p, &mut b, &mut GfScratch::default());
+            assert_eq!(a, b);
         }
     }
 

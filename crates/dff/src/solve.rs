@@ -165,6 +165,10 @@ struct Lane {
     gray: Vec<f32>,
     guide: [Vec<f32>; 3],
     fm: Vec<f32>,
+    /// The frame's samples as bytes (8-bit gray frames).
+    bytes: Vec<u8>,
+    /// n·FM as integers, where the measure has an exact integer form.
+    fm_sum: Vec<u16>,
     q: Vec<f32>,
     /// FM_c values with |v| < floor count as 0.
     floor: f32,
@@ -211,9 +215,29 @@ impl Lane {
             }
         };
         self.fm.resize(w * h, 0.0);
-        s.params
-            .measure
-            .compute(gray, w, h, &mut self.fm, &mut self.fs);
+        // 8-bit gray frames take the exact integer path where the measure has one: n·FM as
+        // integers, which also feed the guided filter's integer first pass. FM itself is the
+        // same as from `compute`.
+        self.fm_sum.resize(w * h, 0);
+        let fm_n = if frame.channels == Channels::Gray && samples_u8(gray, &mut self.bytes) {
+            s.params
+                .measure
+                .compute_u8_sums(&self.bytes, w, h, &mut self.fm_sum, &mut self.fs)
+        } else {
+            None
+        };
+        match fm_n {
+            Some(n) => {
+                let inv = 1.0 / n as f32;
+                for (f, &v) in self.fm.iter_mut().zip(&self.fm_sum) {
+                    *f = v as f32 * inv;
+                }
+            }
+            None => s
+                .params
+                .measure
+                .compute(gray, w, h, &mut self.fm, &mut self.fs),
+        }
         self.q.resize(w * h, 0.0);
         self.floor = 0.0;
         match &s.gf {
@@ -230,6 +254,14 @@ impl Lane {
                     }
                     let [r, g, b] = &self.guide;
                     gf.filter_color([r, g, b], &self.fm, &mut self.q, &mut self.gs);
+                } else if let Some(n) = fm_n {
+                    gf.filter_gray_u8(
+                        &self.bytes,
+                        &self.fm_sum,
+                        1.0 / n as f64,
+                        &mut self.q,
+                        &mut self.gs,
+                    );
                 } else {
                     gf.filter_gray(gray, &self.fm, &mut self.q, &mut self.gs);
                 }
@@ -242,6 +274,19 @@ impl Lane {
         self.frame = Some(frame);
         Ok(())
     }
+}
+
+/// Writes `data` as bytes into `out` and returns true if every sample is an integer in
+/// 0..=255 (as decoded from 8-bit files); otherwise the content of `out` is meaningless.
+fn samples_u8(data: &[f32], out: &mut Vec<u8>) -> bool {
+    out.resize(data.len(), 0);
+    let mut exact = true;
+    for (b, &v) in out.iter_mut().zip(data) {
+        // `as` saturates (NaN → 0); the round trip catches fractions and out-of-range values.
+        *b = v as u8;
+        exact &= *b as f32 == v;
+    }
+    exact
 }
 
 /// Largest |v| (eight independent lanes, so that it vectorises).
