@@ -1,7 +1,7 @@
 //! Scene 1, "card": five fronto-parallel printed cards side by side as vertical strips.
 
 use super::gltf::{GltfBuilder, Vertex};
-use super::texture::printed_card;
+use super::texture::scene_card;
 use super::{NEAR_FOCUS_M, SAFETY_MARGIN_M, SceneFiles, ambient_extras};
 use crate::error::Result;
 use crate::geometry::ViewGeometry;
@@ -20,11 +20,11 @@ const TILE_X0: [f64; 5] = [64.0, 96.0, 64.0, 96.0, 64.0];
 const TILE_Y0: [f64; 5] = [16.0, 0.0, 24.0, 8.0, 32.0];
 /// Paper colour (8-bit sRGB) of each card.
 const PAPER: [[f64; 3]; 5] = [
-    [222.0, 220.0, 214.0],
-    [214.0, 219.0, 226.0],
-    [228.0, 220.0, 204.0],
-    [218.0, 224.0, 214.0],
-    [226.0, 216.0, 218.0],
+    [246.0, 244.0, 238.0],
+    [238.0, 243.0, 248.0],
+    [248.0, 242.0, 228.0],
+    [240.0, 246.0, 238.0],
+    [248.0, 238.0, 240.0],
 ];
 /// Distance (px) of each ROI from its strip's left/right edges, and the ROI rows.
 const ROI_INSET_X_PX: usize = 32;
@@ -107,7 +107,7 @@ pub(super) fn build() -> Result<SceneFiles> {
     let normal = [0.0f32, 0.0, 1.0];
     for (i, card) in cards.iter().enumerate() {
         let png = format!("{}.png", card.name);
-        let tex = printed_card(0xCA4D_0000 + i as u64, TILE_W, TILE_H, 64, PAPER[i]);
+        let tex = scene_card(0xCA4D_0000 + i as u64, TILE_W, TILE_H, 64, PAPER[i]);
         files.push((png.clone(), tex.png_bytes(Path::new(&png))?));
         let material = b.textured_material(&card.name, &png);
         // Texture coordinates: texel (TILE_X0, TILE_Y0) at the top-left corner of the strip.

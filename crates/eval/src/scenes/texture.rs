@@ -235,54 +235,151 @@ pub fn printed_card(
     t
 }
 
-/// A wallpaper tile: a half-drop lattice of mirror-symmetric motifs (12×12 cells of 4 texels,
-/// outlined) on a mottled ground (value noise with 2–16 texel octaves) with thin pinstripes.
-/// Periodic in `width × height` (width a multiple of 128, height of 64).
-pub fn wallpaper(seed: u64, width: usize, height: usize) -> Texture {
-    let ground_a = [206.0, 196.0, 160.0];
-    let ground_b = [120.0, 128.0, 96.0];
-    let ink = [92.0, 26.0, 40.0];
-    let (pitch, cell, cells) = (64usize, 4usize, 12usize);
-    let motif_size = cell * cells; // 48 texels
+/// Ink and paper of the evaluation scenes' prints (8-bit sRGB): near-black inks on white card,
+/// the full contrast a print offers (linear reflectance ≈ 0.007–0.015 against ≈ 0.9).
+const SCENE_INKS: [[f64; 3]; 3] = [[16.0, 16.0, 20.0], [18.0, 22.0, 58.0], [58.0, 16.0, 20.0]];
+
+/// Kinds of print on an evaluation card; every one has its structure at 3–4 texel strokes or
+/// 6–7 texel periods.
+#[derive(Clone, Copy)]
+enum CardPrint {
+    /// Text-like lines of random 5 × 7 glyphs drawn with 3-texel strokes.
+    Text,
+    /// An amplitude-modulated halftone screen (dot pitch 6 or 7 texels).
+    Halftone { pitch: usize },
+    /// Bar codes of 3- and 4-texel bars, vertical or horizontal.
+    Bars { vertical: bool },
+}
+
+/// A printed card for the evaluation scenes, where one texel is one pixel footprint at the
+/// card's depth: a grid of `block × block` texel blocks (a 3-texel paper margin each) holding
+/// text with 3-texel strokes, a halftone of pitch 6–7 texels (dot area 30–60 % following a
+/// smooth tone) or bar codes of 3–4 texel bars, near-black ink on white `paper` (8-bit sRGB).
+///
+/// The scales are chosen for the paper's optics on its 2.2 µm sensor: the in-focus modulation
+/// transfer is ≈ 0 below a period of ≈ 4 px (cut-off 1/(λN) at 3.6 px), and the second
+/// difference of the ML focus measure, `4·A·sin²(π/P)·MTF(1/P)`, peaks at periods of 6–7 px
+/// (docs/scenes.md), so every print element has its fundamental there; finer detail would add
+/// nothing the measure can see, only Monte-Carlo variance in defocused frames.
+pub fn scene_card(
+    seed: u64,
+    width: usize,
+    height: usize,
+    block: usize,
+    paper: [f64; 3],
+) -> Texture {
     let mut t = Texture::new(width, height);
+    let margin = 3;
+    for y in 0..height {
+        for x in 0..width {
+            let (bx, by) = (x / block, y / block);
+            let (lx, ly) = (x % block, y % block);
+            let hb = hash(seed, bx as u64, by as u64, 1);
+            let kind = match hb % 4 {
+                0 => CardPrint::Text,
+                1 => CardPrint::Halftone {
+                    pitch: [6, 7][(hb >> 8) as usize % 2],
+                },
+                2 => CardPrint::Bars { vertical: true },
+                _ => CardPrint::Bars { vertical: false },
+            };
+            let ink = SCENE_INKS[(hb >> 16) as usize % SCENE_INKS.len()];
+            let inside = lx >= margin && ly >= margin && lx < block - margin && ly < block - margin;
+            let on = inside
+                && match kind {
+                    CardPrint::Text => {
+                        // 5 × 7 glyphs of 3-texel cells, 1 cell apart, lines 1 cell apart.
+                        let scale = 3;
+                        let (cw, ch) = (6 * scale, 8 * scale);
+                        let (ux, uy) = (lx - margin, ly - margin);
+                        let (col, line) = (ux / cw, uy / ch);
+                        let (gx, gy) = ((ux % cw) / scale, (uy % ch) / scale);
+                        let glyph = hash(seed, (bx * 64 + col) as u64, (by * 64 + line) as u64, 2);
+                        !glyph.is_multiple_of(7)
+                            && gx < 5
+                            && gy < 7
+                            && glyph_bit(seed, glyph, gx, gy)
+                    }
+                    CardPrint::Halftone { pitch } => {
+                        // Tone at the dot's cell centre, so every dot is whole.
+                        let (cx0, cy0) = (x - lx % pitch, y - ly % pitch);
+                        let h = 0.5 * pitch as f64;
+                        let tone = fbm(
+                            seed ^ 0x33,
+                            cx0 as f64 + h,
+                            cy0 as f64 + h,
+                            &[16, 32],
+                            width,
+                            height,
+                        );
+                        let area = 0.3 + 0.3 * contrast(tone, 2.5);
+                        let r2 = area * (pitch * pitch) as f64 / std::f64::consts::PI;
+                        let (dx, dy) =
+                            ((lx % pitch) as f64 + 0.5 - h, (ly % pitch) as f64 + 0.5 - h);
+                        dx * dx + dy * dy < r2
+                    }
+                    CardPrint::Bars { vertical } => {
+                        let along = if vertical { lx } else { ly };
+                        let mut edge = margin;
+                        let mut k = 0u64;
+                        let mut dark = false;
+                        while edge <= along {
+                            edge += 3 + (hash(seed, hb, k, 3) % 2) as usize;
+                            dark = !dark;
+                            k += 1;
+                        }
+                        dark
+                    }
+                };
+            t.set(x, y, if on { ink } else { paper });
+        }
+    }
+    t
+}
+
+/// A wallpaper tile for the tilted wall: a half-drop lattice of mirror-symmetric motifs printed
+/// as an anisotropic halftone screen (dot pitch `pitch_u` texels along the wall × `pitch_v`
+/// texels vertically), dark ink on a cream ground. The lattice cell is 8 × 8 screen cells; its
+/// motif (6 × 6 screen cells, mirror symmetric) carries a dense screen (dot area 60 %), the
+/// ground a light one (35 %). Periodic in `width × height` (width a multiple of
+/// `16·pitch_u`, height of `8·pitch_v`).
+///
+/// The wall is seen at 1 → 2 texels per pixel along it (left → right edge of the image) and
+/// 1 → 1.4 vertically, so the screen's periods land at 10 → 5 px and 8 → 5.6 px on the
+/// sensor: inside the band where the ML measure's response is largest at 2.2 µm
+/// (docs/scenes.md).
+pub fn wallpaper(
+    seed: u64,
+    width: usize,
+    height: usize,
+    pitch_u: usize,
+    pitch_v: usize,
+) -> Texture {
+    let ground = [244.0, 238.0, 218.0];
+    let ink = [44.0, 18.0, 30.0];
+    // Motif lattice: 8 screen cells along each axis, half-drop every other column.
+    let cells = 6usize;
     let motif_bit = |mx: usize, my: usize| -> bool {
-        // Mirror symmetric about both axes: 6 × 6 free cells.
         let mx = if mx >= cells / 2 { cells - 1 - mx } else { mx };
         let my = if my >= cells / 2 { cells - 1 - my } else { my };
         (hash(seed, mx as u64, my as u64, 9) % 100) < 60
     };
+    let mut t = Texture::new(width, height);
     for y in 0..height {
         for x in 0..width {
-            let mottle = contrast(
-                fbm(seed, x as f64, y as f64, &[2, 4, 8, 16], width, height),
-                2.5,
+            let (sx, sy) = (x / pitch_u, y / pitch_v);
+            // Screen-cell coordinates of this dot and its tone.
+            let col = sx / 8;
+            let syy = (sy + if col % 2 == 1 { 4 } else { 0 }) % (height / pitch_v);
+            let (lu, lv) = (sx % 8, syy % 8);
+            let motif = (1..7).contains(&lu) && (1..7).contains(&lv) && motif_bit(lu - 1, lv - 1);
+            let area = if motif { 0.6 } else { 0.35 };
+            let (fu, fv) = (
+                ((x % pitch_u) as f64 + 0.5) / pitch_u as f64 - 0.5,
+                ((y % pitch_v) as f64 + 0.5) / pitch_v as f64 - 0.5,
             );
-            let mut c = lerp3(ground_b, ground_a, mottle);
-            if x % 32 < 2 {
-                c = lerp3(c, ink, 0.5);
-            }
-            // Half-drop: every other column of motifs is shifted down by half a pitch.
-            let col = x / pitch;
-            let yy = (y + if col % 2 == 1 { pitch / 2 } else { 0 }) % height;
-            let (lx, ly) = (x % pitch, yy % pitch);
-            let o = (pitch - motif_size) / 2;
-            if lx >= o && ly >= o && lx < o + motif_size && ly < o + motif_size {
-                let (mx, my) = ((lx - o) / cell, (ly - o) / cell);
-                let (ix, iy) = ((lx - o) % cell, (ly - o) % cell);
-                if motif_bit(mx, my) {
-                    // Filled cell with a 1-texel light outline where a neighbour is empty.
-                    let edge_l = ix == 0 && (mx == 0 || !motif_bit(mx - 1, my));
-                    let edge_r = ix == cell - 1 && (mx == cells - 1 || !motif_bit(mx + 1, my));
-                    let edge_t = iy == 0 && (my == 0 || !motif_bit(mx, my - 1));
-                    let edge_b = iy == cell - 1 && (my == cells - 1 || !motif_bit(mx, my + 1));
-                    c = if edge_l || edge_r || edge_t || edge_b {
-                        [236.0, 230.0, 210.0]
-                    } else {
-                        ink
-                    };
-                }
-            }
-            t.set(x, y, c);
+            let dot = fu * fu + fv * fv < area / std::f64::consts::PI;
+            t.set(x, y, if dot { ink } else { ground });
         }
     }
     t
@@ -313,8 +410,8 @@ mod tests {
         let a = printed_card(7, 128, 128, 64, [222.0, 220.0, 214.0]);
         assert_eq!(a, printed_card(7, 128, 128, 64, [222.0, 220.0, 214.0]));
         assert_ne!(a, printed_card(8, 128, 128, 64, [222.0, 220.0, 214.0]));
-        let w = wallpaper(3, 128, 128);
-        assert_eq!(w, wallpaper(3, 128, 128));
+        let w = wallpaper(3, 160, 128, 10, 8);
+        assert_eq!(w, wallpaper(3, 160, 128, 10, 8));
         for (name, t) in [("card", &a), ("wallpaper", &w)] {
             let ml = mean_ml(t);
             assert!(ml > 20.0, "{name}: mean ML {ml}");

@@ -14,8 +14,11 @@ const LEFT_DEPTH_M: f64 = 0.10;
 /// Depth (m) on the chief ray of the image's right edge.
 const RIGHT_DEPTH_M: f64 = 0.14;
 /// Texture tile (texels).
-const TILE_W: usize = 512;
+const TILE_W: usize = 640;
 const TILE_H: usize = 512;
+/// Halftone screen pitch of the print (texels) along the wall and vertically.
+const SCREEN_U: usize = 10;
+const SCREEN_V: usize = 8;
 /// Profile rows `[first, end)`: 10 rows about the middle of the image.
 const PROFILE_ROWS: (usize, usize) = (235, 245);
 
@@ -112,7 +115,7 @@ pub(super) fn build() -> Result<SceneFiles> {
     let w = wallpaper_layout(&g);
     let mut b = GltfBuilder::default();
     let png = "wallpaper.png".to_string();
-    let tex = wallpaper(0x3A11_9A9E, TILE_W, TILE_H);
+    let tex = wallpaper(0x3A11_9A9E, TILE_W, TILE_H, SCREEN_U, SCREEN_V);
     let png_bytes = tex.png_bytes(Path::new(&png))?;
     let material = b.textured_material("wallpaper", &png);
     let arc = (1.0 + w.slope * w.slope).sqrt();
