@@ -1,8 +1,9 @@
 //! The paper's accuracy, end to end: each evaluation scene rendered with the paper's camera
-//! (the full 80-frame sweep 9.6 → 36.6 cm; the sensor read out binned 2 × 2, 320 × 240 px of
-//! 4.4 µm, the same field of view; diffraction and sensor noise on), solved with the paper's
-//! and the refined DFF pipeline, and evaluated against the rendered ground truth (Tables 2
-//! and 3 of Xiao et al. 2023, §5).
+//! (the full 80-frame sweep 9.6 → 36.6 cm; reduced: the sensor read out binned 2 × 2, 320 × 240
+//! px of 4.4 µm, the same field of view, 16 samples per pixel, as `lcdepth reproduce --quick`;
+//! diffraction and sensor noise on), solved with the paper's and the refined DFF pipeline, and
+//! evaluated against the rendered ground truth (Tables 2 and 3 of Xiao et al. 2023, §5). Each
+//! scene is rendered once and shared by its tests.
 //!
 //! Bounds are the paper's published errors: every card ≤ 4.3 % (Table 2's largest), wallpaper
 //! mean ≤ 2.1 % and maximum ≤ 4.1 % (Table 3). "Clearly better" for the refined pipeline: its
@@ -14,11 +15,14 @@ use lcdepth_eval::experiment::{
 };
 use lcdepth_eval::report::PipelineResults;
 use std::path::PathBuf;
+use std::sync::OnceLock;
 
 /// Frames of the reduced stacks: the paper's 80 (the frame spacing is part of what is tested).
 const FRAMES: usize = 80;
 /// Samples per pixel of the reduced stacks (`lcdepth reproduce --quick`).
 const SPP: u32 = 16;
+/// Sensor binning of the reduced stacks (`lcdepth reproduce --quick`).
+const BINNING: usize = 2;
 
 const CARD_MAX: f64 = 0.043;
 const WALL_MEAN: f64 = 0.021;
@@ -39,7 +43,9 @@ fn run(scene: SceneName) -> (PipelineResults, PipelineResults) {
         scene.name(),
         std::process::id()
     )));
-    let spec = RunSpec::binned(FRAMES, SPP);
+    let mut spec = RunSpec::paper(SPP);
+    spec.frames = FRAMES;
+    spec.binning = BINNING;
     let scenes = tmp.0.join("scenes");
     let gltf = scene.write_to(&scenes).expect("scene");
     let regions = scene.regions(&scenes).expect("regions");
@@ -57,6 +63,12 @@ fn run(scene: SceneName) -> (PipelineResults, PipelineResults) {
     }
     let [paper, refined] = out;
     (paper, refined)
+}
+
+/// The card scene's (paper, refined) results, rendered and solved once.
+fn card() -> &'static (PipelineResults, PipelineResults) {
+    static CARD: OnceLock<(PipelineResults, PipelineResults)> = OnceLock::new();
+    CARD.get_or_init(|| run(SceneName::Card))
 }
 
 fn summary(p: &PipelineResults) -> String {
@@ -89,8 +101,8 @@ fn card_max(p: &PipelineResults) -> f64 {
 
 #[test]
 fn card_scene_paper_pipeline_within_table_2() {
-    let (paper, refined) = run(SceneName::Card);
-    let (p, r) = (card_max(&paper), card_max(&refined));
+    let (paper, refined) = card();
+    let (p, r) = (card_max(paper), card_max(refined));
     assert!(
         p <= CARD_MAX,
         "paper pipeline: largest card error {p:.4} > {CARD_MAX}"
@@ -101,15 +113,10 @@ fn card_scene_paper_pipeline_within_table_2() {
     );
 }
 
-/// Does not hold at these settings (docs/results.md): at 16 spp the sampling noise leaves both
-/// pipelines with the same bias on the 15 and 25 cm cards, so the refined one is only
-/// marginally better (1.7 % against 1.8 %); in the 64-spp full run it halves the error.
-/// Run with `--ignored` to see the numbers.
 #[test]
-#[ignore = "known to fail: on the card scene the refined pipeline is not clearly better (docs/results.md)"]
 fn card_scene_refined_pipeline_clearly_better() {
-    let (paper, refined) = run(SceneName::Card);
-    let (p, r) = (card_max(&paper), card_max(&refined));
+    let (paper, refined) = card();
+    let (p, r) = (card_max(paper), card_max(refined));
     assert!(
         r <= CLEARLY * p,
         "refined largest card error {r:.4} is not clearly below the paper pipeline's {p:.4}"

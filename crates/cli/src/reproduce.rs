@@ -22,11 +22,13 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Samples per pixel of the full run.
-pub const FULL_SPP: u32 = 64;
+pub const FULL_SPP: u32 = 16;
 /// Samples per pixel of `--quick`.
 pub const QUICK_SPP: u32 = 16;
-/// Sensor binning of both runs (see `--binning`).
-pub const BINNING: usize = 2;
+/// Sensor binning of the full run: the paper's unbinned 640 × 480 sensor.
+pub const BINNING: usize = 1;
+/// Sensor binning of `--quick`: 2 × 2 (320 × 240 px of 4.4 µm, the same field of view).
+pub const QUICK_BINNING: usize = 2;
 
 /// Arguments of `lcdepth reproduce`.
 #[derive(Debug, clap::Args)]
@@ -35,20 +37,21 @@ pub struct Args {
     /// it exists; nothing is overwritten).
     #[arg(long, value_name = "DIR", default_value = "runs")]
     pub out: PathBuf,
-    /// Reduced run (about a minute): 16 instead of 64 samples per pixel.
+    /// Reduced run (about a minute): the sensor read out binned 2 × 2 (a quarter of the
+    /// pixels, the same field of view), 16 samples per pixel.
     #[arg(long)]
     pub quick: bool,
-    /// Samples per pixel (default 64, or 16 with --quick).
+    /// Samples per pixel (default 16).
     #[arg(long, value_name = "N")]
     pub spp: Option<u32>,
     /// Frames during the switch (default 80, the paper's).
     #[arg(long, value_name = "K")]
     pub frames: Option<usize>,
-    /// Sensor binning: 2 (default) reads the paper's 640 × 480 sensor binned 2 × 2 (320 × 240
-    /// px of 4.4 µm, the same field of view); 1 is the full-resolution sensor (needs many
-    /// more samples per pixel for the same Monte-Carlo noise, see docs/results.md).
-    #[arg(long, value_name = "B", default_value_t = BINNING)]
-    pub binning: usize,
+    /// Sensor binning: 1 (default) is the paper's 640 × 480 sensor of 2.2 µm pixels; 2 reads
+    /// it binned 2 × 2 (320 × 240 px of 4.4 µm, the same field of view). Default with
+    /// --quick: 2.
+    #[arg(long, value_name = "B")]
+    pub binning: Option<usize>,
     /// Seed of all sampling and sensor noise.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -70,7 +73,9 @@ pub struct Args {
 impl Args {
     fn spec(&self) -> RunSpec {
         let mut s = RunSpec::paper(if self.quick { QUICK_SPP } else { FULL_SPP });
-        s.binning = self.binning;
+        s.binning = self
+            .binning
+            .unwrap_or(if self.quick { QUICK_BINNING } else { BINNING });
         if let Some(n) = self.spp {
             s.spp = n;
         }
