@@ -24,6 +24,27 @@ pub struct Hit {
     pub b2: f64,
 }
 
+/// The closest hit of a camera ray, in f32 ([`Accel::closest_f32`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Hit32 {
+    /// Index of the triangle in the scene's order.
+    pub triangle: u32,
+    /// Ray parameter (distance along the unit direction, m).
+    pub t: f32,
+    /// Barycentric coordinates of the hit (weights of vertices 1 and 2).
+    pub b1: f32,
+    /// See `b1`.
+    pub b2: f32,
+}
+
+/// A triangle prepared for f32 Möller–Trumbore: a vertex and the two edges from it.
+#[derive(Debug, Clone, Copy)]
+struct Tri32 {
+    v0: Vec3A,
+    e1: Vec3A,
+    e2: Vec3A,
+}
+
 /// The acceleration structure.
 #[derive(Debug)]
 pub struct Accel {
@@ -32,6 +53,25 @@ pub struct Accel {
     order: Vec<u32>,
     /// Scene-order triangles in f64, for the exact hit recomputation.
     tris64: Vec<[DVec3; 3]>,
+    /// BVH-order triangles for the f32 path.
+    tris32: Vec<Tri32>,
+}
+
+/// Möller–Trumbore in f32, two-sided: (t, b1, b2) with 0 < t < tmax, or `None`.
+#[inline]
+fn intersect_f32(o: Vec3A, d: Vec3A, tri: &Tri32, tmax: f32) -> Option<(f32, f32, f32)> {
+    let pv = d.cross(tri.e2);
+    let det = tri.e1.dot(pv);
+    if det == 0.0 {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let s = o - tri.v0;
+    let b1 = s.dot(pv) * inv;
+    let q = s.cross(tri.e1);
+    let b2 = d.dot(q) * inv;
+    let t = tri.e2.dot(q) * inv;
+    (b1 >= 0.0 && b2 >= 0.0 && b1 + b2 <= 1.0 && t > 0.0 && t < tmax).then_some((t, b1, b2))
 }
 
 /// Möller–Trumbore in f64, two-sided. Returns (t, b1, b2) for t in (tmin, tmax).
@@ -85,6 +125,7 @@ impl Accel {
                 bvh: None,
                 order: Vec::new(),
                 tris64,
+                tris32: Vec::new(),
             };
         }
         let bvh = build_cwbvh_from_tris(
@@ -93,10 +134,22 @@ impl Accel {
             &mut Duration::default(),
         );
         let order = bvh.primitive_indices.clone();
+        let tris32 = order
+            .iter()
+            .map(|&i| {
+                let p = triangles[i as usize].p.map(Vec3A::from);
+                Tri32 {
+                    v0: p[0],
+                    e1: p[1] - p[0],
+                    e2: p[2] - p[0],
+                }
+            })
+            .collect();
         Self {
             bvh: Some(bvh),
             order,
             tris64,
+            tris32,
         }
     }
 
@@ -141,6 +194,39 @@ impl Accel {
             }
         });
         best
+    }
+
+    /// Closest hit with `0 < t` along the unit direction `d`, all in f32 (camera rays).
+    ///
+    /// Precision: the scene's vertices are f32 already; Möller–Trumbore in f32 gives t and
+    /// the barycentrics to a few ulps of the scene's coordinates (≈ 1e-7 m at 1 m), far
+    /// below a pixel footprint (≈ 1e-5 m at 10 cm). Where two triangles are within that
+    /// distance of each other the choice between them may differ from the f64 path.
+    #[inline]
+    pub fn closest_f32(&self, o: Vec3A, d: Vec3A) -> Option<Hit32> {
+        let bvh = self.bvh.as_ref()?;
+        let ray = Ray::new(o, d, 0.0, f32::INFINITY);
+        let mut hit = RayHit::none();
+        let (mut b1, mut b2) = (0.0, 0.0);
+        let tris = &self.tris32;
+        if bvh.ray_traverse(ray, &mut hit, |r, id| {
+            match intersect_f32(o, d, &tris[id], r.tmax) {
+                Some((t, u, v)) => {
+                    (b1, b2) = (u, v);
+                    t
+                }
+                None => f32::INFINITY,
+            }
+        }) {
+            Some(Hit32 {
+                triangle: self.order[hit.primitive_id as usize],
+                t: hit.t,
+                b1,
+                b2,
+            })
+        } else {
+            None
+        }
     }
 
     /// Whether anything lies on the segment `tmin < t < tmax`.
@@ -211,7 +297,7 @@ mod tests {
             })
             .collect();
         let accel = Accel::build(&tris);
-        let (mut hits, mut misses) = (0, 0);
+        let (mut hits, mut misses, mut f32_mismatch) = (0, 0, 0);
         for r in 0..20000u64 {
             let o = DVec3::new(
                 unit(r, 20) * 2.0 - 0.5,
@@ -235,6 +321,18 @@ mod tests {
                 (None, None) => misses += 1,
                 _ => panic!("ray {r}: BVH {a:?} vs brute force {b:?}"),
             }
+            // The f32 camera-ray path: same triangle and t to f32 precision, except for rays
+            // that graze an edge or a near-tie between overlapping triangles.
+            let c = accel.closest_f32(o.as_vec3a(), d.as_vec3a());
+            match (c, b) {
+                (Some(c), Some(b))
+                    if c.triangle as usize == b.triangle
+                        && (c.t as f64 - b.t).abs() <= 1e-5 * b.t.max(1.0)
+                        && (c.b1 as f64 - b.b1).abs() < 1e-4
+                        && (c.b2 as f64 - b.b2).abs() < 1e-4 => {}
+                (None, None) => {}
+                _ => f32_mismatch += 1,
+            }
             // Occlusion up to the brute-force hit (exclusive) and just beyond it.
             if let Some(b) = b {
                 assert!(!accel.occluded(o, d, 0.0, b.t * (1.0 - 1e-9)), "ray {r}");
@@ -244,6 +342,10 @@ mod tests {
         assert!(
             hits > 1000 && misses > 1000,
             "{hits} hits, {misses} misses: not a useful test set"
+        );
+        assert!(
+            f32_mismatch <= 20,
+            "{f32_mismatch} f32 mismatches in 20000 rays"
         );
     }
 

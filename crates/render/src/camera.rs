@@ -9,7 +9,7 @@
 
 use crate::error::{RenderError, Result};
 use crate::scene::Scene;
-use glam::{DMat3, DVec2, DVec3};
+use glam::{DMat3, DVec2, DVec3, Vec2, Vec3A};
 use lcdepth_optics::{Camera, CameraRay, Diopters};
 
 /// Where the camera is and how it is oriented.
@@ -146,9 +146,73 @@ impl RenderCamera {
         }
     }
 
+    /// The f32 constants for camera rays ([`FastCamera`]).
+    pub fn fast(&self) -> FastCamera {
+        let c = self.optics.system.sensor_ray_coefficients();
+        FastCamera {
+            coef_film: c.film as f32,
+            coef_stop: c.stop as f32,
+            lc_to_main: c.lc_to_main_m as f32,
+            stop_radius: self.stop_radius() as f32,
+            pitch: self.optics.pixel_pitch.0 as f32,
+            half_w: 0.5 * self.optics.width_px as f32,
+            half_h: 0.5 * self.optics.height_px as f32,
+            rot: glam::Mat3A::from(self.pose.world_from_camera.as_mat3()),
+            pos: Vec3A::from(self.pose.position.as_vec3()),
+        }
+    }
+
     /// Radius of the stop (m).
     pub fn stop_radius(&self) -> f64 {
         0.5 * self.optics.system.aperture.0
+    }
+}
+
+/// The camera reduced to f32 constants for camera rays (see [`RenderCamera::fast`]).
+///
+/// Precision: film and stop points are millimetres, kept in f32 with a relative error of
+/// ≈ 6e-8 (≈ 1e-10 m on the film, 1e-4 of a 3.45 µm pixel before the pixel offset is
+/// added in units of pixels, ≤ 3e-5 px after); the ray slope is affine in them
+/// ([`lcdepth_optics::system::SensorRayCoefficients::slope_f32`]), so the ray direction is
+/// good to ≈ 1e-7 rad and its origin to ≈ 1e-7·|camera position| m. A pixel subtends
+/// ≈ 1.2e-4 rad: the f32 error is 1e-3 of a pixel. Depth maps use the f64 path.
+#[derive(Debug, Clone, Copy)]
+pub struct FastCamera {
+    coef_film: f32,
+    coef_stop: f32,
+    lc_to_main: f32,
+    stop_radius: f32,
+    pitch: f32,
+    half_w: f32,
+    half_h: f32,
+    rot: glam::Mat3A,
+    pos: Vec3A,
+}
+
+impl FastCamera {
+    /// Film position of the top-left corner of pixel (col, row), in pixels from the image
+    /// centre (x right, y up); exact in f32.
+    #[inline]
+    pub fn pixel_origin(&self, col: usize, row: usize) -> (f32, f32) {
+        (col as f32 - self.half_w, self.half_h - row as f32)
+    }
+
+    /// Film point (m, camera frame) at offset `s` ∈ [0, 1)² inside the pixel with corner
+    /// `(cx, cy)` from [`Self::pixel_origin`] (the lens inverts: film = −image position).
+    #[inline]
+    pub fn film_point(&self, cx: f32, cy: f32, s: [f32; 2]) -> Vec2 {
+        Vec2::new(-(cx + s[0]) * self.pitch, -(cy - s[1]) * self.pitch)
+    }
+
+    /// World ray (origin on the LC lens, unit direction) from film point `p_film` through
+    /// the point `disk` of the unit disk, scaled to the stop, with LC power `p_lc_dpt`.
+    #[inline]
+    pub fn ray(&self, p_film: Vec2, disk: Vec2, p_lc_dpt: f32) -> (Vec3A, Vec3A) {
+        let p_stop = disk * self.stop_radius;
+        let t = p_film * self.coef_film + p_stop * (self.coef_stop - p_lc_dpt);
+        let o = self.pos + self.rot * Vec3A::new(p_stop.x, p_stop.y, self.lc_to_main);
+        let d = self.rot * Vec3A::new(t.x, t.y, 1.0);
+        (o, d * (1.0 + t.length_squared()).sqrt().recip())
     }
 }
 

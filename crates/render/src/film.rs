@@ -6,13 +6,14 @@
 //! Rows are rendered in parallel with rayon; each pixel's value is a pure function of
 //! (seed, frame, pixel), so the image does not depend on the thread count.
 
-use crate::camera::RenderCamera;
+use crate::camera::{FastCamera, RenderCamera};
 use crate::io::DepthMap;
-use crate::sampler::{Dim, PixelSampler, concentric_disk};
+use crate::sampler::{PixelSampler, concentric_disk_f32};
 use crate::scene::Scene;
-use crate::shading::{ShadingSettings, radiance};
+use crate::shading::{ShadingSettings, radiance_f32};
 use glam::{DVec2, DVec3, Vec3};
 use lcdepth_optics::Diopters;
+use lcdepth_optics::transient::PowerTable;
 use rayon::prelude::*;
 
 /// A linear RGB image: mean scene radiance over each pixel's area, the aperture and the
@@ -64,6 +65,13 @@ pub struct AdaptiveSampling {
     pub dn_per_unit: f64,
 }
 
+/// Values shared by the pixels of one row.
+struct RowContext {
+    fast: FastCamera,
+    table: PowerTable,
+    polarizer: bool,
+}
+
 /// Sampler key used for the all-in-focus image (distinct from every frame index).
 const AIF_FRAME_KEY: u64 = 1 << 40;
 
@@ -103,28 +111,50 @@ impl FrameRenderer<'_> {
         start: u32,
         end: u32,
     ) -> (DVec3, f64) {
+        self.samples_in(&self.row_context(frame, row), frame, col, row, start, end)
+    }
+
+    /// What every pixel of row `row` of frame `frame` shares: the f32 camera and P_LC over
+    /// the row's exposure window.
+    fn row_context(&self, frame: usize, row: usize) -> RowContext {
         let cam = self.camera;
+        RowContext {
+            fast: cam.fast(),
+            table: cam
+                .optics
+                .transient
+                .power_table(cam.optics.timing.row_window(frame, row)),
+            polarizer: cam.optics.polarizer,
+        }
+    }
+
+    /// [`Self::pixel_samples`] with the row's shared values.
+    fn samples_in(
+        &self,
+        ctx: &RowContext,
+        frame: usize,
+        col: usize,
+        row: usize,
+        start: u32,
+        end: u32,
+    ) -> (DVec3, f64) {
+        let fast = &ctx.fast;
         let sampler = PixelSampler::new(self.sampling.seed, frame as u64, col as u32, row as u32);
-        let window = cam.optics.timing.row_window(frame, row);
-        let r_stop = cam.stop_radius();
-        let polarizer = cam.optics.polarizer;
+        let (cx, cy) = fast.pixel_origin(col, row);
         let mut sum = DVec3::ZERO;
         let mut sum_sq = 0.0;
         for i in start..end {
-            let (sx, sy) = sampler.get_2d(Dim::Film, i);
-            let (ax, ay) = sampler.get_2d(Dim::Aperture, i);
-            let ut = sampler.get_1d(Dim::Time, i);
-            let p_film = cam.film_point(col as f64 + sx, row as f64 + sy);
-            let (dx, dy) = concentric_disk(ax, ay);
-            let p_stop = DVec2::new(dx, dy) * r_stop;
-            let ordinary = !polarizer && sampler.get_1d(Dim::Light, i) < 0.5;
+            let sp = sampler.get(i);
+            let p_film = fast.film_point(cx, cy, sp.film);
+            let (dx, dy) = concentric_disk_f32(sp.aperture[0], sp.aperture[1]);
+            let ordinary = !ctx.polarizer && sp.light < 0.5;
             let p_lc = if ordinary {
-                Diopters(0.0)
+                0.0
             } else {
-                cam.optics.transient.p_lc(window.lerp(ut))
+                ctx.table.eval(sp.time)
             };
-            let ray = cam.ray(p_film, p_stop, p_lc);
-            let l = radiance(self.scene, &self.shading, ray.origin, ray.direction).as_dvec3();
+            let (o, d) = fast.ray(p_film, glam::Vec2::new(dx, dy), p_lc);
+            let l = radiance_f32(self.scene, &self.shading, o, d).as_dvec3();
             sum += l;
             let m = (l.x + l.y + l.z) / 3.0;
             sum_sq += m * m;
@@ -145,12 +175,23 @@ impl FrameRenderer<'_> {
         row: usize,
         a: &AdaptiveSampling,
     ) -> (Vec3, u32) {
+        self.adaptive_in(&self.row_context(frame, row), frame, col, row, a)
+    }
+
+    fn adaptive_in(
+        &self,
+        ctx: &RowContext,
+        frame: usize,
+        col: usize,
+        row: usize,
+        a: &AdaptiveSampling,
+    ) -> (Vec3, u32) {
         let mut n = 0u32;
         let mut sum = DVec3::ZERO;
         let mut sum_sq = 0.0;
         let mut batch = a.min_spp.max(2);
         loop {
-            let (s, q) = self.pixel_samples(frame, col, row, n, n + batch);
+            let (s, q) = self.samples_in(ctx, frame, col, row, n, n + batch);
             sum += s;
             sum_sq += q;
             n += batch;
@@ -174,8 +215,9 @@ impl FrameRenderer<'_> {
             .enumerate()
             .map(|(row, out)| {
                 let mut t = 0u64;
+                let ctx = self.row_context(frame, row);
                 for (col, px) in out.iter_mut().enumerate() {
-                    let (v, n) = self.pixel_adaptive(frame, col, row, a);
+                    let (v, n) = self.adaptive_in(&ctx, frame, col, row, a);
                     *px = v;
                     t += n as u64;
                 }
@@ -195,15 +237,15 @@ impl FrameRenderer<'_> {
     /// Mean radiance of pixel (col, row) through a pinhole at the centre of the stop (chief
     /// rays only: everything in focus).
     pub fn pixel_pinhole(&self, col: usize, row: usize) -> Vec3 {
-        let cam = self.camera;
+        let fast = self.camera.fast();
         let sampler = PixelSampler::new(self.sampling.seed, AIF_FRAME_KEY, col as u32, row as u32);
+        let (cx, cy) = fast.pixel_origin(col, row);
         let mut sum = DVec3::ZERO;
         for i in 0..self.sampling.spp {
-            let (sx, sy) = sampler.get_2d(Dim::Film, i);
-            let p_film = cam.film_point(col as f64 + sx, row as f64 + sy);
+            let p_film = fast.film_point(cx, cy, sampler.film(i));
             // The LC lens does not bend a ray through its centre: any power gives the same ray.
-            let ray = cam.ray(p_film, DVec2::ZERO, Diopters(0.0));
-            sum += radiance(self.scene, &self.shading, ray.origin, ray.direction).as_dvec3();
+            let (o, d) = fast.ray(p_film, glam::Vec2::ZERO, 0.0);
+            sum += radiance_f32(self.scene, &self.shading, o, d).as_dvec3();
         }
         (sum / self.sampling.spp as f64).as_vec3()
     }
@@ -225,7 +267,21 @@ impl FrameRenderer<'_> {
 
     /// Renders frame `frame` (its rows' exposure windows from the capture timing).
     pub fn frame(&self, frame: usize) -> RadianceImage {
-        self.image(|c, r| self.pixel(frame, c, r))
+        let (w, h) = (self.camera.optics.width_px, self.camera.optics.height_px);
+        let spp = self.sampling.spp;
+        let mut data = vec![Vec3::ZERO; w * h];
+        data.par_chunks_mut(w).enumerate().for_each(|(row, out)| {
+            let ctx = self.row_context(frame, row);
+            for (col, px) in out.iter_mut().enumerate() {
+                let (sum, _) = self.samples_in(&ctx, frame, col, row, 0, spp);
+                *px = (sum / spp as f64).as_vec3();
+            }
+        });
+        RadianceImage {
+            width: w,
+            height: h,
+            data,
+        }
     }
 
     /// Renders the all-in-focus image (pinhole through the same sensor).

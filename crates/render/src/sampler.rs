@@ -16,66 +16,121 @@ pub fn mix64(mut z: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// Hashes a list of words into 32 bits.
+/// Hashes a list of words into 64 bits.
 #[inline]
-pub fn hash(words: &[u64]) -> u32 {
+pub fn hash64(words: &[u64]) -> u64 {
     let mut h = 0x9e37_79b9_7f4a_7c15u64;
     for &w in words {
         h = mix64(h ^ w.wrapping_mul(0xd6e8_feb8_6659_fd93));
     }
-    (h >> 32) as u32
+    h
 }
 
-/// Sobol' dimension 0 (van der Corput in base 2) as a 32-bit fraction.
+/// Hashes a list of words into 32 bits.
 #[inline]
-fn sobol0(i: u32) -> u32 {
-    i.reverse_bits()
+pub fn hash(words: &[u64]) -> u32 {
+    (hash64(words) >> 32) as u32
 }
 
-/// Direction numbers of Sobol' dimension 1 (primitive polynomial x + 1):
-/// v_0 = 2³¹, v_k = v_{k−1} ^ (v_{k−1} >> 1).
-const SOBOL1_V: [u32; 32] = {
-    let mut v = [0u32; 32];
-    v[0] = 1 << 31;
-    let mut k = 1;
+/// Number of Sobol' dimensions of a camera sample: film x, film y, aperture u, aperture v,
+/// time, light choice.
+pub const NET_DIMS: usize = 6;
+
+/// Primitive polynomials and initial direction numbers of Sobol' dimensions 1–5 (S. Joe and
+/// F. Y. Kuo, "Constructing Sobol sequences with better two-dimensional projections", SIAM J.
+/// Sci. Comput. 30, 2008; their table `new-joe-kuo-6.21201`, dimensions 2–6): degree `s`,
+/// the inner coefficients `a` as bits (highest first) and `m_1 … m_s`. Dimension 0 is the
+/// van der Corput sequence.
+const JOE_KUO: [(usize, u32, [u32; 4]); NET_DIMS - 1] = [
+    (1, 0, [1, 0, 0, 0]),
+    (2, 1, [1, 3, 0, 0]),
+    (3, 1, [1, 3, 1, 0]),
+    (3, 2, [1, 1, 1, 0]),
+    (4, 1, [1, 1, 3, 3]),
+];
+
+/// Degree of the primitive polynomial of each dimension (dimension 0: x, degree 1). The
+/// first `s` dimensions form a (t, s)-sequence in base 2 with `t = Σ (degree − 1)`.
+pub const SOBOL_DEGREES: [usize; NET_DIMS] = [1, 1, 2, 3, 3, 4];
+
+/// Direction numbers `v_k` (32-bit fractions) of every dimension, from the recurrence
+/// `v_k = v_{k−s} ⊕ (v_{k−s} ≫ s) ⊕ ⨁_{j=1}^{s−1} a_j·v_{k−j}` (Bratley–Fox).
+const SOBOL_V: [[u32; 32]; NET_DIMS] = {
+    let mut out = [[0u32; 32]; NET_DIMS];
+    let mut k = 0;
     while k < 32 {
-        v[k] = v[k - 1] ^ (v[k - 1] >> 1);
+        out[0][k] = 1 << (31 - k);
         k += 1;
     }
-    v
+    let mut d = 1;
+    while d < NET_DIMS {
+        let (s, a, m) = JOE_KUO[d - 1];
+        let v = &mut out[d];
+        let mut i = 0;
+        while i < 32 {
+            if i < s {
+                v[i] = m[i] << (31 - i);
+            } else {
+                let mut x = v[i - s] ^ (v[i - s] >> s);
+                let mut j = 1;
+                while j < s {
+                    if (a >> (s - 1 - j)) & 1 == 1 {
+                        x ^= v[i - j];
+                    }
+                    j += 1;
+                }
+                v[i] = x;
+            }
+            i += 1;
+        }
+        d += 1;
+    }
+    out
 };
 
-/// The same generator as byte tables: entry `b` of table `j` is the XOR of the direction
-/// numbers selected by the bits of `b` at bit positions 8j … 8j+7 of the index.
-const SOBOL1_BYTES: [[u32; 256]; 4] = {
-    let mut t = [[0u32; 256]; 4];
-    let mut j = 0;
-    while j < 4 {
-        let mut b = 0;
-        while b < 256 {
-            let mut x = 0u32;
-            let mut bit = 0;
-            while bit < 8 {
-                if b & (1 << bit) != 0 {
-                    x ^= SOBOL1_V[8 * j + bit];
+/// The generator matrices as byte tables, with the output bit-reversed (the scramble works
+/// on reversed values): entry `b` of table `j` of dimension `d` is the bit reversal of the
+/// XOR of the direction numbers selected by the bits of `b` at index bits 8j … 8j+7.
+static SOBOL_REV_BYTES: [[[u32; 256]; 4]; NET_DIMS] = {
+    let mut t = [[[0u32; 256]; 4]; NET_DIMS];
+    let mut d = 0;
+    while d < NET_DIMS {
+        let mut j = 0;
+        while j < 4 {
+            let mut b = 0;
+            while b < 256 {
+                let mut x = 0u32;
+                let mut bit = 0;
+                while bit < 8 {
+                    if b & (1 << bit) != 0 {
+                        x ^= SOBOL_V[d][8 * j + bit];
+                    }
+                    bit += 1;
                 }
-                bit += 1;
+                t[d][j][b] = x.reverse_bits();
+                b += 1;
             }
-            t[j][b] = x;
-            b += 1;
+            j += 1;
         }
-        j += 1;
+        d += 1;
     }
     t
 };
 
-/// Sobol' dimension 1 as a 32-bit fraction.
+/// Sobol' point `i` of dimension `d`, bit-reversed.
 #[inline]
-fn sobol1(i: u32) -> u32 {
-    SOBOL1_BYTES[0][(i & 0xff) as usize]
-        ^ SOBOL1_BYTES[1][((i >> 8) & 0xff) as usize]
-        ^ SOBOL1_BYTES[2][((i >> 16) & 0xff) as usize]
-        ^ SOBOL1_BYTES[3][(i >> 24) as usize]
+fn sobol_rev(d: usize, i: u32) -> u32 {
+    let t = &SOBOL_REV_BYTES[d];
+    t[0][(i & 0xff) as usize]
+        ^ t[1][((i >> 8) & 0xff) as usize]
+        ^ t[2][((i >> 16) & 0xff) as usize]
+        ^ t[3][(i >> 24) as usize]
+}
+
+/// Sobol' point `i` of dimension `d` (unscrambled) as a 32-bit fraction.
+#[inline]
+pub fn sobol(d: usize, i: u32) -> u32 {
+    sobol_rev(d, i).reverse_bits()
 }
 
 /// A hash-based permutation of the bits of `x` that only lets higher bits affect lower bits
@@ -96,68 +151,102 @@ pub fn owen_scramble(x: u32, seed: u32) -> u32 {
     laine_karras(x.reverse_bits(), seed).reverse_bits()
 }
 
+/// A 32-bit fraction as an f32 in [0, 1) (its top 24 bits, exactly).
 #[inline]
-fn to_unit(x: u32) -> f64 {
-    // 32 bits of precision; strictly below 1.
-    x as f64 * (1.0 / 4_294_967_296.0)
+fn to_unit(x: u32) -> f32 {
+    (x >> 8) as f32 * (1.0 / 16_777_216.0)
 }
 
-/// Sample streams of one pixel of one frame.
+/// One camera sample: the coordinates of one point of the 6D Owen-scrambled Sobol' net of a
+/// pixel, each in [0, 1).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SamplePoint {
+    /// Position inside the pixel (x right, y down).
+    pub film: [f32; 2],
+    /// Position on the unit square, mapped to the stop by [`concentric_disk_f32`].
+    pub aperture: [f32; 2],
+    /// Fraction of the row's exposure window.
+    pub time: f32,
+    /// Choice among the two polarisations (or lights).
+    pub light: f32,
+}
+
+/// Which Sobol' dimension each sample coordinate (film x, film y, aperture u, aperture v,
+/// time, light) takes. The aperture takes dimensions 0 and 1, whose projection is a
+/// (0, 2)-sequence: the defocus integral over the 2 mm stop is the largest source of
+/// variance in blurred regions. The film takes dimensions 2 and 3, time 4, light 5.
+const DIM_OF: [usize; NET_DIMS] = [2, 3, 0, 1, 4, 5];
+
+/// The sample stream of one pixel of one frame: the first `n` samples of a pixel (n a power
+/// of two) are a randomised (t, m, 6)-net of Sobol' points (one shared, Owen-scrambled
+/// index, so the dimensions stay jointly stratified), every dimension Owen-scrambled with its
+/// own seed.
 #[derive(Debug, Clone, Copy)]
 pub struct PixelSampler {
-    /// Per dimension: seeds of the index shuffle and of the scrambles of its two axes.
-    seeds: [[u32; 3]; DIMS],
-}
-
-const DIMS: usize = 4;
-
-/// What a sample dimension is used for (each gets its own independent scramble).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[repr(usize)]
-pub enum Dim {
-    /// Position inside the pixel.
-    Film = 0,
-    /// Position on the aperture (stop).
-    Aperture = 1,
-    /// Time inside the exposure.
-    Time = 2,
-    /// Choice among lights.
-    Light = 3,
+    /// Seed of the index shuffle.
+    shuffle: u32,
+    /// Seed of the scramble of each dimension.
+    scramble: [u32; NET_DIMS],
 }
 
 impl PixelSampler {
     /// The sampler of pixel (col, row) of `frame` with the render seed.
     pub fn new(seed: u64, frame: u64, col: u32, row: u32) -> Self {
         let pixel = ((row as u64) << 32) | col as u64;
-        let mut seeds = [[0u32; 3]; DIMS];
-        for (d, s) in seeds.iter_mut().enumerate() {
-            for (k, v) in s.iter_mut().enumerate() {
-                *v = hash(&[seed, frame, pixel, d as u64 + 1, k as u64]);
-            }
+        let h = hash64(&[seed, frame, pixel]);
+        let sub = |k: u64| (mix64(h ^ k.wrapping_mul(0x9e37_79b9_7f4a_7c15)) >> 32) as u32;
+        let mut scramble = [0u32; NET_DIMS];
+        for (d, s) in scramble.iter_mut().enumerate() {
+            *s = sub(d as u64 + 2);
         }
-        Self { seeds }
+        Self {
+            shuffle: sub(1),
+            scramble,
+        }
     }
 
-    /// A 2D point in [0, 1)² for sample `i` of dimension pair `dim`.
+    /// Coordinate `d` (0..NET_DIMS) of sample `i` as a 32-bit fraction.
     #[inline]
-    pub fn get_2d(&self, dim: Dim, i: u32) -> (f64, f64) {
-        let s = &self.seeds[dim as usize];
-        let idx = owen_scramble(i, s[0]);
-        (
-            to_unit(owen_scramble(sobol0(idx), s[1])),
-            to_unit(owen_scramble(sobol1(idx), s[2])),
-        )
+    fn coord(&self, idx: u32, d: usize) -> u32 {
+        let sd = DIM_OF[d];
+        laine_karras(sobol_rev(sd, idx), self.scramble[d]).reverse_bits()
     }
 
-    /// A 1D point in [0, 1) for sample `i` of dimension `dim`.
+    /// The shuffled Sobol' index of sample `i`.
     #[inline]
-    pub fn get_1d(&self, dim: Dim, i: u32) -> f64 {
-        let s = &self.seeds[dim as usize];
-        to_unit(owen_scramble(sobol0(owen_scramble(i, s[0])), s[1]))
+    fn index(&self, i: u32) -> u32 {
+        owen_scramble(i, self.shuffle)
+    }
+
+    /// Sample `i` of the pixel.
+    #[inline]
+    pub fn get(&self, i: u32) -> SamplePoint {
+        let idx = self.index(i);
+        let c = |d| to_unit(self.coord(idx, d));
+        SamplePoint {
+            film: [c(0), c(1)],
+            aperture: [c(2), c(3)],
+            time: c(4),
+            light: c(5),
+        }
+    }
+
+    /// Only the film position of sample `i` (pinhole rays).
+    #[inline]
+    pub fn film(&self, i: u32) -> [f32; 2] {
+        let idx = self.index(i);
+        [to_unit(self.coord(idx, 0)), to_unit(self.coord(idx, 1))]
+    }
+
+    /// All six coordinates of sample `i` as 32-bit fractions (for tests of the net).
+    pub fn get_bits(&self, i: u32) -> [u32; NET_DIMS] {
+        let idx = self.index(i);
+        std::array::from_fn(|d| self.coord(idx, d))
     }
 }
 
-/// Shirley–Chiu concentric map from the unit square to the unit disk (area-preserving).
+/// Shirley–Chiu concentric map from the unit square to the unit disk (area-preserving), in
+/// f64 with the library sine and cosine (the reference of [`concentric_disk_f32`]).
 #[inline]
 pub fn concentric_disk(u: f64, v: f64) -> (f64, f64) {
     let (a, b) = (2.0 * u - 1.0, 2.0 * v - 1.0);
@@ -175,45 +264,132 @@ pub fn concentric_disk(u: f64, v: f64) -> (f64, f64) {
     (r * phi.cos(), r * phi.sin())
 }
 
+/// The same concentric map in f32 without library calls: the angle inside each octant is
+/// `x = π/4·q` with |q| ≤ 1, so |x| ≤ π/4, where the Taylor series of sin to x⁹ and of cos to
+/// x⁸ are accurate to 3e-9 and 2.5e-8 (below f32's 6e-8); in the other octant pair
+/// `cos(π/2 − x) = sin x` swaps them. Same map, hence area-preserving and stratified.
+#[inline]
+pub fn concentric_disk_f32(u: f32, v: f32) -> (f32, f32) {
+    let (a, b) = (2.0 * u - 1.0, 2.0 * v - 1.0);
+    let horizontal = a.abs() > b.abs();
+    let (r, q) = if horizontal { (a, b / a) } else { (b, a / b) };
+    if r == 0.0 {
+        return (0.0, 0.0);
+    }
+    let x = std::f32::consts::FRAC_PI_4 * q;
+    let x2 = x * x;
+    let sin = x
+        * (1.0
+            + x2 * (-1.0 / 6.0
+                + x2 * (1.0 / 120.0 + x2 * (-1.0 / 5040.0 + x2 * (1.0 / 362_880.0)))));
+    let cos = 1.0 + x2 * (-0.5 + x2 * (1.0 / 24.0 + x2 * (-1.0 / 720.0 + x2 * (1.0 / 40_320.0))));
+    if horizontal {
+        (r * cos, r * sin)
+    } else {
+        (r * sin, r * cos)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    #[test]
-    fn sobol_2d_is_a_0_2_sequence() {
-        // Every power-of-two prefix of the (unscrambled) Sobol' pair puts exactly one point in
-        // each elementary interval of area 1/n; Owen scrambling preserves that.
-        for log_n in 0..=8u32 {
-            let n = 1u32 << log_n;
-            for split in 0..=log_n {
-                let (nx, ny) = (1u32 << split, 1u32 << (log_n - split));
-                let s = PixelSampler::new(7, 3, 11, 5);
-                let mut seen = vec![0u32; n as usize];
-                for i in 0..n {
-                    let (x, y) = s.get_2d(Dim::Aperture, i);
-                    let cell = (x * nx as f64) as u32 * ny + (y * ny as f64) as u32;
-                    seen[cell as usize] += 1;
+    /// All ways to write `q` as an ordered sum of `s` non-negative parts.
+    fn compositions(q: u32, s: usize) -> Vec<Vec<u32>> {
+        if s == 1 {
+            return vec![vec![q]];
+        }
+        (0..=q)
+            .flat_map(|k| {
+                compositions(q - k, s - 1).into_iter().map(move |mut rest| {
+                    rest.insert(0, k);
+                    rest
+                })
+            })
+            .collect()
+    }
+
+    /// Checks the (t, m, s)-net property: every elementary interval of volume 2^(t−m) (all
+    /// splits k_1 + … + k_s = m − t) holds exactly 2^t of the points.
+    fn assert_net(points: &[Vec<u32>], t: u32, label: &str) {
+        let n = points.len();
+        let m = n.trailing_zeros();
+        assert_eq!(n, 1 << m);
+        let s = points[0].len();
+        for ks in compositions(m - t, s) {
+            let mut count = vec![0u32; 1 << (m - t)];
+            for p in points {
+                let mut key = 0usize;
+                for (x, &k) in p.iter().zip(&ks) {
+                    if k > 0 {
+                        key = (key << k) | (x >> (32 - k)) as usize;
+                    }
                 }
-                assert!(seen.iter().all(|&c| c == 1), "n = {n}, {nx}×{ny}: {seen:?}");
+                count[key] += 1;
+            }
+            assert!(
+                count.iter().all(|&c| c == 1 << t),
+                "{label}: m = {m}, k = {ks:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn sobol_prefixes_are_t_m_s_nets() {
+        // Sobol' theory: the first s dimensions are a (t, s)-sequence in base 2 with
+        // t = Σ (degree − 1), so every power-of-two prefix is a (t, m, s)-net; Owen scrambling
+        // of the coordinates and of the index preserves that.
+        let sampler = PixelSampler::new(7, 3, 11, 5);
+        for s in 1..=NET_DIMS {
+            let t: u32 = SOBOL_DEGREES[..s].iter().map(|d| *d as u32 - 1).sum();
+            for m in t..=10 {
+                let n = 1u32 << m;
+                let raw: Vec<Vec<u32>> = (0..n)
+                    .map(|i| (0..s).map(|d| sobol(d, i)).collect())
+                    .collect();
+                assert_net(&raw, t, &format!("Sobol' s = {s}"));
+                // Sample coordinate c takes Sobol' dimension DIM_OF[c].
+                let coord_of = |d: usize| DIM_OF.iter().position(|&x| x == d).expect("dim");
+                let scr: Vec<Vec<u32>> = (0..n)
+                    .map(|i| {
+                        let b = sampler.get_bits(i);
+                        (0..s).map(|d| b[coord_of(d)]).collect()
+                    })
+                    .collect();
+                assert_net(&scr, t, &format!("scrambled s = {s}"));
             }
         }
     }
 
     #[test]
-    fn sobol1_tables_match_the_direction_numbers() {
-        // Bit-by-bit definition: x = XOR of v_k over the set bits k of i.
-        for i in [0u32, 1, 2, 3, 5, 255, 256, 0x1234_5678, u32::MAX] {
-            let mut x = 0;
-            for (k, v) in SOBOL1_V.iter().enumerate() {
-                if i >> k & 1 == 1 {
-                    x ^= v;
-                }
-            }
-            assert_eq!(sobol1(i), x, "{i}");
+    fn direction_numbers_follow_the_recurrence() {
+        // Dimension 1 (x + 1): v_k = v_{k−1} ⊕ (v_{k−1} ≫ 1); first points 0, ½, ¾, ¼.
+        for k in 1..32 {
+            assert_eq!(SOBOL_V[1][k], SOBOL_V[1][k - 1] ^ (SOBOL_V[1][k - 1] >> 1));
         }
-        // First points of the dimension: 0, 1/2, 3/4, 1/4 (Gray-code-free order).
-        let f = |i| sobol1(i) as f64 / 4_294_967_296.0;
+        let f = |i| sobol(1, i) as f64 / 4_294_967_296.0;
         assert_eq!([f(0), f(1), f(2), f(3)], [0.0, 0.5, 0.75, 0.25]);
+        // Dimension 0 is the van der Corput sequence; the byte tables equal the bit-by-bit
+        // definition x = ⨁ v_k over the set bits k of i.
+        for i in [0u32, 1, 2, 3, 5, 255, 256, 0x1234_5678, u32::MAX] {
+            assert_eq!(sobol(0, i), i.reverse_bits());
+            for (d, dirs) in SOBOL_V.iter().enumerate() {
+                let mut x = 0;
+                for (k, v) in dirs.iter().enumerate() {
+                    if i >> k & 1 == 1 {
+                        x ^= v;
+                    }
+                }
+                assert_eq!(sobol(d, i), x, "dim {d}, {i}");
+            }
+        }
+        // Every direction number v_k = m_k/2^(k+1) with m_k odd and < 2^(k+1): its lowest set
+        // bit is digit k + 1 of the fraction.
+        for (d, dirs) in SOBOL_V.iter().enumerate() {
+            for (k, v) in dirs.iter().enumerate() {
+                assert_eq!(v.trailing_zeros(), 31 - k as u32, "dim {d}, k {k}");
+            }
+        }
     }
 
     #[test]
@@ -221,13 +397,11 @@ mod tests {
         let a = PixelSampler::new(1, 0, 0, 0);
         let b = PixelSampler::new(1, 0, 1, 0);
         let c = PixelSampler::new(1, 1, 0, 0);
-        assert_ne!(a.get_2d(Dim::Film, 0), b.get_2d(Dim::Film, 0));
-        assert_ne!(a.get_2d(Dim::Film, 0), c.get_2d(Dim::Film, 0));
-        assert_ne!(a.get_2d(Dim::Film, 0), a.get_2d(Dim::Aperture, 0));
-        assert_eq!(
-            a.get_2d(Dim::Film, 3),
-            PixelSampler::new(1, 0, 0, 0).get_2d(Dim::Film, 3)
-        );
+        assert_ne!(a.get(0).film, b.get(0).film);
+        assert_ne!(a.get(0).film, c.get(0).film);
+        assert_ne!(a.get(0).film, a.get(0).aperture);
+        assert_eq!(a.get(3), PixelSampler::new(1, 0, 0, 0).get(3));
+        assert_eq!(a.get(5).film, a.film(5));
     }
 
     #[test]
@@ -238,7 +412,7 @@ mod tests {
         let n = 4096;
         for p in 0..n {
             let s = PixelSampler::new(9, 0, p, 0);
-            sum += (0..16).map(|i| s.get_1d(Dim::Time, i)).sum::<f64>() / 16.0;
+            sum += (0..16).map(|i| s.get(i).time as f64).sum::<f64>() / 16.0;
         }
         let mean = sum / n as f64;
         assert!(
@@ -253,10 +427,10 @@ mod tests {
         let n = 256;
         let s = PixelSampler::new(0, 0, 0, 0);
         for i in 0..n {
-            let (u, v) = s.get_2d(Dim::Aperture, i);
-            let (x, y) = concentric_disk(u, v);
+            let [u, v] = s.get(i).aperture;
+            let (x, y) = concentric_disk_f32(u, v);
             let r2 = x * x + y * y;
-            assert!(r2 <= 1.0 + 1e-12);
+            assert!(r2 <= 1.0 + 1e-6);
             if r2 < 0.25 {
                 inside_half += 1;
             }
@@ -266,5 +440,19 @@ mod tests {
             (inside_half as i32 - n as i32 / 4).abs() <= 4,
             "{inside_half}"
         );
+    }
+
+    #[test]
+    fn fast_concentric_map_matches_the_reference() {
+        let mut worst = 0.0f64;
+        for i in 0..=256u32 {
+            for j in 0..=256u32 {
+                let (u, v) = (i as f32 / 256.0, j as f32 / 256.0);
+                let (x, y) = concentric_disk_f32(u, v);
+                let (xr, yr) = concentric_disk(u as f64, v as f64);
+                worst = worst.max((x as f64 - xr).abs()).max((y as f64 - yr).abs());
+            }
+        }
+        assert!(worst < 3e-7, "{worst}");
     }
 }

@@ -7,7 +7,7 @@
 
 use crate::bvh::Hit;
 use crate::scene::{LightKind, Scene};
-use glam::{DVec3, Vec3, Vec4};
+use glam::{DVec3, Vec2, Vec3, Vec3A, Vec4};
 
 /// Shading settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -57,24 +57,8 @@ pub fn surface_at(scene: &Scene, o: DVec3, d: DVec3, hit: &Hit) -> SurfacePoint 
     if ns.dot(ng) < 0.0 {
         ns = -ns;
     }
-    let lerp2 =
-        |v: [glam::Vec2; 3]| v[0].as_dvec2() * b0 + v[1].as_dvec2() * b1 + v[2].as_dvec2() * b2;
-    let uv = [lerp2(at.uv0), lerp2(at.uv1)];
-    let (b0f, b1f, b2f) = (b0 as f32, b1 as f32, b2 as f32);
-    let vcol = at.colors[0] * b0f + at.colors[1] * b1f + at.colors[2] * b2f;
+    let (base, emitted) = material_at(scene, hit.triangle, b1 as f32, b2 as f32);
     let m = &scene.materials[at.material as usize];
-    let sample = |t: &Option<crate::texture::TextureRef>| -> Vec4 {
-        match t {
-            Some(t) => t.sample(&scene.images[t.image], uv[t.tex_coord as usize]),
-            None => Vec4::ONE,
-        }
-    };
-    let base = m.base_color * vcol * sample(&m.base_color_texture);
-    let emitted = if m.emissive == Vec3::ZERO {
-        Vec3::ZERO
-    } else {
-        m.emissive * sample(&m.emissive_texture).truncate()
-    };
     SurfacePoint {
         p,
         ng,
@@ -83,6 +67,38 @@ pub fn surface_at(scene: &Scene, o: DVec3, d: DVec3, hit: &Hit) -> SurfacePoint 
         emitted,
         unlit: m.unlit,
     }
+}
+
+/// Base colour (linear RGBA: factor × vertex colour × texture) and emitted radiance of
+/// triangle `tri` at barycentrics (b1, b2), in f32 (texture coordinates in f32: see
+/// [`crate::texture::TextureRef::sample`]).
+#[inline]
+pub fn material_at(scene: &Scene, tri: usize, b1: f32, b2: f32) -> (Vec4, Vec3) {
+    let at = &scene.attributes[tri];
+    let b0 = 1.0 - b1 - b2;
+    let m = &scene.materials[at.material as usize];
+    let lerp2 = |v: &[Vec2; 3]| v[0] * b0 + v[1] * b1 + v[2] * b2;
+    let sample = |t: &Option<crate::texture::TextureRef>| -> Vec4 {
+        match t {
+            Some(t) => {
+                let uv = if t.tex_coord == 0 {
+                    lerp2(&at.uv0)
+                } else {
+                    lerp2(&at.uv1)
+                };
+                t.sample(&scene.images[t.image], uv)
+            }
+            None => Vec4::ONE,
+        }
+    };
+    let vcol = at.colors[0] * b0 + at.colors[1] * b1 + at.colors[2] * b2;
+    let base = m.base_color * vcol * sample(&m.base_color_texture);
+    let emitted = if m.emissive == Vec3::ZERO {
+        Vec3::ZERO
+    } else {
+        m.emissive * sample(&m.emissive_texture).truncate()
+    };
+    (base, emitted)
 }
 
 /// Outgoing radiance towards the camera at a surface point (linear RGB).
@@ -149,6 +165,31 @@ pub fn shade(scene: &Scene, s: &SurfacePoint) -> Vec3 {
 pub fn radiance(scene: &Scene, settings: &ShadingSettings, o: DVec3, d: DVec3) -> Vec3 {
     match scene.accel.closest(o, d, 0.0, f64::INFINITY) {
         Some(hit) => shade(scene, &surface_at(scene, o, d, &hit)),
+        None => settings.background,
+    }
+}
+
+/// Radiance along a camera ray (o, d unit) in f32: traversal, intersection and surface
+/// attributes in f32 ([`crate::bvh::Accel::closest_f32`]). Without punctual lights the
+/// outgoing radiance needs no geometry (emission + albedo × ambient, or the unlit colour);
+/// with lights the ray is traced again in f64 and shaded with shadow rays ([`radiance`]),
+/// so shadow-ray offsets keep their f64 margins.
+#[inline]
+pub fn radiance_f32(scene: &Scene, settings: &ShadingSettings, o: Vec3A, d: Vec3A) -> Vec3 {
+    if !scene.lights.is_empty() {
+        return radiance(scene, settings, o.as_dvec3(), d.as_dvec3().normalize());
+    }
+    match scene.accel.closest_f32(o, d) {
+        Some(hit) => {
+            let tri = hit.triangle as usize;
+            let (base, emitted) = material_at(scene, tri, hit.b1, hit.b2);
+            let albedo = base.truncate();
+            if scene.materials[scene.attributes[tri].material as usize].unlit {
+                albedo + emitted
+            } else {
+                emitted + albedo * scene.ambient_radiance
+            }
+        }
         None => settings.background,
     }
 }

@@ -5,7 +5,7 @@
 //! UV (0, 0) is the top-left corner of the image (glTF convention), so texel row 0 is the top
 //! row of the file.
 
-use glam::{DVec2, Vec4};
+use glam::{DVec2, Vec2, Vec4};
 
 /// How coordinates outside [0, 1] are mapped (glTF sampler wrap modes).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -19,31 +19,87 @@ pub enum Wrap {
 }
 
 impl Wrap {
+    /// Maps a texture coordinate to [0, 1] without integer division: REPEAT keeps the
+    /// fractional part, MIRRORED_REPEAT folds the period-2 fractional part, CLAMP_TO_EDGE
+    /// clamps. (f32: at |u| = 2^k the fraction keeps 23 − k bits, e.g. 1/16 of a texel of a
+    /// 4096-texel image at u = 500.)
     #[inline]
-    fn index(self, i: i64, n: usize) -> usize {
-        let n = n as i64;
-        let k = match self {
-            Wrap::Repeat => i.rem_euclid(n),
-            Wrap::Clamp => i.clamp(0, n - 1),
+    fn fold(self, u: f32) -> f32 {
+        match self {
+            Wrap::Repeat => (u - floor_f32(u)).min(1.0),
+            Wrap::Clamp => u.clamp(0.0, 1.0),
             Wrap::Mirror => {
-                let m = i.rem_euclid(2 * n);
-                if m >= n { 2 * n - 1 - m } else { m }
+                let m = u - 2.0 * floor_f32(0.5 * u);
+                (if m > 1.0 { 2.0 - m } else { m }).clamp(0.0, 1.0)
             }
-        };
-        k as usize
+        }
+    }
+
+    /// The two texel indices and the weight of the second for bilinear filtering at
+    /// coordinate `u` on an axis of `n` texels (texel k's centre at (k + ½)/n).
+    #[inline]
+    fn bilinear(self, u: f32, n: usize) -> (usize, usize, f32) {
+        let last = n as f32 - 1.0;
+        let c = self.fold(u) * n as f32 - 0.5;
+        if self == Wrap::Repeat {
+            // c ∈ [−½, n − ½]: the neighbours of the edge wrap around.
+            let x0 = floor_f32(c);
+            let f = c - x0;
+            let i0 = if x0 < 0.0 {
+                n - 1
+            } else {
+                (x0 as usize).min(n - 1)
+            };
+            let i1 = if x0 + 1.0 > last {
+                0
+            } else {
+                (x0 + 1.0) as usize
+            };
+            (i0, i1, f)
+        } else {
+            // Clamped (mirroring repeats the edge texel at the fold, like clamping).
+            let c = c.clamp(0.0, last);
+            let x0 = floor_f32(c);
+            let i0 = x0 as usize;
+            (i0, (i0 + 1).min(n - 1), c - x0)
+        }
+    }
+
+    /// The texel index for nearest filtering at coordinate `u`.
+    #[inline]
+    fn nearest(self, u: f32, n: usize) -> usize {
+        let k = (self.fold(u) * n as f32) as usize;
+        if k >= n {
+            if self == Wrap::Repeat { 0 } else { n - 1 }
+        } else {
+            k
+        }
     }
 }
 
-/// A decoded image in linear RGBA (colour channels already converted from sRGB when the image
-/// holds colour).
+/// Texel storage: 8-bit sources keep their sRGB bytes (4 bytes a texel, decoded through a
+/// 256-entry table at fetch: the same linear values as decoding up front, in a quarter of the
+/// memory, which keeps large textures in cache); 16-bit sources are decoded to linear f32.
+#[derive(Debug, Clone, PartialEq)]
+enum Texels {
+    /// sRGB-encoded RGB and linear alpha bytes, with the decoding table of the colour bytes.
+    Srgb8 {
+        rgba: Vec<[u8; 4]>,
+        lut: Box<[f32; 256]>,
+    },
+    /// Linear RGBA.
+    Linear(Vec<Vec4>),
+}
+
+/// A decoded image in linear RGBA (colour channels converted from sRGB when the image holds
+/// colour).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Image {
     /// Columns.
     pub width: usize,
     /// Rows (row 0 = top = v 0).
     pub height: usize,
-    /// Linear RGBA texels, row-major.
-    pub texels: Vec<Vec4>,
+    texels: Texels,
 }
 
 /// The sRGB electro-optical transfer function (IEC 61966-2-1): encoded value → linear.
@@ -59,22 +115,18 @@ pub fn srgb_to_linear(c: f32) -> f32 {
 impl Image {
     /// Builds a linear image from 8-bit sRGB-encoded RGBA (alpha is linear).
     pub fn from_srgb8(width: usize, height: usize, rgba: &[u8]) -> Self {
-        let lut: Vec<f32> = (0..256).map(|i| srgb_to_linear(i as f32 / 255.0)).collect();
-        let texels = rgba
+        let mut lut = Box::new([0f32; 256]);
+        for (i, v) in lut.iter_mut().enumerate() {
+            *v = srgb_to_linear(i as f32 / 255.0);
+        }
+        let rgba = rgba
             .chunks_exact(4)
-            .map(|p| {
-                Vec4::new(
-                    lut[p[0] as usize],
-                    lut[p[1] as usize],
-                    lut[p[2] as usize],
-                    p[3] as f32 / 255.0,
-                )
-            })
+            .map(|p| [p[0], p[1], p[2], p[3]])
             .collect();
         Self {
             width,
             height,
-            texels,
+            texels: Texels::Srgb8 { rgba, lut },
         }
     }
 
@@ -90,13 +142,38 @@ impl Image {
         Self {
             width,
             height,
-            texels,
+            texels: Texels::Linear(texels),
         }
     }
 
+    /// Linear RGBA of texel (x, y).
     #[inline]
-    fn texel(&self, x: usize, y: usize) -> Vec4 {
-        self.texels[y * self.width + x]
+    pub fn texel(&self, x: usize, y: usize) -> Vec4 {
+        let i = y * self.width + x;
+        match &self.texels {
+            Texels::Srgb8 { rgba, lut } => {
+                let p = rgba[i];
+                Vec4::new(
+                    lut[p[0] as usize],
+                    lut[p[1] as usize],
+                    lut[p[2] as usize],
+                    p[3] as f32 * (1.0 / 255.0),
+                )
+            }
+            Texels::Linear(t) => t[i],
+        }
+    }
+}
+
+/// `x.floor()` for |x| < 2²³ without a library call (baseline x86-64 has no rounding
+/// instruction); larger f32 values are integers already.
+#[inline]
+fn floor_f32(x: f32) -> f32 {
+    if x.abs() < 8_388_608.0 {
+        let t = x as i32 as f32;
+        if t > x { t - 1.0 } else { t }
+    } else {
+        x
     }
 }
 
@@ -135,6 +212,19 @@ impl UvTransform {
     }
 }
 
+impl UvTransform {
+    /// [`Self::apply`] in f32.
+    #[inline]
+    pub fn apply_f32(&self, uv: Vec2) -> Vec2 {
+        let s = uv * self.scale.as_vec2();
+        if self.rotation == 0.0 {
+            return s + self.offset.as_vec2();
+        }
+        let (sin, cos) = (self.rotation as f32).sin_cos();
+        Vec2::new(cos * s.x + sin * s.y, -sin * s.x + cos * s.y) + self.offset.as_vec2()
+    }
+}
+
 /// A texture reference as a material uses it: which image, which UV set, how it is sampled.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TextureRef {
@@ -153,27 +243,19 @@ pub struct TextureRef {
 }
 
 impl TextureRef {
-    /// Samples `img` at `uv` (before the transform).
-    pub fn sample(&self, img: &Image, uv: DVec2) -> Vec4 {
-        let uv = self.transform.apply(uv);
+    /// Samples `img` at `uv` (before the transform), in f32.
+    #[inline]
+    pub fn sample(&self, img: &Image, uv: Vec2) -> Vec4 {
+        let uv = self.transform.apply_f32(uv);
         let (w, h) = (img.width, img.height);
-        let x = uv.x * w as f64 - 0.5;
-        let y = uv.y * h as f64 - 0.5;
         if self.nearest {
-            let xi = self.wrap_s.index((x + 0.5).floor() as i64, w);
-            let yi = self.wrap_t.index((y + 0.5).floor() as i64, h);
-            return img.texel(xi, yi);
+            return img.texel(self.wrap_s.nearest(uv.x, w), self.wrap_t.nearest(uv.y, h));
         }
-        let (x0, y0) = (x.floor(), y.floor());
-        let (fx, fy) = ((x - x0) as f32, (y - y0) as f32);
-        let (x0, y0) = (x0 as i64, y0 as i64);
-        let xa = self.wrap_s.index(x0, w);
-        let xb = self.wrap_s.index(x0 + 1, w);
-        let ya = self.wrap_t.index(y0, h);
-        let yb = self.wrap_t.index(y0 + 1, h);
-        let top = img.texel(xa, ya) * (1.0 - fx) + img.texel(xb, ya) * fx;
-        let bot = img.texel(xa, yb) * (1.0 - fx) + img.texel(xb, yb) * fx;
-        top * (1.0 - fy) + bot * fy
+        let (xa, xb, fx) = self.wrap_s.bilinear(uv.x, w);
+        let (ya, yb, fy) = self.wrap_t.bilinear(uv.y, h);
+        let top = img.texel(xa, ya).lerp(img.texel(xb, ya), fx);
+        let bot = img.texel(xa, yb).lerp(img.texel(xb, yb), fx);
+        top.lerp(bot, fy)
     }
 }
 
@@ -205,16 +287,16 @@ mod tests {
         // 2×1 image: black, white (linear after decoding 0 and 255).
         let img = Image::from_srgb8(2, 1, &[0, 0, 0, 255, 255, 255, 255, 255]);
         let t = tex(Wrap::Clamp);
-        assert_eq!(t.sample(&img, DVec2::new(0.25, 0.5)).x, 0.0); // texel 0 centre
-        assert_eq!(t.sample(&img, DVec2::new(0.75, 0.5)).x, 1.0); // texel 1 centre
-        assert!((t.sample(&img, DVec2::new(0.5, 0.5)).x - 0.5).abs() < 1e-6);
-        assert_eq!(t.sample(&img, DVec2::new(1.5, 0.5)).x, 1.0); // clamped
+        assert_eq!(t.sample(&img, Vec2::new(0.25, 0.5)).x, 0.0); // texel 0 centre
+        assert_eq!(t.sample(&img, Vec2::new(0.75, 0.5)).x, 1.0); // texel 1 centre
+        assert!((t.sample(&img, Vec2::new(0.5, 0.5)).x - 0.5).abs() < 1e-6);
+        assert_eq!(t.sample(&img, Vec2::new(1.5, 0.5)).x, 1.0); // clamped
         // Repeat: u = 0 lies halfway between texel 1 (wrapped) and texel 0.
-        assert!((tex(Wrap::Repeat).sample(&img, DVec2::new(0.0, 0.5)).x - 0.5).abs() < 1e-6);
-        assert_eq!(tex(Wrap::Repeat).sample(&img, DVec2::new(1.25, 0.5)).x, 0.0);
+        assert!((tex(Wrap::Repeat).sample(&img, Vec2::new(0.0, 0.5)).x - 0.5).abs() < 1e-6);
+        assert_eq!(tex(Wrap::Repeat).sample(&img, Vec2::new(1.25, 0.5)).x, 0.0);
         // Mirror: u in [1, 2] reads the image backwards.
-        assert_eq!(tex(Wrap::Mirror).sample(&img, DVec2::new(1.25, 0.5)).x, 1.0);
-        assert_eq!(tex(Wrap::Mirror).sample(&img, DVec2::new(1.75, 0.5)).x, 0.0);
+        assert_eq!(tex(Wrap::Mirror).sample(&img, Vec2::new(1.25, 0.5)).x, 1.0);
+        assert_eq!(tex(Wrap::Mirror).sample(&img, Vec2::new(1.75, 0.5)).x, 0.0);
     }
 
     #[test]
