@@ -1,6 +1,8 @@
 //! The stack written by lcdepth-render is what lcdepth-dff reads: same frames, in order, with
 //! the optics crate's per-frame focus distances.
 
+#![allow(clippy::unwrap_used)]
+
 use lcdepth_optics::CameraConfig;
 use lcdepth_render::gltf_build::{Card, CardMaterial, SceneBuilder};
 use lcdepth_render::stack::{RenderOptions, StackJob, render_stack};
