@@ -1,5 +1,7 @@
-//! Times each per-frame stage of the paper pipeline on a folder of PNG frames (profiling aid).
+//! Times each per-frame stage of the paper pipeline on a folder of PNG frames (profiling aid),
+//! for the float path and for the exact integer path that 8-bit gray frames take.
 //! `cargo run --release -p lcdepth-dff --example stage_times -- DIR`
+use lcdepth_dff::focus::FocusScratch;
 use lcdepth_dff::guided::GfScratch;
 use lcdepth_dff::input::{ImageFolder, load_frame};
 use lcdepth_dff::{FocusMeasure, GuidedFilter, GuidedFilterParams};
@@ -19,9 +21,15 @@ fn main() {
     let mut gray = Vec::new();
     let mut fm = vec![0.0; w * h];
     let mut q = vec![0.0; w * h];
-    let gf = GuidedFilter::new(w, h, GuidedFilterParams::paper());
-    let (mut t_fm, mut t_gf) = (0.0, 0.0);
-    let mut fs = Default::default();
+    let mut sums = vec![0u16; w * h];
+    let params = GuidedFilterParams {
+        eps: GuidedFilterParams::paper().eps * 255.0 * 255.0,
+        ..GuidedFilterParams::paper()
+    };
+    let gf = GuidedFilter::new(w, h, params);
+    let m = FocusMeasure::paper();
+    let (mut t_fm, mut t_gf, mut t_fm8, mut t_gf8) = (0.0, 0.0, 0.0, 0.0);
+    let mut fs = FocusScratch::default();
     let mut gs = GfScratch::default();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
@@ -30,17 +38,25 @@ fn main() {
     pool.install(|| {
         for f in &frames {
             f.gray_into(&mut gray);
+            let bytes: Vec<u8> = gray.iter().map(|&v| v as u8).collect();
             let t = Instant::now();
-            FocusMeasure::paper().compute(&gray, w, h, &mut fm, &mut fs);
+            m.compute(&gray, w, h, &mut fm, &mut fs);
             t_fm += t.elapsed().as_secs_f64();
-            let g: Vec<f32> = gray.iter().map(|v| v / 255.0).collect();
             let t = Instant::now();
-            gf.filter_gray(&g, &fm, &mut q, &mut gs);
+            gf.filter_gray(&gray, &fm, &mut q, &mut gs);
             t_gf += t.elapsed().as_secs_f64();
+            let t = Instant::now();
+            let n = m.compute_u8_sums(&bytes, w, h, &mut sums, &mut fs);
+            t_fm8 += t.elapsed().as_secs_f64();
+            let n = n.expect("integer form of the paper's measure");
+            let t = Instant::now();
+            gf.filter_gray_u8(&bytes, &sums, 1.0 / n as f64, &mut q, &mut gs);
+            t_gf8 += t.elapsed().as_secs_f64();
         }
     });
     println!(
-        "{} frames: decode {t_dec:.3} s, FM {t_fm:.3} s, GF {t_gf:.3} s (1 thread)",
+        "{} frames, 1 thread: decode {t_dec:.3} s; float path FM {t_fm:.3} s, GF {t_gf:.3} s; \
+         8-bit integer path FM {t_fm8:.3} s, GF {t_gf8:.3} s",
         frames.len()
     );
 }

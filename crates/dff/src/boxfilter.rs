@@ -16,6 +16,9 @@ use rayon::prelude::*;
 /// number of threads.
 pub const BAND_ROWS: usize = 64;
 
+/// Interleaved pieces of each row's sliding window sum in [`BoxFilter::run`].
+const SEGMENTS: usize = 4;
+
 /// Box filter over square windows of radius `radius` (side 2r+1), clipped at the border.
 #[derive(Debug, Clone)]
 pub struct BoxFilter {
@@ -217,20 +220,37 @@ impl BoxFilter {
                 }
             }
             if split2 > split1 {
-                let adds = &colsum[split1 + r + 1..split2 + r + 1];
-                let subs = &colsum[split1 - r..split2 - r];
-                for (((m, ca), cs), ix) in means[split1..split2]
-                    .iter_mut()
-                    .zip(adds)
-                    .zip(subs)
-                    .zip(&inv_nx[split1..split2])
-                {
-                    let inv = inv_ny * ix;
-                    *m = s.map(|v| v * inv);
-                    for j in 0..NA {
-                        s[j] += ca[j] - cs[j];
+                // The middle, where the window slides unclipped, in SEGMENTS interleaved
+                // pieces: independent chains of additions hide the floating-point latency.
+                // Each piece starts from a direct window sum; then the right border does too.
+                let window_at = |x: usize| {
+                    let mut s = [0.0f64; NA];
+                    for c in &colsum[x.saturating_sub(r)..=(x + r).min(w - 1)] {
+                        for j in 0..NA {
+                            s[j] += c[j];
+                        }
+                    }
+                    s
+                };
+                let seg = (split2 - split1).div_ceil(SEGMENTS);
+                let start: [usize; SEGMENTS] =
+                    std::array::from_fn(|k| (split1 + k * seg).min(split2));
+                let end: [usize; SEGMENTS] = std::array::from_fn(|k| (start[k] + seg).min(split2));
+                let mut st: [[f64; NA]; SEGMENTS] = std::array::from_fn(|k| window_at(start[k]));
+                for t in 0..seg {
+                    for k in 0..SEGMENTS {
+                        let x = start[k] + t;
+                        if x < end[k] {
+                            let inv = inv_ny * inv_nx[x];
+                            means[x] = st[k].map(|v| v * inv);
+                            let (ca, cs) = (&colsum[x + r + 1], &colsum[x - r]);
+                            for j in 0..NA {
+                                st[k][j] += ca[j] - cs[j];
+                            }
+                        }
                     }
                 }
+                s = window_at(split2);
             }
             for x in split2..w {
                 means[x] = s.map(|v| v * inv_ny * inv_nx[x]);
@@ -269,14 +289,14 @@ impl BoxFilter {
 
     /// The guided filter's first pass for an 8-bit guide `guide` and an integer input `p`:
     /// exact clipped window sums `[ΣI, Σp, ΣI², ΣI·p]` (integer running sums, so free of
-    /// rounding and of drift), handed as f64 to `finish(sums, N_r)`, which returns the two outputs
-    /// of the pixel. Requires [`BoxFilter::moments_fit`] for the largest `p`.
+    /// rounding and of drift), handed as f64 to `finish(sums, N_r, 1/N_r)`, which returns the two
+    /// outputs of the pixel. Requires [`BoxFilter::moments_fit`] for the largest `p`.
     ///
     /// Same banding as [`BoxFilter::run`]; the sums are exact, so the result does not depend on
     /// the band partition either.
     pub fn moments_u8<F>(&self, guide: &[u8], p: &[u16], outputs: [&mut [f32]; 2], finish: F)
     where
-        F: Fn(&[f64; 4], f64) -> [f32; 2] + Sync,
+        F: Fn(&[f64; 4], f64, f64) -> [f32; 2] + Sync,
     {
         let (w, h) = (self.width, self.height);
         assert!(
@@ -311,19 +331,19 @@ impl BoxFilter {
         outs: [&mut [f32]; 2],
         finish: &F,
     ) where
-        F: Fn(&[f64; 4], f64) -> [f32; 2],
+        F: Fn(&[f64; 4], f64, f64) -> [f32; 2],
     {
         let (w, h, r) = (self.width, self.height, self.radius);
         let [o0, o1] = outs;
         // Column sums over rows [y-r, y+r] ∩ [0, h): I, p, I², I·p (one plane each, so that
-        // the row updates vectorise), and their horizontal window sums.
+        // the row updates vectorise).
         let mut col = [vec![0i32; w], vec![0i32; w], vec![0i32; w], vec![0i32; w]];
-        let mut win = [vec![0i32; w], vec![0i32; w], vec![0i32; w], vec![0i32; w]];
         let row = |y: usize| (&guide[y * w..][..w], &p[y * w..][..w]);
         for yy in y0.saturating_sub(r)..=(y0 + r).min(h - 1) {
             let (g, q) = row(yy);
             moments_row_update::<1>(&mut col, g, q);
         }
+        let inv_nx = &self.inv_nx[..w];
         for y in y0..y1 {
             if y > y0 {
                 if y + r < h {
@@ -335,18 +355,67 @@ impl BoxFilter {
                     moments_row_update::<-1>(&mut col, g, q);
                 }
             }
-            for (c, s) in col.iter().zip(win.iter_mut()) {
-                window_sum_row(c, r, s);
-            }
             let ny = self.ny[y];
+            let inv_ny = 1.0 / ny;
             let out = (y - y0) * w;
             let (r0, r1) = (&mut o0[out..][..w], &mut o1[out..][..w]);
-            let [si, sp, sii, sip] = &win;
-            for x in 0..w {
-                let m = [si[x] as f64, sp[x] as f64, sii[x] as f64, sip[x] as f64];
-                let [a, b] = finish(&m, self.nx[x] * ny);
+            let nx = &self.nx[..w];
+            for_each_window4(&col, r, |x, m| {
+                let m = m.map(|v| v as f64);
+                let [a, b] = finish(&m, nx[x] * ny, inv_nx[x] * inv_ny);
                 r0[x] = a;
                 r1[x] = b;
+            });
+        }
+    }
+}
+
+/// Calls `f(x, sums)` for x = 0, 1, … with the clipped window sums (radius `r`) of four rows
+/// of column sums, kept in registers (four independent chains of integer additions).
+#[inline(always)]
+fn for_each_window4(col: &[Vec<i32>; 4], r: usize, mut f: impl FnMut(usize, [i32; 4])) {
+    let w = col[0].len();
+    let [c0, c1, c2, c3] = col;
+    let (c0, c1, c2, c3) = (&c0[..w], &c1[..w], &c2[..w], &c3[..w]);
+    let at = |x: usize| [c0[x], c1[x], c2[x], c3[x]];
+    let mut s = [0i32; 4];
+    for x in 0..=r.min(w - 1) {
+        let c = at(x);
+        for j in 0..4 {
+            s[j] += c[j];
+        }
+    }
+    // Left border: the window grows; middle: it slides; right border: it shrinks.
+    let split1 = r.min(w);
+    let split2 = w.saturating_sub(r + 1).max(split1);
+    for x in 0..split1 {
+        f(x, s);
+        if x + r + 1 < w {
+            let c = at(x + r + 1);
+            for j in 0..4 {
+                s[j] += c[j];
+            }
+        }
+    }
+    for x in split1..split2 {
+        f(x, s);
+        let (a, d) = (at(x + r + 1), at(x - r));
+        for j in 0..4 {
+            s[j] += a[j] - d[j];
+        }
+    }
+    for x in split2..w {
+        f(x, s);
+        if x >= r {
+            let d = at(x - r);
+            for j in 0..4 {
+                s[j] -= d[j];
+            }
+        }
+        if x + r + 1 < w {
+            let c = at(x + r + 1);
+            for j in 0..4 {
+                s[j] += c[j];
             }
         }
     }
@@ -365,38 +434,6 @@ fn moments_row_update<const SIGN: i32>(col: &mut [Vec<i32>; 4], g: &[u8], p: &[u
         cp[x] += SIGN * q;
         cii[x] += SIGN * (i * i);
         cip[x] += SIGN * (i * q);
-    }
-}
-
-/// Clipped horizontal window sums of radius `r` along one row of column sums.
-fn window_sum_row(col: &[i32], r: usize, out: &mut [i32]) {
-    let w = col.len();
-    let mut s: i32 = col[..=r.min(w - 1)].iter().sum();
-    // Left border: the window grows; middle: it slides; right border: it shrinks.
-    let split1 = r.min(w);
-    let split2 = w.saturating_sub(r + 1).max(split1);
-    for x in 0..split1 {
-        out[x] = s;
-        if x + r + 1 < w {
-            s += col[x + r + 1];
-        }
-    }
-    if split2 > split1 {
-        let adds = &col[split1 + r + 1..split2 + r + 1];
-        let subs = &col[split1 - r..split2 - r];
-        for ((o, a), d) in out[split1..split2].iter_mut().zip(adds).zip(subs) {
-            *o = s;
-            s += a - d;
-        }
-    }
-    for x in split2..w {
-        out[x] = s;
-        if x >= r {
-            s -= col[x - r];
-        }
-        if x + r + 1 < w {
-            s += col[x + r + 1];
-        }
     }
 }
 
@@ -549,7 +586,7 @@ mod tests {
             let lo = |v: i64| (v % (1 << 23)) as f32;
             let sums = |pick: fn(&[f64; 4], f64) -> [i64; 2]| {
                 let (mut o0, mut o1) = (vec![0.0f32; w * h], vec![0.0f32; w * h]);
-                bf.moments_u8(&g, &p, [&mut o0, &mut o1], |m, n| pick(m, n).map(lo));
+                bf.moments_u8(&g, &p, [&mut o0, &mut o1], |m, n, _| pick(m, n).map(lo));
                 (o0, o1)
             };
             let (si, sp) = sums(|m, n| [m[0] as i64 + (n as i64) * (1 << 17), m[1] as i64]);

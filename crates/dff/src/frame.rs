@@ -115,6 +115,18 @@ pub trait FrameSource: Sync {
         *frame = self.load(index)?;
         Ok(())
     }
+    /// Loads frame `index` as 8-bit gray samples into `bytes` and returns its size (width,
+    /// height), if the source holds it so (an 8-bit gray file, or a gray frame of integers in
+    /// 0..=255); `Ok(None)` otherwise, and then [`FrameSource::load_into`] gives the frame. The
+    /// samples are those of `load_into` (same values, as bytes). The default has no 8-bit form.
+    fn load_gray_u8_into(
+        &self,
+        index: usize,
+        bytes: &mut Vec<u8>,
+    ) -> Result<Option<(usize, usize)>, DffError> {
+        let _ = (index, bytes);
+        Ok(None)
+    }
     /// A name for frame `index` in error messages (e.g. its file).
     fn describe(&self, index: usize) -> String {
         format!("frame {index}")
@@ -145,6 +157,32 @@ impl FrameSource for MemoryStack {
     fn load(&self, index: usize) -> Result<Frame, DffError> {
         Ok(self.frames[index].clone())
     }
+    fn load_gray_u8_into(
+        &self,
+        index: usize,
+        bytes: &mut Vec<u8>,
+    ) -> Result<Option<(usize, usize)>, DffError> {
+        let f = &self.frames[index];
+        let exact = f.channels == Channels::Gray && samples_u8(&f.data, bytes);
+        Ok(exact.then_some((f.width, f.height)))
+    }
+}
+
+/// Writes `data` as bytes into `out` and returns true if every sample is an integer in
+/// 0..=255 (as decoded from 8-bit files); otherwise the content of `out` is meaningless.
+pub fn samples_u8(data: &[f32], out: &mut Vec<u8>) -> bool {
+    // Adding 2^23 moves an integer v in [0, 255] into the low mantissa bits; fractions round
+    // away (caught by the round trip) and NaN fails the range test. Plain float and bit
+    // operations, so that the loop vectorises.
+    const SHIFT: f32 = 8_388_608.0;
+    out.resize(data.len(), 0);
+    let mut exact = true;
+    for (b, &v) in out.iter_mut().zip(data) {
+        let t = v + SHIFT;
+        *b = t.to_bits() as u8;
+        exact &= (0.0..=255.0).contains(&v) & (t - SHIFT == v);
+    }
+    exact
 }
 
 /// The distance (m) each frame is focused at, and conversions between frame index, focus

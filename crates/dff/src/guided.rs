@@ -238,13 +238,13 @@ impl GuidedFilter {
         let mut pl = scratch.take(2, len);
         {
             let [a, b] = pl.get_disjoint_mut([0, 1]).expect("two planes");
-            self.full.moments_u8(guide, p, [a, b], |m, n| {
+            self.full.moments_u8(guide, p, [a, b], |m, n, inv_n| {
                 // n²·var and n²·cov exactly (integers below 2^53), then scaled.
                 let var_n2 = n * m[2] - m[0] * m[0];
                 let cov_n2 = n * m[3] - m[0] * m[1];
                 // a is stored as f32: an f32 division is accurate enough and twice as fast.
                 let a = ((cov_n2 * p_scale) as f32 / (var_n2 + eps * n * n) as f32) as f64;
-                [a as f32, ((m[1] * p_scale - a * m[0]) / n) as f32]
+                [a as f32, ((m[1] * p_scale - a * m[0]) * inv_n) as f32]
             });
         }
         let (a, b) = (&pl[0], &pl[1]);

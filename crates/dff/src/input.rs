@@ -182,6 +182,31 @@ pub fn load_frame_into(path: &Path, frame: &mut Frame) -> Result<(), DffError> {
     })
 }
 
+/// Decodes an 8-bit gray image file into `bytes` (reused) and returns its size; `Ok(None)` for
+/// any other layout (nothing decoded).
+pub fn load_gray_u8_into(
+    path: &Path,
+    bytes: &mut Vec<u8>,
+) -> Result<Option<(usize, usize)>, DffError> {
+    let data = std::fs::read(path).map_err(|e| DffError::io(path, e))?;
+    let decoder = ImageReader::new(std::io::Cursor::new(data))
+        .with_guessed_format()
+        .map_err(|e| DffError::image(path, e))?
+        .into_decoder()
+        .map_err(|e| DffError::image(path, e))?;
+    if decoder.color_type() != ColorType::L8 {
+        return Ok(None);
+    }
+    let (w, h) = decoder.dimensions();
+    let n = usize::try_from(decoder.total_bytes())
+        .map_err(|_| DffError::image(path, "image too large"))?;
+    bytes.resize(n, 0);
+    decoder
+        .read_image(bytes)
+        .map_err(|e| DffError::image(path, e))?;
+    Ok(Some((w as usize, h as usize)))
+}
+
 impl FrameSource for ImageFolder {
     fn len(&self) -> usize {
         self.files.len()
@@ -197,6 +222,16 @@ impl FrameSource for ImageFolder {
     }
     fn load_into(&self, index: usize, frame: &mut Frame) -> Result<(), DffError> {
         load_frame_into(&self.files[index], frame)
+    }
+    fn load_gray_u8_into(
+        &self,
+        index: usize,
+        bytes: &mut Vec<u8>,
+    ) -> Result<Option<(usize, usize)>, DffError> {
+        if self.channels != Channels::Gray {
+            return Ok(None);
+        }
+        load_gray_u8_into(&self.files[index], bytes)
     }
     fn describe(&self, index: usize) -> String {
         self.files[index].display().to_string()

@@ -169,6 +169,9 @@ struct Lane {
     bytes: Vec<u8>,
     /// n·FM as integers, where the measure has an exact integer form.
     fm_sum: Vec<u16>,
+    /// `Some(n)` if this frame took the integer path: FM = `fm_sum / n`, samples in `bytes`
+    /// (`fm` and `frame` unused).
+    fm_n: Option<u16>,
     q: Vec<f32>,
     /// FM_c values with |v| < floor count as 0.
     floor: f32,
@@ -188,22 +191,77 @@ struct Setup<'a> {
 impl Lane {
     fn process(&mut self, s: &Setup<'_>, index: usize) -> Result<(), DffError> {
         let (w, h) = (s.width, s.height);
+        let size_error = |width: usize, height: usize| DffError::FrameSize {
+            what: s.source.describe(index),
+            index,
+            width,
+            height,
+            expected_width: w,
+            expected_height: h,
+        };
+        // 8-bit gray frames take the exact integer path where the measure has one: the samples
+        // stay bytes, FM is kept as the integers n·FM, which also feed the guided filter's
+        // integer first pass. FM and the AIF samples are the same as on the float path.
+        self.fm_n = None;
+        let mut have_bytes = false;
+        let bytes = if s.channels == Channels::Gray {
+            s.source.load_gray_u8_into(index, &mut self.bytes)?
+        } else {
+            None
+        };
+        if let Some((fw, fh)) = bytes {
+            if (fw, fh) != (w, h) {
+                return Err(size_error(fw, fh));
+            }
+            have_bytes = true;
+            self.fm_sum.resize(w * h, 0);
+            self.fm_n =
+                s.params
+                    .measure
+                    .compute_u8_sums(&self.bytes, w, h, &mut self.fm_sum, &mut self.fs);
+        }
+        self.q.resize(w * h, 0.0);
+        self.floor = 0.0;
+        if let Some(n) = self.fm_n {
+            let inv = 1.0 / n as f32;
+            match &s.gf {
+                None => {
+                    for (q, &v) in self.q.iter_mut().zip(&self.fm_sum) {
+                        *q = v as f32 * inv;
+                    }
+                }
+                Some(gf) => {
+                    gf.filter_gray_u8(
+                        &self.bytes,
+                        &self.fm_sum,
+                        1.0 / n as f64,
+                        &mut self.q,
+                        &mut self.gs,
+                    );
+                    // As `max_abs(FM) · 1e-6` below (FM ≥ 0 and n·FM ↦ FM is monotone).
+                    let max = self.fm_sum.iter().copied().max().unwrap_or(0);
+                    self.floor = (max as f32 * inv) * 1e-6;
+                }
+            }
+            return Ok(());
+        }
         let mut frame = self.frame.take().unwrap_or_else(|| Frame {
             width: 0,
             height: 0,
             channels: s.channels,
             data: Vec::new(),
         });
-        s.source.load_into(index, &mut frame)?;
-        if frame.width != w || frame.height != h {
-            return Err(DffError::FrameSize {
-                what: s.source.describe(index),
-                index,
-                width: frame.width,
-                height: frame.height,
-                expected_width: w,
-                expected_height: h,
-            });
+        if have_bytes {
+            frame.width = w;
+            frame.height = h;
+            frame.channels = Channels::Gray;
+            frame.data.clear();
+            frame.data.extend(self.bytes.iter().map(|&v| v as f32));
+        } else {
+            s.source.load_into(index, &mut frame)?;
+            if frame.width != w || frame.height != h {
+                return Err(size_error(frame.width, frame.height));
+            }
         }
         let frame = frame.to_channels(s.channels);
         // Gray frames are their own gray plane; RGB frames get their luma.
@@ -215,31 +273,9 @@ impl Lane {
             }
         };
         self.fm.resize(w * h, 0.0);
-        // 8-bit gray frames take the exact integer path where the measure has one: n·FM as
-        // integers, which also feed the guided filter's integer first pass. FM itself is the
-        // same as from `compute`.
-        self.fm_sum.resize(w * h, 0);
-        let fm_n = if frame.channels == Channels::Gray && samples_u8(gray, &mut self.bytes) {
-            s.params
-                .measure
-                .compute_u8_sums(&self.bytes, w, h, &mut self.fm_sum, &mut self.fs)
-        } else {
-            None
-        };
-        match fm_n {
-            Some(n) => {
-                let inv = 1.0 / n as f32;
-                for (f, &v) in self.fm.iter_mut().zip(&self.fm_sum) {
-                    *f = v as f32 * inv;
-                }
-            }
-            None => s
-                .params
-                .measure
-                .compute(gray, w, h, &mut self.fm, &mut self.fs),
-        }
-        self.q.resize(w * h, 0.0);
-        self.floor = 0.0;
+        s.params
+            .measure
+            .compute(gray, w, h, &mut self.fm, &mut self.fs);
         match &s.gf {
             None => self.q.copy_from_slice(&self.fm),
             Some(gf) => {
@@ -254,14 +290,6 @@ impl Lane {
                     }
                     let [r, g, b] = &self.guide;
                     gf.filter_color([r, g, b], &self.fm, &mut self.q, &mut self.gs);
-                } else if let Some(n) = fm_n {
-                    gf.filter_gray_u8(
-                        &self.bytes,
-                        &self.fm_sum,
-                        1.0 / n as f64,
-                        &mut self.q,
-                        &mut self.gs,
-                    );
                 } else {
                     gf.filter_gray(gray, &self.fm, &mut self.q, &mut self.gs);
                 }
@@ -274,19 +302,73 @@ impl Lane {
         self.frame = Some(frame);
         Ok(())
     }
+
+    /// The processed frame's FM and samples, for the fold.
+    fn fold_input(&self) -> FoldInput<'_> {
+        match self.fm_n {
+            Some(n) => FoldInput {
+                fm: FmPlane::Sums(&self.fm_sum, 1.0 / n as f32),
+                q: &self.q,
+                floor: self.floor,
+                samples: Samples::U8(&self.bytes),
+            },
+            None => FoldInput {
+                fm: FmPlane::F32(&self.fm),
+                q: &self.q,
+                floor: self.floor,
+                samples: Samples::F32(&self.frame.as_ref().expect("processed lane").data),
+            },
+        }
+    }
 }
 
-/// Writes `data` as bytes into `out` and returns true if every sample is an integer in
-/// 0..=255 (as decoded from 8-bit files); otherwise the content of `out` is meaningless.
-fn samples_u8(data: &[f32], out: &mut Vec<u8>) -> bool {
-    out.resize(data.len(), 0);
-    let mut exact = true;
-    for (b, &v) in out.iter_mut().zip(data) {
-        // `as` saturates (NaN → 0); the round trip catches fractions and out-of-range values.
-        *b = v as u8;
-        exact &= *b as f32 == v;
+/// FM of one frame: f32 values, or integers n·FM with the factor 1/n.
+#[derive(Clone, Copy)]
+enum FmPlane<'a> {
+    F32(&'a [f32]),
+    Sums(&'a [u16], f32),
+}
+
+/// The samples of one frame (channels interleaved): f32, or 8-bit gray.
+#[derive(Clone, Copy)]
+enum Samples<'a> {
+    F32(&'a [f32]),
+    U8(&'a [u8]),
+}
+
+/// What the fold needs of one frame: FM, FM_c, FM_c's zero floor, the samples.
+#[derive(Clone, Copy)]
+struct FoldInput<'a> {
+    fm: FmPlane<'a>,
+    q: &'a [f32],
+    floor: f32,
+    samples: Samples<'a>,
+}
+
+/// A plane element the gray fold reads as f32 (exactly).
+trait Sample: Copy {
+    fn value(self) -> f32;
+}
+
+impl Sample for f32 {
+    #[inline(always)]
+    fn value(self) -> f32 {
+        self
     }
-    exact
+}
+
+impl Sample for u16 {
+    #[inline(always)]
+    fn value(self) -> f32 {
+        self as f32
+    }
+}
+
+impl Sample for u8 {
+    #[inline(always)]
+    fn value(self) -> f32 {
+        self as f32
+    }
 }
 
 /// Largest |v| (eight independent lanes, so that it vectorises).
@@ -311,7 +393,7 @@ fn max_abs(v: &[f32]) -> f32 {
 }
 
 /// Rows per parallel chunk of the fold (any value gives the same result).
-const FOLD_ROWS: usize = 32;
+const FOLD_ROWS: usize = 8;
 
 /// The fold's per-pixel running state, one plane per field (so that the fold vectorises).
 struct FoldState {
@@ -419,19 +501,7 @@ fn fold(
     width: usize,
     nc: usize,
 ) {
-    // Per frame: FM, FM_c, its zero floor, the frame's samples.
-    type FoldInput<'a> = (&'a [f32], &'a [f32], f32, &'a [f32]);
-    let frames: Vec<FoldInput<'_>> = lanes
-        .iter()
-        .map(|l| {
-            (
-                l.fm.as_slice(),
-                l.q.as_slice(),
-                l.floor,
-                l.frame.as_ref().expect("processed lane").data.as_slice(),
-            )
-        })
-        .collect();
+    let frames: Vec<FoldInput<'_>> = lanes.iter().map(Lane::fold_input).collect();
     let chunk = FOLD_ROWS * width;
     state
         .bands(aif, chunk, nc)
@@ -440,24 +510,41 @@ fn fold(
         .for_each(|(c, mut band)| {
             let base = c * chunk;
             // Frame-major inside the band: the band's state stays in cache across the chunk.
-            for (j, &(fm, q, floor, data)) in frames.iter().enumerate() {
+            for (j, f) in frames.iter().enumerate() {
+                let index = start + j;
                 if nc == 3 {
-                    fold_band::<3>(&mut band, base, start + j, fm, q, floor, data);
-                } else {
-                    let n = band.best.len();
-                    let b = &mut band;
-                    fold_gray(
-                        start + j,
-                        &fm[base..base + n],
-                        &q[base..base + n],
-                        floor,
-                        &data[base..base + n],
-                        [
-                            b.d0_best, b.best, b.left, b.right, b.lm1, b.lm2, b.prev1, b.prev2,
-                            b.aif,
-                        ],
-                        [b.d0_idx, b.idx],
-                    );
+                    let (FmPlane::F32(fm), Samples::F32(data)) = (f.fm, f.samples) else {
+                        unreachable!("RGB frames take the float path");
+                    };
+                    fold_band::<3>(&mut band, base, index, fm, f.q, f.floor, data);
+                    continue;
+                }
+                let n = band.best.len();
+                let r = base..base + n;
+                let q = &f.q[r.clone()];
+                let b = &mut band;
+                let planes = [
+                    &mut *b.d0_best,
+                    &mut *b.best,
+                    &mut *b.left,
+                    &mut *b.right,
+                    &mut *b.lm1,
+                    &mut *b.lm2,
+                    &mut *b.prev1,
+                    &mut *b.prev2,
+                    &mut *b.aif,
+                ];
+                let labels = [&mut *b.d0_idx, &mut *b.idx];
+                match (f.fm, f.samples) {
+                    (FmPlane::F32(fm), Samples::F32(d)) => {
+                        let (fm, d) = (&fm[r.clone()], &d[r]);
+                        fold_gray(index, fm, 1.0, q, f.floor, d, planes, labels);
+                    }
+                    (FmPlane::Sums(fm, scale), Samples::U8(d)) => {
+                        let (fm, d) = (&fm[r.clone()], &d[r]);
+                        fold_gray(index, fm, scale, q, f.floor, d, planes, labels);
+                    }
+                    _ => unreachable!("a lane's FM and samples come from the same path"),
                 }
             }
         });
@@ -531,13 +618,16 @@ fn mask(c: bool) -> u32 {
 
 /// [`fold_band`] for gray frames, the same rules written with bit masks so that the loop
 /// vectorises (one pixel per SIMD lane).
+/// FM is `fm[k] · fm_scale` (`fm_scale` = 1 for f32 planes), read exactly as on the float path.
 #[inline(never)]
-fn fold_gray(
+#[allow(clippy::too_many_arguments)]
+fn fold_gray<F: Sample, P: Sample>(
     index: usize,
-    fm: &[f32],
+    fm: &[F],
+    fm_scale: f32,
     q: &[f32],
     floor: f32,
-    data: &[f32],
+    data: &[P],
     planes: [&mut [f32]; 9],
     labels: [&mut [u32]; 2],
 ) {
@@ -569,6 +659,7 @@ fn fold_gray(
         aif,
     ) in it
     {
+        let (f, px) = (f.value() * fm_scale, px.value());
         let up0 = mask(f > *d0b);
         *d0b = sel(up0, f, *d0b);
         *d0i = (i & up0) | (*d0i & !up0);

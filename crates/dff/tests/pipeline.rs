@@ -3,7 +3,8 @@
 
 use lcdepth_dff::synth::{BlurModel, render_stack, texture};
 use lcdepth_dff::{
-    DepthResult, DffParams, FocusCalibration, Frame, MemoryStack, RefineParams, solve,
+    Channels, DepthResult, DffParams, FocusCalibration, Frame, FrameSource, MemoryStack,
+    RefineParams, solve,
 };
 
 const MODEL: BlurModel = BlurModel {
@@ -152,6 +153,63 @@ fn gaussian_interpolation_recovers_continuous_depth_within_a_fifth_of_a_frame() 
         let zt = 1.0 / ((1.0 - f) / focus[j] + f / focus[j + 1]);
         assert!((r.depth_m[i] as f64 - zt).abs() < 1e-5 * zt);
     }
+}
+
+/// The same frames without the 8-bit form, so that the solver takes the float path.
+struct FloatOnly(MemoryStack);
+
+impl FrameSource for FloatOnly {
+    fn len(&self) -> usize {
+        self.0.len()
+    }
+    fn size(&self) -> (usize, usize) {
+        self.0.size()
+    }
+    fn channels(&self) -> Channels {
+        self.0.channels()
+    }
+    fn load(&self, index: usize) -> Result<Frame, lcdepth_dff::DffError> {
+        self.0.load(index)
+    }
+}
+
+#[test]
+fn integer_and_float_paths_agree_on_8_bit_frames() {
+    let (w, h) = (96, 80);
+    let focus = focus_distances();
+    let (depth, _) = quadrants(w, h, [focus[1], focus[4], focus[6], focus[9]], 0);
+    let tex = texture(w, h, 5);
+    let s = stack(w, h, &tex, &depth, &focus);
+    let mut buf = Vec::new();
+    assert!(
+        s.load_gray_u8_into(0, &mut buf).expect("memory").is_some(),
+        "8-bit frames have an 8-bit form"
+    );
+    let mut p = DffParams::paper();
+    p.refine = None;
+    let cal = FocusCalibration::new(focus.clone(), "test").expect("valid focus distances");
+    let int = run(&s, &focus, &p);
+    let flt = solve(&FloatOnly(s.clone()), &cal, &p, &mut |_| {}).expect("solve");
+    // FM and the AIF samples are the same numbers on both paths.
+    assert_eq!(int.label_initial, flt.label_initial);
+    // FM_c differs by rounding only: D_c may flip only where two frames tie to rounding.
+    let flips = int
+        .label_aggregated
+        .iter()
+        .zip(&flt.label_aggregated)
+        .filter(|(a, b)| a != b)
+        .count();
+    eprintln!("D_c differs on {flips} of {} pixels", w * h);
+    assert!(flips * 1000 <= w * h, "{flips} label changes");
+    let same_label_aif = int
+        .aif
+        .data
+        .iter()
+        .zip(&flt.aif.data)
+        .zip(int.label_aggregated.iter().zip(&flt.label_aggregated))
+        .filter(|(_, (a, b))| a == b)
+        .all(|((x, y), _)| x == y);
+    assert!(same_label_aif, "same winner, same AIF sample");
 }
 
 #[test]
