@@ -144,7 +144,7 @@ impl FrameRenderer<'_> {
         let mut sum = DVec3::ZERO;
         let mut sum_sq = 0.0;
         for i in start..end {
-            let sp = sampler.get(i);
+            let sp = sampler.get_with(i, !ctx.polarizer);
             let p_film = fast.film_point(cx, cy, sp.film);
             let (dx, dy) = concentric_disk_f32(sp.aperture[0], sp.aperture[1]);
             let ordinary = !ctx.polarizer && sp.light < 0.5;

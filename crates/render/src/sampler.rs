@@ -209,7 +209,9 @@ impl PixelSampler {
     #[inline]
     fn coord(&self, idx: u32, d: usize) -> u32 {
         let sd = DIM_OF[d];
-        laine_karras(sobol_rev(sd, idx), self.scramble[d]).reverse_bits()
+        // Dimension 0's generator is the identity in the reversed domain.
+        let x = if sd == 0 { idx } else { sobol_rev(sd, idx) };
+        laine_karras(x, self.scramble[d]).reverse_bits()
     }
 
     /// The shuffled Sobol' index of sample `i`.
@@ -221,13 +223,19 @@ impl PixelSampler {
     /// Sample `i` of the pixel.
     #[inline]
     pub fn get(&self, i: u32) -> SamplePoint {
+        self.get_with(i, true)
+    }
+
+    /// Sample `i`; the light coordinate only when `light` is set (1.0 otherwise).
+    #[inline]
+    pub fn get_with(&self, i: u32, light: bool) -> SamplePoint {
         let idx = self.index(i);
         let c = |d| to_unit(self.coord(idx, d));
         SamplePoint {
             film: [c(0), c(1)],
             aperture: [c(2), c(3)],
             time: c(4),
-            light: c(5),
+            light: if light { c(5) } else { 1.0 },
         }
     }
 
