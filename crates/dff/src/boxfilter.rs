@@ -336,8 +336,16 @@ impl BoxFilter {
         let (w, h, r) = (self.width, self.height, self.radius);
         let [o0, o1] = outs;
         // Column sums over rows [y-r, y+r] ∩ [0, h): I, p, I², I·p (one plane each, so that
-        // the row updates vectorise).
+        // the row updates vectorise), their prefix sums along the row (four independent chains)
+        // and the window sums taken from those (vectorised).
         let mut col = [vec![0i32; w], vec![0i32; w], vec![0i32; w], vec![0i32; w]];
+        let mut pre = [
+            vec![0i32; w + 1],
+            vec![0i32; w + 1],
+            vec![0i32; w + 1],
+            vec![0i32; w + 1],
+        ];
+        let mut win = [vec![0i32; w], vec![0i32; w], vec![0i32; w], vec![0i32; w]];
         let row = |y: usize| (&guide[y * w..][..w], &p[y * w..][..w]);
         for yy in y0.saturating_sub(r)..=(y0 + r).min(h - 1) {
             let (g, q) = row(yy);
@@ -355,69 +363,72 @@ impl BoxFilter {
                     moments_row_update::<-1>(&mut col, g, q);
                 }
             }
+            prefix_sums4(&col, &mut pre);
+            for (p, s) in pre.iter().zip(win.iter_mut()) {
+                window_from_prefix(p, r, s);
+            }
             let ny = self.ny[y];
             let inv_ny = 1.0 / ny;
             let out = (y - y0) * w;
             let (r0, r1) = (&mut o0[out..][..w], &mut o1[out..][..w]);
+            let [si, sp, sii, sip] = &win;
+            let (si, sp, sii, sip) = (&si[..w], &sp[..w], &sii[..w], &sip[..w]);
             let nx = &self.nx[..w];
-            for_each_window4(&col, r, |x, m| {
-                let m = m.map(|v| v as f64);
+            // The per-pixel finish, free of loop-carried dependencies.
+            for x in 0..w {
+                let m = [si[x] as f64, sp[x] as f64, sii[x] as f64, sip[x] as f64];
                 let [a, b] = finish(&m, nx[x] * ny, inv_nx[x] * inv_ny);
                 r0[x] = a;
                 r1[x] = b;
-            });
+            }
         }
     }
 }
 
-/// Calls `f(x, sums)` for x = 0, 1, … with the clipped window sums (radius `r`) of four rows
-/// of column sums, kept in registers (four independent chains of integer additions).
-#[inline(always)]
-fn for_each_window4(col: &[Vec<i32>; 4], r: usize, mut f: impl FnMut(usize, [i32; 4])) {
+/// Prefix sums `pre[x] = Σ_{u < x} col[u]` of four rows at once (four independent chains).
+/// Wrapping: a difference of two prefix sums is exact whenever the true window sum fits.
+fn prefix_sums4(col: &[Vec<i32>; 4], pre: &mut [Vec<i32>; 4]) {
     let w = col[0].len();
     let [c0, c1, c2, c3] = col;
+    let [p0, p1, p2, p3] = pre;
     let (c0, c1, c2, c3) = (&c0[..w], &c1[..w], &c2[..w], &c3[..w]);
-    let at = |x: usize| [c0[x], c1[x], c2[x], c3[x]];
+    let (p0, p1, p2, p3) = (&mut p0[..=w], &mut p1[..=w], &mut p2[..=w], &mut p3[..=w]);
     let mut s = [0i32; 4];
-    for x in 0..=r.min(w - 1) {
-        let c = at(x);
-        for j in 0..4 {
-            s[j] += c[j];
-        }
+    for x in 0..w {
+        p0[x] = s[0];
+        p1[x] = s[1];
+        p2[x] = s[2];
+        p3[x] = s[3];
+        s[0] = s[0].wrapping_add(c0[x]);
+        s[1] = s[1].wrapping_add(c1[x]);
+        s[2] = s[2].wrapping_add(c2[x]);
+        s[3] = s[3].wrapping_add(c3[x]);
     }
-    // Left border: the window grows; middle: it slides; right border: it shrinks.
+    p0[w] = s[0];
+    p1[w] = s[1];
+    p2[w] = s[2];
+    p3[w] = s[3];
+}
+
+/// Clipped window sums of radius `r` from the prefix sums `pre` (length `out.len() + 1`).
+fn window_from_prefix(pre: &[i32], r: usize, out: &mut [i32]) {
+    let w = out.len();
+    let sum = |lo: usize, hi: usize| pre[hi].wrapping_sub(pre[lo]);
+    // Left border (window clipped at 0), middle (vectorises), right border (clipped at w).
     let split1 = r.min(w);
     let split2 = w.saturating_sub(r + 1).max(split1);
-    for x in 0..split1 {
-        f(x, s);
-        if x + r + 1 < w {
-            let c = at(x + r + 1);
-            for j in 0..4 {
-                s[j] += c[j];
-            }
+    for (x, o) in out.iter_mut().enumerate().take(split1) {
+        *o = sum(0, (x + r + 1).min(w));
+    }
+    if split2 > split1 {
+        let hi = &pre[split1 + r + 1..split2 + r + 1];
+        let lo = &pre[split1 - r..split2 - r];
+        for ((o, &a), &b) in out[split1..split2].iter_mut().zip(hi).zip(lo) {
+            *o = a.wrapping_sub(b);
         }
     }
-    for x in split1..split2 {
-        f(x, s);
-        let (a, d) = (at(x + r + 1), at(x - r));
-        for j in 0..4 {
-            s[j] += a[j] - d[j];
-        }
-    }
-    for x in split2..w {
-        f(x, s);
-        if x >= r {
-            let d = at(x - r);
-            for j in 0..4 {
-                s[j] -= d[j];
-            }
-        }
-        if x + r + 1 < w {
-            let c = at(x + r + 1);
-            for j in 0..4 {
-                s[j] += c[j];
-            }
-        }
+    for (x, o) in out.iter_mut().enumerate().skip(split2) {
+        *o = sum(x.saturating_sub(r), w);
     }
 }
 
