@@ -412,7 +412,11 @@ mod tests {
         assert_ne!(a, printed_card(8, 128, 128, 64, [222.0, 220.0, 214.0]));
         let w = wallpaper(3, 160, 128, 10, 8);
         assert_eq!(w, wallpaper(3, 160, 128, 10, 8));
-        for (name, t) in [("card", &a), ("wallpaper", &w)] {
+        assert_ne!(w, wallpaper(4, 160, 128, 10, 8));
+        let c = scene_card(7, 128, 128, 64, [246.0, 244.0, 238.0]);
+        assert_eq!(c, scene_card(7, 128, 128, 64, [246.0, 244.0, 238.0]));
+        assert_ne!(c, scene_card(8, 128, 128, 64, [246.0, 244.0, 238.0]));
+        for (name, t) in [("card", &a), ("wallpaper", &w), ("scene card", &c)] {
             let ml = mean_ml(t);
             assert!(ml > 20.0, "{name}: mean ML {ml}");
             let (lo, hi) = t
