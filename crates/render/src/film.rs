@@ -143,21 +143,32 @@ impl FrameRenderer<'_> {
         let (cx, cy) = fast.pixel_origin(col, row);
         let mut sum = DVec3::ZERO;
         let mut sum_sq = 0.0;
-        for i in start..end {
-            let sp = sampler.get_with(i, !ctx.polarizer);
-            let p_film = fast.film_point(cx, cy, sp.film);
-            let (dx, dy) = concentric_disk_f32(sp.aperture[0], sp.aperture[1]);
-            let ordinary = !ctx.polarizer && sp.light < 0.5;
-            let p_lc = if ordinary {
-                0.0
-            } else {
-                ctx.table.eval(sp.time)
-            };
-            let (o, d) = fast.ray(p_film, glam::Vec2::new(dx, dy), p_lc);
-            let l = radiance_f32(self.scene, &self.shading, o, d).as_dvec3();
-            sum += l;
-            let m = (l.x + l.y + l.z) / 3.0;
-            sum_sq += m * m;
+        // Batches of samples: first all rays of the batch (independent arithmetic the CPU
+        // overlaps), then their radiance.
+        const BATCH: usize = 8;
+        let mut rays = [(glam::Vec3A::ZERO, glam::Vec3A::ZERO); BATCH];
+        let mut i = start;
+        while i < end {
+            let n = ((end - i) as usize).min(BATCH);
+            for (k, ray) in rays.iter_mut().enumerate().take(n) {
+                let sp = sampler.get_with(i + k as u32, !ctx.polarizer);
+                let p_film = fast.film_point(cx, cy, sp.film);
+                let (dx, dy) = concentric_disk_f32(sp.aperture[0], sp.aperture[1]);
+                let ordinary = !ctx.polarizer && sp.light < 0.5;
+                let p_lc = if ordinary {
+                    0.0
+                } else {
+                    ctx.table.eval(sp.time)
+                };
+                *ray = fast.ray(p_film, glam::Vec2::new(dx, dy), p_lc);
+            }
+            for &(o, d) in &rays[..n] {
+                let l = radiance_f32(self.scene, &self.shading, o, d).as_dvec3();
+                sum += l;
+                let m = (l.x + l.y + l.z) / 3.0;
+                sum_sq += m * m;
+            }
+            i += n as u32;
         }
         (sum, sum_sq)
     }

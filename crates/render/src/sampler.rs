@@ -444,10 +444,7 @@ mod tests {
             }
         }
         // Area-preserving: a quarter of the points within r < 1/2 (stratified: within ±4).
-        assert!(
-            (inside_half as i32 - n as i32 / 4).abs() <= 4,
-            "{inside_half}"
-        );
+        assert!((inside_half - n as i32 / 4).abs() <= 4, "{inside_half}");
     }
 
     #[test]
