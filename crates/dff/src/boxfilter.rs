@@ -108,6 +108,33 @@ impl BoxFilter {
         D: Fn(&[f32; NI]) -> [f64; NA] + Sync,
         F: Fn(usize, &[f64; NA], f64) -> [f32; NO] + Sync,
     {
+        let w = self.width;
+        self.run_rows(inputs, derive, outputs, |y, means, orows| {
+            let ny = self.ny[y];
+            let base = y * w;
+            let nx = &self.nx[..w];
+            for x in 0..w {
+                let o = finish(base + x, &means[x], nx[x] * ny);
+                for k in 0..NO {
+                    orows[k][x] = o[k];
+                }
+            }
+        });
+    }
+
+    /// [`BoxFilter::run`] with a finish per row: `finish(y, means, outputs)` gets the window
+    /// means of row `y` (one `[f64; NA]` per pixel) and that row of each output. Lets the
+    /// finish be written as a loop that vectorises.
+    pub fn run_rows<const NI: usize, const NA: usize, const NO: usize, D, F>(
+        &self,
+        inputs: [&[f32]; NI],
+        derive: D,
+        outputs: [&mut [f32]; NO],
+        finish: F,
+    ) where
+        D: Fn(&[f32; NI]) -> [f64; NA] + Sync,
+        F: Fn(usize, &[[f64; NA]], [&mut [f32]; NO]) + Sync,
+    {
         let (w, h) = (self.width, self.height);
         for s in &inputs {
             assert_eq!(s.len(), w * h, "box filter input size");
@@ -124,10 +151,11 @@ impl BoxFilter {
         bands.into_par_iter().for_each(|(b, outs)| {
             let y0 = b * BAND_ROWS;
             let y1 = (y0 + BAND_ROWS).min(h);
-            self.band(y0, y1, &inputs, &derive, outs, &finish);
+            crate::simd::run(|| self.band(y0, y1, &inputs, &derive, outs, &finish));
         });
     }
 
+    #[inline(always)]
     fn band<const NI: usize, const NA: usize, const NO: usize, D, F>(
         &self,
         y0: usize,
@@ -138,7 +166,7 @@ impl BoxFilter {
         finish: &F,
     ) where
         D: Fn(&[f32; NI]) -> [f64; NA],
-        F: Fn(usize, &[f64; NA], f64) -> [f32; NO],
+        F: Fn(usize, &[[f64; NA]], [&mut [f32]; NO]),
     {
         let (w, h, r) = (self.width, self.height, self.radius);
         let row_of = |y: usize| -> [&[f32]; NI] { inputs.map(|s| &s[y * w..][..w]) };
@@ -203,8 +231,6 @@ impl BoxFilter {
             let inv_ny = 1.0 / ny;
             let orow = (y - y0) * w;
             let orows: [&mut [f32]; NO] = outs.each_mut().map(|o| &mut o[orow..][..w]);
-            let base = y * w;
-            let nx = &self.nx[..w];
             let inv_nx = &self.inv_nx[..w];
             let means = &mut means_v[..w];
             // 1) Sliding window sums along the row (a serial chain), stored as means.
@@ -268,12 +294,7 @@ impl BoxFilter {
                 }
             }
             // 2) The per-pixel finish, free of loop-carried dependencies.
-            for x in 0..w {
-                let o = finish(base + x, &means[x], nx[x] * ny);
-                for k in 0..NO {
-                    orows[k][x] = o[k];
-                }
-            }
+            finish(y, means, orows);
         }
     }
 }
@@ -318,10 +339,11 @@ impl BoxFilter {
             .for_each(|(b, (o0, o1))| {
                 let y0 = b * BAND_ROWS;
                 let y1 = (y0 + BAND_ROWS).min(h);
-                self.moments_band(y0, y1, guide, p, [o0, o1], &finish);
+                crate::simd::run(|| self.moments_band(y0, y1, guide, p, [o0, o1], &finish));
             });
     }
 
+    #[inline(always)]
     fn moments_band<F>(
         &self,
         y0: usize,
@@ -374,19 +396,48 @@ impl BoxFilter {
             let [si, sp, sii, sip] = &win;
             let (si, sp, sii, sip) = (&si[..w], &sp[..w], &sii[..w], &sip[..w]);
             let nx = &self.nx[..w];
-            // The per-pixel finish, free of loop-carried dependencies.
-            for x in 0..w {
-                let m = [si[x] as f64, sp[x] as f64, sii[x] as f64, sip[x] as f64];
-                let [a, b] = finish(&m, nx[x] * ny, inv_nx[x] * inv_ny);
-                r0[x] = a;
-                r1[x] = b;
-            }
+            moments_finish_row(r0, r1, si, sp, sii, sip, nx, inv_nx, ny, inv_ny, finish);
         }
+    }
+}
+
+/// The per-pixel finish of one row of [`BoxFilter::moments_u8`], free of loop-carried
+/// dependencies. A function of its own, so that its slices are known not to alias (the loop
+/// vectorises without run-time overlap checks).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn moments_finish_row<F>(
+    r0: &mut [f32],
+    r1: &mut [f32],
+    si: &[i32],
+    sp: &[i32],
+    sii: &[i32],
+    sip: &[i32],
+    nx: &[f64],
+    inv_nx: &[f64],
+    ny: f64,
+    inv_ny: f64,
+    finish: &F,
+) where
+    F: Fn(&[f64; 4], f64, f64) -> [f32; 2],
+{
+    let it = r0
+        .iter_mut()
+        .zip(r1.iter_mut())
+        .zip(si.iter().zip(sp))
+        .zip(sii.iter().zip(sip))
+        .zip(nx.iter().zip(inv_nx));
+    for ((((o0, o1), (&si, &sp)), (&sii, &sip)), (&nx, &inv_nx)) in it {
+        let m = [si as f64, sp as f64, sii as f64, sip as f64];
+        let [a, b] = finish(&m, nx * ny, inv_nx * inv_ny);
+        *o0 = a;
+        *o1 = b;
     }
 }
 
 /// Prefix sums `pre[x] = Σ_{u < x} col[u]` of four rows at once (four independent chains).
 /// Wrapping: a difference of two prefix sums is exact whenever the true window sum fits.
+#[inline(always)]
 fn prefix_sums4(col: &[Vec<i32>; 4], pre: &mut [Vec<i32>; 4]) {
     let w = col[0].len();
     let [c0, c1, c2, c3] = col;
@@ -411,6 +462,7 @@ fn prefix_sums4(col: &[Vec<i32>; 4], pre: &mut [Vec<i32>; 4]) {
 }
 
 /// Clipped window sums of radius `r` from the prefix sums `pre` (length `out.len() + 1`).
+#[inline(always)]
 fn window_from_prefix(pre: &[i32], r: usize, out: &mut [i32]) {
     let w = out.len();
     let sum = |lo: usize, hi: usize| pre[hi].wrapping_sub(pre[lo]);

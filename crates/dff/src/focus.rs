@@ -232,42 +232,60 @@ impl FocusMeasure {
         let FocusScratch { ml, row3, .. } = scratch;
         ml.resize(w * h, 0);
         row3.resize(w * h, 0);
-        for y in 0..h {
-            let up = &gray[y.saturating_sub(1) * w..][..w];
-            let dn = &gray[(y + 1).min(h - 1) * w..][..w];
-            let row = &gray[y * w..][..w];
-            let dst = &mut ml[y * w..][..w];
-            let f = |c: u8, l: u8, r: u8, u: u8, d: u8| -> u16 {
-                let c2 = 2 * c as i16;
-                let v = (c2 - l as i16 - r as i16).abs() + (c2 - u as i16 - d as i16).abs();
-                if v >= lo && v <= hi { v as u16 } else { 0 }
-            };
-            dst[0] = f(row[0], row[0], row[1], up[0], dn[0]);
-            for x in 1..w - 1 {
-                dst[x] = f(row[x], row[x - 1], row[x + 1], up[x], dn[x]);
-            }
-            dst[w - 1] = f(row[w - 1], row[w - 2], row[w - 1], up[w - 1], dn[w - 1]);
-        }
-        // 3×3 sums with replicated borders (rows, then columns).
-        for y in 0..h {
-            let src = &ml[y * w..][..w];
-            let dst = &mut row3[y * w..][..w];
-            dst[0] = 2 * src[0] + src[1];
-            for x in 1..w - 1 {
-                dst[x] = src[x - 1] + src[x] + src[x + 1];
-            }
-            dst[w - 1] = src[w - 2] + 2 * src[w - 1];
-        }
-        for y in 0..h {
-            let a = &row3[y.saturating_sub(1) * w..][..w];
-            let b = &row3[y * w..][..w];
-            let c = &row3[(y + 1).min(h - 1) * w..][..w];
-            let dst = &mut out[y * w..][..w];
-            for x in 0..w {
-                dst[x] = a[x] + b[x] + c[x];
-            }
-        }
+        crate::simd::run(|| mlap3_sums_u8(gray, w, h, lo, hi, ml, row3, out));
         Some(9)
+    }
+}
+
+/// The body of [`FocusMeasure::compute_u8_sums`] for MLAP 3×3 (`w, h ≥ 2`): kept modified
+/// Laplacians in `[lo, hi]` into `ml`, row sums of three into `row3`, 3×3 sums into `out`
+/// (replicated borders). Called through [`crate::simd::run`].
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn mlap3_sums_u8(
+    gray: &[u8],
+    w: usize,
+    h: usize,
+    lo: i16,
+    hi: i16,
+    ml: &mut [u16],
+    row3: &mut [u16],
+    out: &mut [u16],
+) {
+    for y in 0..h {
+        let up = &gray[y.saturating_sub(1) * w..][..w];
+        let dn = &gray[(y + 1).min(h - 1) * w..][..w];
+        let row = &gray[y * w..][..w];
+        let dst = &mut ml[y * w..][..w];
+        let f = |c: u8, l: u8, r: u8, u: u8, d: u8| -> u16 {
+            let c2 = 2 * c as i16;
+            let v = (c2 - l as i16 - r as i16).abs() + (c2 - u as i16 - d as i16).abs();
+            if v >= lo && v <= hi { v as u16 } else { 0 }
+        };
+        dst[0] = f(row[0], row[0], row[1], up[0], dn[0]);
+        for x in 1..w - 1 {
+            dst[x] = f(row[x], row[x - 1], row[x + 1], up[x], dn[x]);
+        }
+        dst[w - 1] = f(row[w - 1], row[w - 2], row[w - 1], up[w - 1], dn[w - 1]);
+    }
+    // 3×3 sums with replicated borders (rows, then columns).
+    for y in 0..h {
+        let src = &ml[y * w..][..w];
+        let dst = &mut row3[y * w..][..w];
+        dst[0] = 2 * src[0] + src[1];
+        for x in 1..w - 1 {
+            dst[x] = src[x - 1] + src[x] + src[x + 1];
+        }
+        dst[w - 1] = src[w - 2] + 2 * src[w - 1];
+    }
+    for y in 0..h {
+        let a = &row3[y.saturating_sub(1) * w..][..w];
+        let b = &row3[y * w..][..w];
+        let c = &row3[(y + 1).min(h - 1) * w..][..w];
+        let dst = &mut out[y * w..][..w];
+        for x in 0..w {
+            dst[x] = a[x] + b[x] + c[x];
+        }
     }
 }
 

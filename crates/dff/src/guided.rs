@@ -98,6 +98,28 @@ fn sym3_mul(s: &[f64; 6], v: [f64; 3]) -> [f64; 3] {
     ]
 }
 
+/// The gray guided filter's second pass: `out = mean(a) · I + mean(b)` (f64, rounded to f32).
+fn apply_gray<G: Copy + Into<f64> + Sync>(
+    bf: &BoxFilter,
+    a: &[f32],
+    b: &[f32],
+    guide: &[G],
+    out: &mut [f32],
+) {
+    let w = bf.width();
+    bf.run_rows(
+        [a, b],
+        |v| [v[0] as f64, v[1] as f64],
+        [out],
+        |y, means, [o]| {
+            let g = &guide[y * w..][..w];
+            for ((o, m), &g) in o.iter_mut().zip(means).zip(g) {
+                *o = (m[0] * g.into() + m[1]) as f32;
+            }
+        },
+    );
+}
+
 /// Scratch planes for one guided filter, reused across frames.
 #[derive(Debug, Default)]
 pub struct GfScratch {
@@ -161,12 +183,7 @@ impl GuidedFilter {
                     let (a, rest) = pl.split_at_mut(1);
                     gray_ab(&self.full, guide, p, eps, &mut a[0], &mut rest[0]);
                     let (a, b) = (&a[0], &rest[0]);
-                    self.full.run(
-                        [a.as_slice(), b.as_slice()],
-                        |v| [v[0] as f64, v[1] as f64],
-                        [out],
-                        |i, m, _| [(m[0] * guide[i] as f64 + m[1]) as f32],
-                    );
+                    apply_gray(&self.full, a, b, guide, out);
                 }
                 scratch.planes = pl;
             }
@@ -238,7 +255,7 @@ impl GuidedFilter {
         let mut pl = scratch.take(2, len);
         {
             let [a, b] = pl.get_disjoint_mut([0, 1]).expect("two planes");
-            self.full.moments_u8(guide, p, [a, b], |m, n, inv_n| {
+            self.full.moments_u8(guide, p, [a, b], move |m, n, inv_n| {
                 // n²·var and n²·cov exactly (integers below 2^53), then scaled.
                 let var_n2 = n * m[2] - m[0] * m[0];
                 let cov_n2 = n * m[3] - m[0] * m[1];
@@ -248,12 +265,7 @@ impl GuidedFilter {
             });
         }
         let (a, b) = (&pl[0], &pl[1]);
-        self.full.run(
-            [a.as_slice(), b.as_slice()],
-            |v| [v[0] as f64, v[1] as f64],
-            [out],
-            |i, m, _| [(m[0] * guide[i] as f64 + m[1]) as f32],
-        );
+        apply_gray(&self.full, a, b, guide, out);
         scratch.planes = pl;
     }
 

@@ -39,6 +39,7 @@ pub mod frame;
 pub mod guided;
 pub mod input;
 pub mod npy;
+pub mod simd;
 pub mod solve;
 pub mod synth;
 pub mod tseng;

@@ -538,11 +538,15 @@ fn fold(
                 match (f.fm, f.samples) {
                     (FmPlane::F32(fm), Samples::F32(d)) => {
                         let (fm, d) = (&fm[r.clone()], &d[r]);
-                        fold_gray(index, fm, 1.0, q, f.floor, d, planes, labels);
+                        crate::simd::run(|| {
+                            fold_gray(index, fm, 1.0, q, f.floor, d, planes, labels)
+                        });
                     }
                     (FmPlane::Sums(fm, scale), Samples::U8(d)) => {
                         let (fm, d) = (&fm[r.clone()], &d[r]);
-                        fold_gray(index, fm, scale, q, f.floor, d, planes, labels);
+                        crate::simd::run(|| {
+                            fold_gray(index, fm, scale, q, f.floor, d, planes, labels)
+                        });
                     }
                     _ => unreachable!("a lane's FM and samples come from the same path"),
                 }
@@ -617,9 +621,9 @@ fn mask(c: bool) -> u32 {
 }
 
 /// [`fold_band`] for gray frames, the same rules written with bit masks so that the loop
-/// vectorises (one pixel per SIMD lane).
+/// vectorises (one pixel per SIMD lane; called through [`crate::simd::run`]).
 /// FM is `fm[k] · fm_scale` (`fm_scale` = 1 for f32 planes), read exactly as on the float path.
-#[inline(never)]
+#[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn fold_gray<F: Sample, P: Sample>(
     index: usize,
