@@ -358,15 +358,12 @@ impl BoxFilter {
         let (w, h, r) = (self.width, self.height, self.radius);
         let [o0, o1] = outs;
         // Column sums over rows [y-r, y+r] ∩ [0, h): I, p, I², I·p (one plane each, so that
-        // the row updates vectorise), their prefix sums along the row (four independent chains)
-        // and the window sums taken from those (vectorised).
+        // the row updates vectorise), their prefix sums along the row (two chains of packed
+        // pairs, see `prefix_sums_packed`), the packed window sums taken from those and
+        // unpacked (vectorised).
         let mut col = [vec![0i32; w], vec![0i32; w], vec![0i32; w], vec![0i32; w]];
-        let mut pre = [
-            vec![0i32; w + 1],
-            vec![0i32; w + 1],
-            vec![0i32; w + 1],
-            vec![0i32; w + 1],
-        ];
+        let mut pre = [vec![0u64; w + 1], vec![0u64; w + 1]];
+        let mut packed = [vec![0u64; w], vec![0u64; w]];
         let mut win = [vec![0i32; w], vec![0i32; w], vec![0i32; w], vec![0i32; w]];
         let row = |y: usize| (&guide[y * w..][..w], &p[y * w..][..w]);
         for yy in y0.saturating_sub(r)..=(y0 + r).min(h - 1) {
@@ -385,9 +382,14 @@ impl BoxFilter {
                     moments_row_update::<-1>(&mut col, g, q);
                 }
             }
-            prefix_sums4(&col, &mut pre);
-            for (p, s) in pre.iter().zip(win.iter_mut()) {
+            prefix_sums_packed(&col, &mut pre);
+            for (p, s) in pre.iter().zip(packed.iter_mut()) {
                 window_from_prefix(p, r, s);
+            }
+            {
+                let [si, sp, sii, sip] = &mut win;
+                unpack(&packed[0], si, sii);
+                unpack(&packed[1], sp, sip);
             }
             let ny = self.ny[y];
             let inv_ny = 1.0 / ny;
@@ -435,35 +437,45 @@ fn moments_finish_row<F>(
     }
 }
 
-/// Prefix sums `pre[x] = Σ_{u < x} col[u]` of four rows at once (four independent chains).
-/// Wrapping: a difference of two prefix sums is exact whenever the true window sum fits.
+/// Prefix sums along the row of the four column-sum rows `[I, p, I², I·p]`, packed in pairs:
+/// `pre[0][x] = Σ_{u < x} (I[u] + 2³²·I²[u])` and `pre[1][x] = Σ_{u < x} (p[u] + 2³²·(I·p)[u])`,
+/// wrapping in u64. Two chains of 64-bit stores instead of four of 32-bit ones (the loop is
+/// limited by its stores).
+///
+/// Exact: all column sums are ≥ 0, so the difference of two prefix sums (mod 2⁶⁴) is
+/// `2³²·H + L` with `L`, `H` the true window sums of the low and high quantity; both are below
+/// 2³¹ ([`BoxFilter::moments_fit`]), so `L` is the low and `H` the high half ([`unpack`]).
 #[inline(always)]
-fn prefix_sums4(col: &[Vec<i32>; 4], pre: &mut [Vec<i32>; 4]) {
+fn prefix_sums_packed(col: &[Vec<i32>; 4], pre: &mut [Vec<u64>; 2]) {
     let w = col[0].len();
-    let [c0, c1, c2, c3] = col;
-    let [p0, p1, p2, p3] = pre;
-    let (c0, c1, c2, c3) = (&c0[..w], &c1[..w], &c2[..w], &c3[..w]);
-    let (p0, p1, p2, p3) = (&mut p0[..=w], &mut p1[..=w], &mut p2[..=w], &mut p3[..=w]);
-    let mut s = [0i32; 4];
+    let [ci, cp, cii, cip] = col;
+    let [p0, p1] = pre;
+    let (ci, cp, cii, cip) = (&ci[..w], &cp[..w], &cii[..w], &cip[..w]);
+    let (p0, p1) = (&mut p0[..=w], &mut p1[..=w]);
+    let pack = |lo: i32, hi: i32| (lo as u32 as u64) | ((hi as u32 as u64) << 32);
+    let mut s = [0u64; 2];
     for x in 0..w {
         p0[x] = s[0];
         p1[x] = s[1];
-        p2[x] = s[2];
-        p3[x] = s[3];
-        s[0] = s[0].wrapping_add(c0[x]);
-        s[1] = s[1].wrapping_add(c1[x]);
-        s[2] = s[2].wrapping_add(c2[x]);
-        s[3] = s[3].wrapping_add(c3[x]);
+        s[0] = s[0].wrapping_add(pack(ci[x], cii[x]));
+        s[1] = s[1].wrapping_add(pack(cp[x], cip[x]));
     }
     p0[w] = s[0];
     p1[w] = s[1];
-    p2[w] = s[2];
-    p3[w] = s[3];
+}
+
+/// Splits packed window sums `2³²·hi + lo` (see [`prefix_sums_packed`]) into `lo` and `hi`.
+#[inline(always)]
+fn unpack(packed: &[u64], lo: &mut [i32], hi: &mut [i32]) {
+    for ((&v, l), h) in packed.iter().zip(lo.iter_mut()).zip(hi.iter_mut()) {
+        *l = v as u32 as i32;
+        *h = (v >> 32) as u32 as i32;
+    }
 }
 
 /// Clipped window sums of radius `r` from the prefix sums `pre` (length `out.len() + 1`).
 #[inline(always)]
-fn window_from_prefix(pre: &[i32], r: usize, out: &mut [i32]) {
+fn window_from_prefix(pre: &[u64], r: usize, out: &mut [u64]) {
     let w = out.len();
     let sum = |lo: usize, hi: usize| pre[hi].wrapping_sub(pre[lo]);
     // Left border (window clipped at 0), middle (vectorises), right border (clipped at w).
