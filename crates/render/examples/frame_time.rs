@@ -2,6 +2,7 @@
 //! primary-ray throughput (for profiling: `perf record` on this binary).
 //!
 //! `cargo run --release -p lcdepth-render --example frame_time -- scene.gltf [spp] [reps]`
+//! (`LCDEPTH_NO_AVX2=1`: the baseline SSE2 path of the render loop, for comparison).
 
 use glam::Vec3;
 use lcdepth_render::camera::{CameraPose, RenderCamera};
@@ -16,6 +17,9 @@ fn main() {
         .expect("usage: frame_time scene.gltf [spp] [reps]");
     let spp: u32 = args.next().map_or(16, |s| s.parse().expect("spp"));
     let reps: usize = args.next().map_or(3, |s| s.parse().expect("reps"));
+    if std::env::var_os("LCDEPTH_NO_AVX2").is_some() {
+        lcdepth_render::simd::set_enabled(false);
+    }
     let mut scene = lcdepth_render::load_gltf(std::path::Path::new(&path)).expect("scene");
     scene.set_ambient(Vec3::ONE);
     let cam = RenderCamera {
@@ -36,9 +40,10 @@ fn main() {
         std::hint::black_box(r.frame(0));
         let dt = t0.elapsed().as_secs_f64();
         println!(
-            "{w}×{h} × {spp} spp: {dt:.3} s, {:.2} Mrays/s ({} threads)",
+            "{w}×{h} × {spp} spp: {dt:.3} s, {:.2} Mrays/s ({} threads, AVX2 path: {})",
             (w * h) as f64 * spp as f64 / dt / 1e6,
-            rayon::current_num_threads()
+            rayon::current_num_threads(),
+            lcdepth_render::simd::active()
         );
     }
 }

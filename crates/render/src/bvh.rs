@@ -58,7 +58,7 @@ pub struct Accel {
 }
 
 /// Möller–Trumbore in f32, two-sided: (t, b1, b2) with 0 < t < tmax, or `None`.
-#[inline]
+#[inline(always)]
 fn intersect_f32(o: Vec3A, d: Vec3A, tri: &Tri32, tmax: f32) -> Option<(f32, f32, f32)> {
     let pv = d.cross(tri.e2);
     let det = tri.e1.dot(pv);
@@ -202,7 +202,7 @@ impl Accel {
     /// the barycentrics to a few ulps of the scene's coordinates (≈ 1e-7 m at 1 m), far
     /// below a pixel footprint (≈ 1e-5 m at 10 cm). Where two triangles are within that
     /// distance of each other the choice between them may differ from the f64 path.
-    #[inline]
+    #[inline(always)]
     pub fn closest_f32(&self, o: Vec3A, d: Vec3A) -> Option<Hit32> {
         let bvh = self.bvh.as_ref()?;
         let ray = Ray::new(o, d, 0.0, f32::INFINITY);

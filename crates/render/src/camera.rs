@@ -192,27 +192,68 @@ pub struct FastCamera {
 impl FastCamera {
     /// Film position of the top-left corner of pixel (col, row), in pixels from the image
     /// centre (x right, y up); exact in f32.
-    #[inline]
+    #[inline(always)]
     pub fn pixel_origin(&self, col: usize, row: usize) -> (f32, f32) {
         (col as f32 - self.half_w, self.half_h - row as f32)
     }
 
     /// Film point (m, camera frame) at offset `s` ∈ [0, 1)² inside the pixel with corner
     /// `(cx, cy)` from [`Self::pixel_origin`] (the lens inverts: film = −image position).
-    #[inline]
+    #[inline(always)]
     pub fn film_point(&self, cx: f32, cy: f32, s: [f32; 2]) -> Vec2 {
         Vec2::new(-(cx + s[0]) * self.pitch, -(cy - s[1]) * self.pitch)
     }
 
     /// World ray (origin on the LC lens, unit direction) from film point `p_film` through
     /// the point `disk` of the unit disk, scaled to the stop, with LC power `p_lc_dpt`.
-    #[inline]
+    #[inline(always)]
     pub fn ray(&self, p_film: Vec2, disk: Vec2, p_lc_dpt: f32) -> (Vec3A, Vec3A) {
         let p_stop = disk * self.stop_radius;
         let t = p_film * self.coef_film + p_stop * (self.coef_stop - p_lc_dpt);
         let o = self.pos + self.rot * Vec3A::new(p_stop.x, p_stop.y, self.lc_to_main);
         let d = self.rot * Vec3A::new(t.x, t.y, 1.0);
         (o, d * (1.0 + t.length_squared()).sqrt().recip())
+    }
+
+    /// [`Self::ray`] for `N` rays at once, from film points `(film_x, film_y)`, unit-disk
+    /// points `(disk_x, disk_y)` and LC powers `p_lc_dpt`, one ray per index: the same
+    /// operations in the same order, written per component so that the loop vectorises
+    /// (one ray per SIMD lane). Gives the same rays as [`Self::ray`], bit for bit.
+    #[inline(always)]
+    pub fn rays<const N: usize>(
+        &self,
+        film_x: &[f32; N],
+        film_y: &[f32; N],
+        disk_x: &[f32; N],
+        disk_y: &[f32; N],
+        p_lc_dpt: &[f32; N],
+    ) -> [(Vec3A, Vec3A); N] {
+        let (rx, ry, rz) = (
+            self.rot.x_axis.to_array(),
+            self.rot.y_axis.to_array(),
+            self.rot.z_axis.to_array(),
+        );
+        let pos = self.pos.to_array();
+        let mut o = [[0.0f32; N]; 3];
+        let mut d = [[0.0f32; N]; 3];
+        for k in 0..N {
+            let (sx, sy) = (disk_x[k] * self.stop_radius, disk_y[k] * self.stop_radius);
+            let g = self.coef_stop - p_lc_dpt[k];
+            let tx = film_x[k] * self.coef_film + sx * g;
+            let ty = film_y[k] * self.coef_film + sy * g;
+            let s = 1.0 / (1.0 + (tx * tx + ty * ty)).sqrt();
+            for j in 0..3 {
+                // Mat3A × Vec3A: (x_axis·vx + y_axis·vy) + z_axis·vz, as glam computes it.
+                o[j][k] = pos[j] + ((rx[j] * sx + ry[j] * sy) + rz[j] * self.lc_to_main);
+                d[j][k] = ((rx[j] * tx + ry[j] * ty) + rz[j] * 1.0) * s;
+            }
+        }
+        std::array::from_fn(|k| {
+            (
+                Vec3A::new(o[0][k], o[1][k], o[2][k]),
+                Vec3A::new(d[0][k], d[1][k], d[2][k]),
+            )
+        })
     }
 }
 
@@ -236,6 +277,62 @@ mod tests {
         let c = cam.ray(cam.film_point(0.5 * w, 0.5 * h), DVec2::ZERO, Diopters(0.0));
         assert!((c.direction - DVec3::NEG_Z).length() < 1e-15);
         assert_eq!(cam.pose.depth_of(DVec3::new(0.3, -0.2, -0.15)), 0.15);
+    }
+
+    #[test]
+    fn batched_rays_equal_single_rays_bit_for_bit() {
+        // A rotated, moved camera, so that every matrix entry takes part.
+        let m = glam::DMat4::from_rotation_translation(
+            glam::DQuat::from_euler(glam::EulerRot::YXZ, 0.7, -0.3, 0.2),
+            DVec3::new(0.4, -1.2, 2.5),
+        );
+        let cam = RenderCamera {
+            optics: Camera::paper(),
+            pose: CameraPose::from_node(m).unwrap(),
+        };
+        let fast = cam.fast();
+        const N: usize = 8;
+        for batch in 0..64u32 {
+            let u = |k: usize, j: u32| {
+                let h = crate::sampler::hash(&[batch as u64, k as u64, j as u64]);
+                (h >> 8) as f32 / 16_777_216.0
+            };
+            let (cx, cy) = fast.pixel_origin((batch * 37 % 640) as usize, (batch * 11) as usize);
+            let film: [Vec2; N] =
+                std::array::from_fn(|k| fast.film_point(cx, cy, [u(k, 0), u(k, 1)]));
+            let disk: [Vec2; N] = std::array::from_fn(|k| {
+                let (x, y) = crate::sampler::concentric_disk_f32(u(k, 2), u(k, 3));
+                Vec2::new(x, y)
+            });
+            // Ordinary rays (P_LC = 0), the disk centre and large powers among them.
+            let p_lc: [f32; N] = std::array::from_fn(|k| match k {
+                0 => 0.0,
+                1 => -3.0,
+                _ => 12.0 * u(k, 4) - 1.0,
+            });
+            let disk = {
+                let mut d = disk;
+                d[2] = Vec2::ZERO;
+                d
+            };
+            let rays = fast.rays(
+                &film.map(|p| p.x),
+                &film.map(|p| p.y),
+                &disk.map(|p| p.x),
+                &disk.map(|p| p.y),
+                &p_lc,
+            );
+            for k in 0..N {
+                let (o, d) = fast.ray(film[k], disk[k], p_lc[k]);
+                let bits = |v: Vec3A| v.to_array().map(f32::to_bits);
+                assert_eq!(bits(rays[k].0), bits(o), "origin, batch {batch}, ray {k}");
+                assert_eq!(
+                    bits(rays[k].1),
+                    bits(d),
+                    "direction, batch {batch}, ray {k}"
+                );
+            }
+        }
     }
 
     #[test]

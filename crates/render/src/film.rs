@@ -129,6 +129,7 @@ impl FrameRenderer<'_> {
     }
 
     /// [`Self::pixel_samples`] with the row's shared values.
+    #[inline(always)]
     fn samples_in(
         &self,
         ctx: &RowContext,
@@ -150,17 +151,37 @@ impl FrameRenderer<'_> {
         let mut i = start;
         while i < end {
             let n = ((end - i) as usize).min(BATCH);
-            for (k, ray) in rays.iter_mut().enumerate().take(n) {
-                let sp = sampler.get_with(i + k as u32, !ctx.polarizer);
-                let p_film = fast.film_point(cx, cy, sp.film);
-                let (dx, dy) = concentric_disk_f32(sp.aperture[0], sp.aperture[1]);
-                let ordinary = !ctx.polarizer && sp.light < 0.5;
-                let p_lc = if ordinary {
-                    0.0
-                } else {
-                    ctx.table.eval(sp.time)
-                };
-                *ray = fast.ray(p_film, glam::Vec2::new(dx, dy), p_lc);
+            if n == BATCH {
+                // A whole batch: samples, film and disk points and rays one per SIMD lane
+                // (the same values as the loop below).
+                let u = sampler.batch::<BATCH>(i);
+                let mut film = [[0.0f32; BATCH]; 2];
+                let mut disk = [[0.0f32; BATCH]; 2];
+                for k in 0..BATCH {
+                    let p = fast.film_point(cx, cy, [u[0][k], u[1][k]]);
+                    (film[0][k], film[1][k]) = (p.x, p.y);
+                    (disk[0][k], disk[1][k]) = concentric_disk_f32(u[2][k], u[3][k]);
+                }
+                let mut p_lc = [0.0f32; BATCH];
+                for (p, (&t, &light)) in p_lc.iter_mut().zip(u[4].iter().zip(&u[5])) {
+                    let ordinary = !ctx.polarizer && light < 0.5;
+                    *p = if ordinary { 0.0 } else { ctx.table.eval(t) };
+                }
+                rays = fast.rays(&film[0], &film[1], &disk[0], &disk[1], &p_lc);
+            } else {
+                // A partial batch (only with fewer or adaptive samples).
+                for (k, ray) in rays.iter_mut().enumerate().take(n) {
+                    let sp = sampler.get_with(i + k as u32, !ctx.polarizer);
+                    let p_film = fast.film_point(cx, cy, sp.film);
+                    let (dx, dy) = concentric_disk_f32(sp.aperture[0], sp.aperture[1]);
+                    let ordinary = !ctx.polarizer && sp.light < 0.5;
+                    let p_lc = if ordinary {
+                        0.0
+                    } else {
+                        ctx.table.eval(sp.time)
+                    };
+                    *ray = fast.ray(p_film, glam::Vec2::new(dx, dy), p_lc);
+                }
             }
             for &(o, d) in &rays[..n] {
                 let l = radiance_f32(self.scene, &self.shading, o, d).as_dvec3();
@@ -283,10 +304,13 @@ impl FrameRenderer<'_> {
         let mut data = vec![Vec3::ZERO; w * h];
         data.par_chunks_mut(w).enumerate().for_each(|(row, out)| {
             let ctx = self.row_context(frame, row);
-            for (col, px) in out.iter_mut().enumerate() {
-                let (sum, _) = self.samples_in(&ctx, frame, col, row, 0, spp);
-                *px = (sum / spp as f64).as_vec3();
-            }
+            // The row's pixels on the AVX2 path where the CPU has it (same bytes).
+            crate::simd::run(|| {
+                for (col, px) in out.iter_mut().enumerate() {
+                    let (sum, _) = self.samples_in(&ctx, frame, col, row, 0, spp);
+                    *px = (sum / spp as f64).as_vec3();
+                }
+            });
         });
         RadianceImage {
             width: w,

@@ -45,6 +45,7 @@ pub mod sampler;
 pub mod scene;
 pub mod sensor;
 pub mod shading;
+pub mod simd;
 pub mod stack;
 pub mod texture;
 pub mod uri;

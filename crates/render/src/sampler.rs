@@ -118,7 +118,7 @@ static SOBOL_REV_BYTES: [[[u32; 256]; 4]; NET_DIMS] = {
 };
 
 /// Sobol' point `i` of dimension `d`, bit-reversed.
-#[inline]
+#[inline(always)]
 fn sobol_rev(d: usize, i: u32) -> u32 {
     let t = &SOBOL_REV_BYTES[d];
     t[0][(i & 0xff) as usize]
@@ -135,7 +135,7 @@ pub fn sobol(d: usize, i: u32) -> u32 {
 
 /// A hash-based permutation of the bits of `x` that only lets higher bits affect lower bits
 /// (the Laine–Karras construction with Burley's constants), used on bit-reversed values.
-#[inline]
+#[inline(always)]
 fn laine_karras(mut x: u32, seed: u32) -> u32 {
     x = x.wrapping_add(seed);
     x ^= x.wrapping_mul(0x6c50_b47c);
@@ -152,7 +152,7 @@ pub fn owen_scramble(x: u32, seed: u32) -> u32 {
 }
 
 /// A 32-bit fraction as an f32 in [0, 1) (its top 24 bits, exactly).
-#[inline]
+#[inline(always)]
 fn to_unit(x: u32) -> f32 {
     (x >> 8) as f32 * (1.0 / 16_777_216.0)
 }
@@ -206,7 +206,7 @@ impl PixelSampler {
     }
 
     /// Coordinate `d` (0..NET_DIMS) of sample `i` as a 32-bit fraction.
-    #[inline]
+    #[inline(always)]
     fn coord(&self, idx: u32, d: usize) -> u32 {
         let sd = DIM_OF[d];
         // Dimension 0's generator is the identity in the reversed domain.
@@ -215,7 +215,7 @@ impl PixelSampler {
     }
 
     /// The shuffled Sobol' index of sample `i`.
-    #[inline]
+    #[inline(always)]
     fn index(&self, i: u32) -> u32 {
         owen_scramble(i, self.shuffle)
     }
@@ -227,7 +227,7 @@ impl PixelSampler {
     }
 
     /// Sample `i`; the light coordinate only when `light` is set (1.0 otherwise).
-    #[inline]
+    #[inline(always)]
     pub fn get_with(&self, i: u32, light: bool) -> SamplePoint {
         let idx = self.index(i);
         let c = |d| to_unit(self.coord(idx, d));
@@ -237,6 +237,25 @@ impl PixelSampler {
             time: c(4),
             light: if light { c(5) } else { 1.0 },
         }
+    }
+
+    /// Samples `first..first + N` (indices wrap at 2³²), coordinate-major: `out[d][k]` is
+    /// coordinate `d` (as in [`SamplePoint`]: film x, film y, aperture u, aperture v, time,
+    /// light) of sample `first + k`. The same values as [`Self::get`]; laid out so that the
+    /// loops over `k` vectorise (one sample per SIMD lane).
+    #[inline(always)]
+    pub fn batch<const N: usize>(&self, first: u32) -> [[f32; N]; NET_DIMS] {
+        let mut idx = [0u32; N];
+        for (k, x) in idx.iter_mut().enumerate() {
+            *x = self.index(first.wrapping_add(k as u32));
+        }
+        let mut out = [[0.0f32; N]; NET_DIMS];
+        for (d, row) in out.iter_mut().enumerate() {
+            for (v, &x) in row.iter_mut().zip(&idx) {
+                *v = to_unit(self.coord(x, d));
+            }
+        }
+        out
     }
 
     /// Only the film position of sample `i` (pinhole rays).
@@ -276,14 +295,14 @@ pub fn concentric_disk(u: f64, v: f64) -> (f64, f64) {
 /// `x = π/4·q` with |q| ≤ 1, so |x| ≤ π/4, where the Taylor series of sin to x⁹ and of cos to
 /// x⁸ are accurate to 3e-9 and 2.5e-8 (below f32's 6e-8); in the other octant pair
 /// `cos(π/2 − x) = sin x` swaps them. Same map, hence area-preserving and stratified.
-#[inline]
+#[inline(always)]
 pub fn concentric_disk_f32(u: f32, v: f32) -> (f32, f32) {
     let (a, b) = (2.0 * u - 1.0, 2.0 * v - 1.0);
     let horizontal = a.abs() > b.abs();
-    let (r, q) = if horizontal { (a, b / a) } else { (b, a / b) };
-    if r == 0.0 {
-        return (0.0, 0.0);
-    }
+    // Selects rather than branches (so that a loop over samples vectorises); at the centre
+    // (r = 0) the quotient is NaN and the result is replaced by (0, 0) at the end.
+    let r = if horizontal { a } else { b };
+    let q = (if horizontal { b } else { a }) / r;
     let x = std::f32::consts::FRAC_PI_4 * q;
     let x2 = x * x;
     let sin = x
@@ -291,11 +310,12 @@ pub fn concentric_disk_f32(u: f32, v: f32) -> (f32, f32) {
             + x2 * (-1.0 / 6.0
                 + x2 * (1.0 / 120.0 + x2 * (-1.0 / 5040.0 + x2 * (1.0 / 362_880.0)))));
     let cos = 1.0 + x2 * (-0.5 + x2 * (1.0 / 24.0 + x2 * (-1.0 / 720.0 + x2 * (1.0 / 40_320.0))));
-    if horizontal {
+    let (x, y) = if horizontal {
         (r * cos, r * sin)
     } else {
         (r * sin, r * cos)
-    }
+    };
+    if r == 0.0 { (0.0, 0.0) } else { (x, y) }
 }
 
 #[cfg(test)]
@@ -410,6 +430,28 @@ mod tests {
         assert_ne!(a.get(0).film, a.get(0).aperture);
         assert_eq!(a.get(3), PixelSampler::new(1, 0, 0, 0).get(3));
         assert_eq!(a.get(5).film, a.film(5));
+    }
+
+    #[test]
+    fn batches_equal_single_samples() {
+        for (p, first) in [(0u32, 0u32), (3, 8), (17, 1000), (5, u32::MAX - 3)] {
+            let s = PixelSampler::new(9, 2, p, 2 * p + 1);
+            let b = s.batch::<8>(first);
+            for k in 0..8u32 {
+                let g = s.get(first.wrapping_add(k));
+                let k = k as usize;
+                let got = [b[0][k], b[1][k], b[2][k], b[3][k], b[4][k], b[5][k]];
+                let want = [
+                    g.film[0],
+                    g.film[1],
+                    g.aperture[0],
+                    g.aperture[1],
+                    g.time,
+                    g.light,
+                ];
+                assert_eq!(got.map(f32::to_bits), want.map(f32::to_bits));
+            }
+        }
     }
 
     #[test]

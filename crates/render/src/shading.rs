@@ -72,7 +72,7 @@ pub fn surface_at(scene: &Scene, o: DVec3, d: DVec3, hit: &Hit) -> SurfacePoint 
 /// Base colour (linear RGBA: factor × vertex colour × texture) and emitted radiance of
 /// triangle `tri` at barycentrics (b1, b2), in f32 (texture coordinates in f32: see
 /// [`crate::texture::TextureRef::sample`]).
-#[inline]
+#[inline(always)]
 pub fn material_at(scene: &Scene, tri: usize, b1: f32, b2: f32) -> (Vec4, Vec3) {
     let at = &scene.attributes[tri];
     let b0 = 1.0 - b1 - b2;
@@ -174,7 +174,7 @@ pub fn radiance(scene: &Scene, settings: &ShadingSettings, o: DVec3, d: DVec3) -
 /// outgoing radiance needs no geometry (emission + albedo × ambient, or the unlit colour);
 /// with lights the ray is traced again in f64 and shaded with shadow rays ([`radiance`]),
 /// so shadow-ray offsets keep their f64 margins.
-#[inline]
+#[inline(always)]
 pub fn radiance_f32(scene: &Scene, settings: &ShadingSettings, o: Vec3A, d: Vec3A) -> Vec3 {
     if !scene.lights.is_empty() {
         return radiance(scene, settings, o.as_dvec3(), d.as_dvec3().normalize());

@@ -23,7 +23,7 @@ impl Wrap {
     /// fractional part, MIRRORED_REPEAT folds the period-2 fractional part, CLAMP_TO_EDGE
     /// clamps. (f32: at |u| = 2^k the fraction keeps 23 − k bits, e.g. 1/16 of a texel of a
     /// 4096-texel image at u = 500.)
-    #[inline]
+    #[inline(always)]
     fn fold(self, u: f32) -> f32 {
         match self {
             Wrap::Repeat => (u - floor_f32(u)).min(1.0),
@@ -37,7 +37,7 @@ impl Wrap {
 
     /// The two texel indices and the weight of the second for bilinear filtering at
     /// coordinate `u` on an axis of `n` texels (texel k's centre at (k + ½)/n).
-    #[inline]
+    #[inline(always)]
     fn bilinear(self, u: f32, n: usize) -> (usize, usize, f32) {
         let last = n as f32 - 1.0;
         let c = self.fold(u) * n as f32 - 0.5;
@@ -66,7 +66,7 @@ impl Wrap {
     }
 
     /// The texel index for nearest filtering at coordinate `u`.
-    #[inline]
+    #[inline(always)]
     fn nearest(self, u: f32, n: usize) -> usize {
         let k = (self.fold(u) * n as f32) as usize;
         if k >= n {
@@ -103,7 +103,7 @@ pub struct Image {
 }
 
 /// The sRGB electro-optical transfer function (IEC 61966-2-1): encoded value → linear.
-#[inline]
+#[inline(always)]
 pub fn srgb_to_linear(c: f32) -> f32 {
     if c <= 0.04045 {
         c / 12.92
@@ -147,7 +147,7 @@ impl Image {
     }
 
     /// Linear RGBA of texel (x, y).
-    #[inline]
+    #[inline(always)]
     pub fn texel(&self, x: usize, y: usize) -> Vec4 {
         let i = y * self.width + x;
         match &self.texels {
@@ -167,7 +167,7 @@ impl Image {
 
 /// `x.floor()` for |x| < 2²³ without a library call (baseline x86-64 has no rounding
 /// instruction); larger f32 values are integers already.
-#[inline]
+#[inline(always)]
 fn floor_f32(x: f32) -> f32 {
     if x.abs() < 8_388_608.0 {
         let t = x as i32 as f32;
@@ -214,7 +214,7 @@ impl UvTransform {
 
 impl UvTransform {
     /// [`Self::apply`] in f32.
-    #[inline]
+    #[inline(always)]
     pub fn apply_f32(&self, uv: Vec2) -> Vec2 {
         let s = uv * self.scale.as_vec2();
         if self.rotation == 0.0 {
@@ -244,7 +244,7 @@ pub struct TextureRef {
 
 impl TextureRef {
     /// Samples `img` at `uv` (before the transform), in f32.
-    #[inline]
+    #[inline(always)]
     pub fn sample(&self, img: &Image, uv: Vec2) -> Vec4 {
         let uv = self.transform.apply_f32(uv);
         let (w, h) = (img.width, img.height);

@@ -1,0 +1,110 @@
+//! The AVX2 path of the render loop (`lcdepth_render::simd`) gives the same bytes as the
+//! baseline (SSE2) path: frames with and without a polariser, whole and partial sample batches,
+//! a textured diffuse card and an unlit one. A test binary of its own: the switch is
+//! process-wide.
+
+use glam::Vec3;
+use lcdepth_optics::CameraConfig;
+use lcdepth_render::camera::{CameraPose, RenderCamera};
+use lcdepth_render::film::{FrameRenderer, SampleSettings};
+use lcdepth_render::gltf_build::{Card, CardMaterial, SceneBuilder, png_rgb8};
+use lcdepth_render::shading::ShadingSettings;
+
+fn scene() -> lcdepth_render::scene::Scene {
+    // A textured card at 12 cm in front of an unlit one at 20 cm, both partly in view.
+    let rgb: Vec<u8> = (0..16 * 16)
+        .flat_map(|i| {
+            let v = (i * 37 % 251) as u8;
+            [v, 255 - v, (i * 11 % 256) as u8]
+        })
+        .collect();
+    let mut tex = CardMaterial::diffuse([1.0; 3]);
+    tex.texture_png = Some(png_rgb8(16, 16, rgb));
+    let b = SceneBuilder {
+        cards: vec![
+            Card {
+                name: "near".into(),
+                x: [-0.003, 0.0005],
+                y: [-0.002, 0.002],
+                z: -0.12,
+                material: tex,
+            },
+            Card {
+                name: "far".into(),
+                x: [-0.01, 0.01],
+                y: [-0.01, 0.008],
+                z: -0.2,
+                material: CardMaterial::unlit([0.6, 0.5, 0.4]),
+            },
+        ],
+        ambient_radiance: Some([0.9, 0.9, 0.9]),
+        ..Default::default()
+    };
+    let dir = std::env::temp_dir().join(format!("lcdepth-render-simd-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("cards.gltf");
+    std::fs::write(&p, b.to_gltf_string()).unwrap();
+    let s = lcdepth_render::load_gltf(&p).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    s
+}
+
+fn bits(scene: &lcdepth_render::scene::Scene, polarizer: bool, spp: u32) -> Vec<u32> {
+    let mut c = CameraConfig::default();
+    c.sensor.width_px = 40;
+    c.sensor.height_px = 30;
+    c.capture.frame_count = 3;
+    c.lens.polarizer = polarizer;
+    let cam = RenderCamera {
+        optics: c.build(std::path::Path::new(".")).unwrap(),
+        pose: CameraPose::default(),
+    };
+    let r = FrameRenderer {
+        scene,
+        camera: &cam,
+        sampling: SampleSettings { spp, seed: 7 },
+        shading: ShadingSettings {
+            background: Vec3::new(0.1, 0.2, 0.3),
+        },
+    };
+    let mut v = Vec::new();
+    for frame in 0..3 {
+        v.extend(
+            r.frame(frame)
+                .data
+                .iter()
+                .flat_map(|p| p.to_array().map(f32::to_bits)),
+        );
+    }
+    v.extend(
+        r.all_in_focus()
+            .data
+            .iter()
+            .flat_map(|p| p.to_array().map(f32::to_bits)),
+    );
+    v
+}
+
+#[test]
+fn avx2_and_baseline_render_loops_give_identical_bytes() {
+    let s = scene();
+    for polarizer in [false, true] {
+        // 16: whole batches of 8; 13: a partial batch at the end of each pixel.
+        for spp in [16, 13] {
+            lcdepth_render::simd::set_enabled(true);
+            let fast = bits(&s, polarizer, spp);
+            lcdepth_render::simd::set_enabled(false);
+            let base = bits(&s, polarizer, spp);
+            lcdepth_render::simd::set_enabled(true);
+            assert_eq!(fast.len(), base.len());
+            let differ = fast.iter().zip(&base).filter(|(a, b)| a != b).count();
+            assert_eq!(
+                differ, 0,
+                "polarizer {polarizer}, {spp} spp: {differ} values differ"
+            );
+            // The image is not trivial (both cards and the background are seen).
+            let distinct: std::collections::BTreeSet<u32> = base.iter().copied().collect();
+            assert!(distinct.len() > 100, "{} distinct values", distinct.len());
+        }
+    }
+}
