@@ -210,6 +210,7 @@ impl FrameRenderer<'_> {
         self.adaptive_in(&self.row_context(frame, row), frame, col, row, a)
     }
 
+    #[inline(always)]
     fn adaptive_in(
         &self,
         ctx: &RowContext,
@@ -246,14 +247,16 @@ impl FrameRenderer<'_> {
             .par_chunks_mut(w)
             .enumerate()
             .map(|(row, out)| {
-                let mut t = 0u64;
                 let ctx = self.row_context(frame, row);
-                for (col, px) in out.iter_mut().enumerate() {
-                    let (v, n) = self.adaptive_in(&ctx, frame, col, row, a);
-                    *px = v;
-                    t += n as u64;
-                }
-                t
+                crate::simd::run(|| {
+                    let mut t = 0u64;
+                    for (col, px) in out.iter_mut().enumerate() {
+                        let (v, n) = self.adaptive_in(&ctx, frame, col, row, a);
+                        *px = v;
+                        t += n as u64;
+                    }
+                    t
+                })
             })
             .sum();
         (
@@ -268,6 +271,7 @@ impl FrameRenderer<'_> {
 
     /// Mean radiance of pixel (col, row) through a pinhole at the centre of the stop (chief
     /// rays only: everything in focus).
+    #[inline(always)]
     pub fn pixel_pinhole(&self, col: usize, row: usize) -> Vec3 {
         let fast = self.camera.fast();
         let sampler = PixelSampler::new(self.sampling.seed, AIF_FRAME_KEY, col as u32, row as u32);
@@ -286,9 +290,11 @@ impl FrameRenderer<'_> {
         let (w, h) = (self.camera.optics.width_px, self.camera.optics.height_px);
         let mut data = vec![Vec3::ZERO; w * h];
         data.par_chunks_mut(w).enumerate().for_each(|(row, out)| {
-            for (col, px) in out.iter_mut().enumerate() {
-                *px = f(col, row);
-            }
+            crate::simd::run(|| {
+                for (col, px) in out.iter_mut().enumerate() {
+                    *px = f(col, row);
+                }
+            });
         });
         RadianceImage {
             width: w,

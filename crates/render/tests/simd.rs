@@ -1,12 +1,13 @@
 //! The AVX2 path of the render loop (`lcdepth_render::simd`) gives the same bytes as the
-//! baseline (SSE2) path: frames with and without a polariser, whole and partial sample batches,
+//! baseline (SSE2) path: frames (fixed and adaptive sample counts) and the all-in-focus image,
+//! with and without a polariser, whole and partial sample batches,
 //! a textured diffuse card and an unlit one. A test binary of its own: the switch is
 //! process-wide.
 
 use glam::Vec3;
 use lcdepth_optics::CameraConfig;
 use lcdepth_render::camera::{CameraPose, RenderCamera};
-use lcdepth_render::film::{FrameRenderer, SampleSettings};
+use lcdepth_render::film::{AdaptiveSampling, FrameRenderer, SampleSettings};
 use lcdepth_render::gltf_build::{Card, CardMaterial, SceneBuilder, png_rgb8};
 use lcdepth_render::shading::ShadingSettings;
 
@@ -82,6 +83,16 @@ fn bits(scene: &lcdepth_render::scene::Scene, polarizer: bool, spp: u32) -> Vec<
             .iter()
             .flat_map(|p| p.to_array().map(f32::to_bits)),
     );
+    let a = AdaptiveSampling {
+        min_spp: 4,
+        max_spp: 64,
+        target_dn: 0.5,
+        dn_per_unit: 200.0,
+    };
+    let (img, mean_spp) = r.frame_adaptive(1, &a);
+    v.extend(img.data.iter().flat_map(|p| p.to_array().map(f32::to_bits)));
+    v.push(mean_spp.to_bits() as u32);
+    v.push((mean_spp.to_bits() >> 32) as u32);
     v
 }
 
