@@ -7,7 +7,7 @@
 
 use crate::bvh::Hit;
 use crate::scene::{LightKind, Scene};
-use glam::{DVec3, Vec2, Vec3, Vec3A, Vec4};
+use glam::{DVec3, Vec3, Vec3A, Vec4};
 
 /// Shading settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -77,26 +77,29 @@ pub fn material_at(scene: &Scene, tri: usize, b1: f32, b2: f32) -> (Vec4, Vec3) 
     let at = &scene.attributes[tri];
     let b0 = 1.0 - b1 - b2;
     let m = &scene.materials[at.material as usize];
-    let lerp2 = |v: &[Vec2; 3]| v[0] * b0 + v[1] * b1 + v[2] * b2;
-    let sample = |t: &Option<crate::texture::TextureRef>| -> Vec4 {
+    // A function rather than a closure, so that it is inlined into the AVX2 loop as well.
+    #[inline(always)]
+    fn sample(
+        scene: &Scene,
+        at: &crate::scene::TriangleAttributes,
+        (b0, b1, b2): (f32, f32, f32),
+        t: &Option<crate::texture::TextureRef>,
+    ) -> Vec4 {
         match t {
             Some(t) => {
-                let uv = if t.tex_coord == 0 {
-                    lerp2(&at.uv0)
-                } else {
-                    lerp2(&at.uv1)
-                };
+                let v = if t.tex_coord == 0 { &at.uv0 } else { &at.uv1 };
+                let uv = v[0] * b0 + v[1] * b1 + v[2] * b2;
                 t.sample(&scene.images[t.image], uv)
             }
             None => Vec4::ONE,
         }
-    };
+    }
     let vcol = at.colors[0] * b0 + at.colors[1] * b1 + at.colors[2] * b2;
-    let base = m.base_color * vcol * sample(&m.base_color_texture);
+    let base = m.base_color * vcol * sample(scene, at, (b0, b1, b2), &m.base_color_texture);
     let emitted = if m.emissive == Vec3::ZERO {
         Vec3::ZERO
     } else {
-        m.emissive * sample(&m.emissive_texture).truncate()
+        m.emissive * sample(scene, at, (b0, b1, b2), &m.emissive_texture).truncate()
     };
     (base, emitted)
 }
