@@ -151,7 +151,7 @@ impl BoxFilter {
         bands.into_par_iter().for_each(|(b, outs)| {
             let y0 = b * BAND_ROWS;
             let y1 = (y0 + BAND_ROWS).min(h);
-            crate::simd::run(|| self.band(y0, y1, &inputs, &derive, outs, &finish));
+            lcdepth_simd::run(|| self.band(y0, y1, &inputs, &derive, outs, &finish));
         });
     }
 
@@ -339,7 +339,7 @@ impl BoxFilter {
             .for_each(|(b, (o0, o1))| {
                 let y0 = b * BAND_ROWS;
                 let y1 = (y0 + BAND_ROWS).min(h);
-                crate::simd::run(|| self.moments_band(y0, y1, guide, p, [o0, o1], &finish));
+                lcdepth_simd::run(|| self.moments_band(y0, y1, guide, p, [o0, o1], &finish));
             });
     }
 

@@ -232,14 +232,14 @@ impl FocusMeasure {
         let FocusScratch { ml, row3, .. } = scratch;
         ml.resize(w * h, 0);
         row3.resize(w * h, 0);
-        crate::simd::run(|| mlap3_sums_u8(gray, w, h, lo, hi, ml, row3, out));
+        lcdepth_simd::run(|| mlap3_sums_u8(gray, w, h, lo, hi, ml, row3, out));
         Some(9)
     }
 }
 
 /// The body of [`FocusMeasure::compute_u8_sums`] for MLAP 3×3 (`w, h ≥ 2`): kept modified
 /// Laplacians in `[lo, hi]` into `ml`, row sums of three into `row3`, 3×3 sums into `out`
-/// (replicated borders). Called through [`crate::simd::run`].
+/// (replicated borders). Called through [`lcdepth_simd::run`].
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn mlap3_sums_u8(

@@ -39,7 +39,8 @@ pub mod frame;
 pub mod guided;
 pub mod input;
 pub mod npy;
-pub mod simd;
+/// The AVX2 dispatch of the hot loops (switch it off for comparisons: `simd::set_enabled(false)`).
+pub use lcdepth_simd as simd;
 pub mod solve;
 pub mod synth;
 pub mod tseng;

@@ -538,13 +538,13 @@ fn fold(
                 match (f.fm, f.samples) {
                     (FmPlane::F32(fm), Samples::F32(d)) => {
                         let (fm, d) = (&fm[r.clone()], &d[r]);
-                        crate::simd::run(|| {
+                        lcdepth_simd::run(|| {
                             fold_gray(index, fm, 1.0, q, f.floor, d, planes, labels)
                         });
                     }
                     (FmPlane::Sums(fm, scale), Samples::U8(d)) => {
                         let (fm, d) = (&fm[r.clone()], &d[r]);
-                        crate::simd::run(|| {
+                        lcdepth_simd::run(|| {
                             fold_gray(index, fm, scale, q, f.floor, d, planes, labels)
                         });
                     }
@@ -621,7 +621,7 @@ fn mask(c: bool) -> u32 {
 }
 
 /// [`fold_band`] for gray frames, the same rules written with bit masks so that the loop
-/// vectorises (one pixel per SIMD lane; called through [`crate::simd::run`]).
+/// vectorises (one pixel per SIMD lane; called through [`lcdepth_simd::run`]).
 /// FM is `fm[k] · fm_scale` (`fm_scale` = 1 for f32 planes), read exactly as on the float path.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]

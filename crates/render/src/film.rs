@@ -248,7 +248,7 @@ impl FrameRenderer<'_> {
             .enumerate()
             .map(|(row, out)| {
                 let ctx = self.row_context(frame, row);
-                crate::simd::run(|| {
+                lcdepth_simd::run(|| {
                     let mut t = 0u64;
                     for (col, px) in out.iter_mut().enumerate() {
                         let (v, n) = self.adaptive_in(&ctx, frame, col, row, a);
@@ -290,7 +290,7 @@ impl FrameRenderer<'_> {
         let (w, h) = (self.camera.optics.width_px, self.camera.optics.height_px);
         let mut data = vec![Vec3::ZERO; w * h];
         data.par_chunks_mut(w).enumerate().for_each(|(row, out)| {
-            crate::simd::run(|| {
+            lcdepth_simd::run(|| {
                 for (col, px) in out.iter_mut().enumerate() {
                     *px = f(col, row);
                 }
@@ -311,7 +311,7 @@ impl FrameRenderer<'_> {
         data.par_chunks_mut(w).enumerate().for_each(|(row, out)| {
             let ctx = self.row_context(frame, row);
             // The row's pixels on the AVX2 path where the CPU has it (same bytes).
-            crate::simd::run(|| {
+            lcdepth_simd::run(|| {
                 for (col, px) in out.iter_mut().enumerate() {
                     let (sum, _) = self.samples_in(&ctx, frame, col, row, 0, spp);
                     *px = (sum / spp as f64).as_vec3();

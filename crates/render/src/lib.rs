@@ -45,7 +45,8 @@ pub mod sampler;
 pub mod scene;
 pub mod sensor;
 pub mod shading;
-pub mod simd;
+/// The AVX2 dispatch of the hot loops (switch it off for comparisons: `simd::set_enabled(false)`).
+pub use lcdepth_simd as simd;
 pub mod stack;
 pub mod texture;
 pub mod uri;

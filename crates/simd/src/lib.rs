@@ -1,0 +1,84 @@
+//! Run-time dispatch of hot loops to code compiled for AVX2.
+//!
+//! The workspace builds for baseline x86-64 (SSE2). The hot loops of the renderer (sample
+//! generation, ray set-up, traversal, texture fetches) and of the DFF solver (box-filter passes,
+//! the guided filter's finishes, the 8-bit focus measure, the fold) are `#[inline(always)]`
+//! code; [`run`] calls them inside a function compiled with `avx2,fma` enabled when the CPU has
+//! those features (checked at run time), so LLVM may use 256-bit registers for the same
+//! source. [`run`] and its AVX2 function are generic, so they are compiled into the calling
+//! crate together with the closure's body.
+//!
+//! Results are identical on both paths: Rust never contracts `a * b + c` into a fused
+//! multiply-add and never reassociates floating-point operations, so the wider code performs
+//! exactly the same IEEE operations on every value. No caller uses FMA intrinsics or `mul_add`
+//! in code that runs through [`run`]; the callers' tests check bit identity.
+#![deny(missing_docs)]
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Whether [`run`] may take the AVX2 path (if the CPU has it).
+static ENABLED: AtomicBool = AtomicBool::new(true);
+
+/// Allows (`true`, the default) or forbids the AVX2 path, process-wide. Both paths give
+/// identical bytes; forbidding it is for tests and timing comparisons.
+pub fn set_enabled(enabled: bool) {
+    ENABLED.store(enabled, Ordering::Relaxed);
+}
+
+/// True if [`run`] currently takes the AVX2 path.
+pub fn active() -> bool {
+    ENABLED.load(Ordering::Relaxed) && detected()
+}
+
+#[cfg(target_arch = "x86_64")]
+fn detected() -> bool {
+    std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+fn detected() -> bool {
+    false
+}
+
+/// Runs `f` on the AVX2 path if [`active`], else as it is. Everything `f` calls in its hot
+/// loop should be `#[inline(always)]`, so that it is compiled into the AVX2 function.
+#[inline(always)]
+pub fn run<R>(f: impl FnOnce() -> R) -> R {
+    #[cfg(target_arch = "x86_64")]
+    if active() {
+        #[allow(unsafe_code)]
+        // SAFETY: `active()` checked at run time that this CPU supports AVX2 and FMA.
+        return unsafe { with_avx2(f) };
+    }
+    f()
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn with_avx2<R>(f: impl FnOnce() -> R) -> R {
+    f()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn both_paths_compute_the_same_bits() {
+        // An element-wise float loop of the kind the callers dispatch.
+        let xs: Vec<f32> = (0..1003).map(|i| (i as f32 * 0.37).sin() * 1e3).collect();
+        let body = || {
+            xs.iter()
+                .map(|&x| (x * 1.0001 + 0.5) / (x * x + 3.0))
+                .collect::<Vec<f32>>()
+        };
+        set_enabled(true);
+        let a = run(body);
+        set_enabled(false);
+        assert!(!active());
+        let b = run(body);
+        set_enabled(true);
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<u32>>();
+        assert_eq!(bits(&a), bits(&b));
+    }
+}
