@@ -487,6 +487,14 @@ mod tests {
     }
 
     /// Direct O(N r²) guided filter in f64, written from the TPAMI definition.
+    /// Largest |out − reference| over all pixels.
+    fn max_abs_error(out: &[f32], reference: &[f64]) -> f64 {
+        out.iter()
+            .zip(reference)
+            .map(|(a, b)| (*a as f64 - b).abs())
+            .fold(0.0, f64::max)
+    }
+
     fn brute_gray(g: &[f32], p: &[f32], w: usize, h: usize, r: usize, eps: f64) -> Vec<f64> {
         let win = |x: usize, y: usize| {
             let xs = x.saturating_sub(r)..=(x + r).min(w - 1);
@@ -629,11 +637,7 @@ mod tests {
             let mut out = vec![0.0; w * h];
             gf.filter_gray(&g, &p, &mut out, &mut GfScratch::default());
             let q = brute_gray(&g, &p, w, h, r, eps);
-            let err = out
-                .iter()
-                .zip(&q)
-                .map(|(a, b)| (*a as f64 - b).abs())
-                .fold(0.0, f64::max);
+            let err = max_abs_error(&out, &q);
             eprintln!("gray {w}x{h} r{r}: max abs error {err:.2e}");
             // Absolute, on focus-measure-like values up to 200 (8-bit ML units).
             assert!(err < 1e-4, "{w}x{h} r{r}: max abs error {err}");
@@ -659,11 +663,7 @@ mod tests {
             let g: Vec<f32> = g8.iter().map(|&v| v as f32).collect();
             let p: Vec<f32> = p9.iter().map(|&v| (v as f64 / 9.0) as f32).collect();
             let q = brute_gray(&g, &p, w, h, r, eps);
-            let err = out
-                .iter()
-                .zip(&q)
-                .map(|(a, b)| (*a as f64 - b).abs())
-                .fold(0.0, f64::max);
+            let err = max_abs_error(&out, &q);
             eprintln!("integer gray {w}x{h} r{r}: max abs error {err:.2e}");
             assert!(err < 1e-4, "{w}x{h} r{r}: max abs error {err}");
             // The subsampled variant goes through the float path.
@@ -685,11 +685,7 @@ mod tests {
         let guide = [g[0].as_slice(), g[1].as_slice(), g[2].as_slice()];
         gf.filter_color(guide, &p, &mut out, &mut GfScratch::default());
         let q = brute_color(guide, &p, w, h, r, eps);
-        let err = out
-            .iter()
-            .zip(&q)
-            .map(|(a, b)| (*a as f64 - b).abs())
-            .fold(0.0, f64::max);
+        let err = max_abs_error(&out, &q);
         eprintln!("colour: max abs error {err:.2e}");
         assert!(err < 1e-4, "max abs error {err}");
     }

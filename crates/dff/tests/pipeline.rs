@@ -1,10 +1,11 @@
 //! End-to-end checks of the solver on stacks synthesised here from a texture and a known depth
 //! map with an analytic depth-dependent blur (no renderer involved).
 
+mod common;
+use common::FloatOnly;
 use lcdepth_dff::synth::{BlurModel, render_stack, texture};
 use lcdepth_dff::{
-    Channels, DepthResult, DffParams, FocusCalibration, Frame, FrameSource, MemoryStack,
-    RefineParams, solve,
+    DepthResult, DffParams, FocusCalibration, Frame, FrameSource, MemoryStack, RefineParams, solve,
 };
 
 const MODEL: BlurModel = BlurModel {
@@ -152,24 +153,6 @@ fn gaussian_interpolation_recovers_continuous_depth_within_a_fifth_of_a_frame() 
         let f = t - j as f64;
         let zt = 1.0 / ((1.0 - f) / focus[j] + f / focus[j + 1]);
         assert!((r.depth_m[i] as f64 - zt).abs() < 1e-5 * zt);
-    }
-}
-
-/// The same frames without the 8-bit form, so that the solver takes the float path.
-struct FloatOnly(MemoryStack);
-
-impl FrameSource for FloatOnly {
-    fn len(&self) -> usize {
-        self.0.len()
-    }
-    fn size(&self) -> (usize, usize) {
-        self.0.size()
-    }
-    fn channels(&self) -> Channels {
-        self.0.channels()
-    }
-    fn load(&self, index: usize) -> Result<Frame, lcdepth_dff::DffError> {
-        self.0.load(index)
     }
 }
 

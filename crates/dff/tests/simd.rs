@@ -2,29 +2,13 @@
 //! the 8-bit integer path, the float path and with the colour guide. A test binary of its own:
 //! the switch is process-wide.
 
+mod common;
+use common::FloatOnly;
 use lcdepth_dff::synth::{BlurModel, render_stack, texture};
 use lcdepth_dff::{
     Channels, DepthResult, DffParams, FocusCalibration, Frame, FrameSource, GuideKind, MemoryStack,
     solve,
 };
-
-/// The frames without their 8-bit form, so that the solver takes the float path.
-struct FloatOnly(MemoryStack);
-
-impl FrameSource for FloatOnly {
-    fn len(&self) -> usize {
-        self.0.len()
-    }
-    fn size(&self) -> (usize, usize) {
-        self.0.size()
-    }
-    fn channels(&self) -> Channels {
-        self.0.channels()
-    }
-    fn load(&self, index: usize) -> Result<Frame, lcdepth_dff::DffError> {
-        self.0.load(index)
-    }
-}
 
 fn bits(r: &DepthResult) -> Vec<u32> {
     let mut v: Vec<u32> = r.label_initial.iter().map(|&l| l as u32).collect();
