@@ -1,6 +1,7 @@
 //! Ray–scene intersection: an obvhs compressed-wide BVH (CWBVH) built once per scene, with
 //! a brute-force reference for tests. Focus changes only change camera rays, never the BVH.
 
+use crate::packet::PacketBvh;
 use crate::scene::Triangle;
 use glam::{DVec3, Vec3A};
 use obvhs::{
@@ -55,6 +56,8 @@ pub struct Accel {
     tris64: Vec<[DVec3; 3]>,
     /// BVH-order triangles for the f32 path.
     tris32: Vec<Tri32>,
+    /// The 4-wide BVH of the 8-ray packet path ([`Accel::closest_f32_x8`]).
+    packet: PacketBvh,
 }
 
 /// Möller–Trumbore in f32, two-sided: (t, b1, b2) with 0 < t < tmax, or `None`.
@@ -126,6 +129,7 @@ impl Accel {
                 order: Vec::new(),
                 tris64,
                 tris32: Vec::new(),
+                packet: PacketBvh::default(),
             };
         }
         let bvh = build_cwbvh_from_tris(
@@ -150,7 +154,13 @@ impl Accel {
             order,
             tris64,
             tris32,
+            packet: PacketBvh::build(triangles),
         }
+    }
+
+    /// The 4-wide BVH of the packet path.
+    pub fn packet(&self) -> &PacketBvh {
+        &self.packet
     }
 
     /// Number of triangles.

@@ -40,6 +40,7 @@ pub mod formation;
 pub mod gltf_build;
 pub mod gltf_load;
 pub mod io;
+pub mod packet;
 pub mod psf_conv;
 pub mod sampler;
 pub mod scene;

@@ -1,0 +1,516 @@
+//! Packet traversal of camera rays: 8 rays at once through a 4-wide BVH.
+//!
+//! The renderer traces the samples of one pixel 8 at a time; they leave the same pixel through
+//! different points of the 2 mm stop and converge at the focus plane, so they visit almost the
+//! same nodes. [`PacketBvh`] is a 4-wide BVH (child boxes stored per axis, leaves referencing a
+//! leaf-ordered triangle array), collapsed from an obvhs binary BVH built once with the scene.
+//! [`Accel::closest_f32_x8`] tests each node's children against all 8 rays at once and descends
+//! where any ray hits, nearest child first; each ray keeps its own closest distance.
+//!
+//! Every per-ray loop runs over exactly [`LANES`] lanes with selects instead of branches, so
+//! LLVM turns it into 256-bit operations when it is compiled inside
+//! [`lcdepth_simd::run`]'s AVX2 function (everything here is `#[inline(always)]`). The
+//! arithmetic is the same on both paths (no fused multiply-adds), so both give the same bits.
+//!
+//! Per ray the hit is the one [`Accel::closest_f32`] finds: the same f32 Möller–Trumbore
+//! operations in the same order (bit-identical t and barycentrics for the same triangle),
+//! closest t with a strict comparison. Where two triangles give exactly the same t the one with
+//! the lower leaf-order index wins, so the result is a function of the ray alone (not of the
+//! other rays of the packet, nor of the visiting order).
+
+use crate::bvh::{Accel, Hit32};
+use crate::scene::Triangle;
+use obvhs::{
+    BvhBuildParams,
+    bvh2::{Bvh2, builder::build_bvh2_from_tris},
+    triangle::Triangle as BvhTriangle,
+};
+use std::time::Duration;
+
+/// Rays per packet.
+pub const LANES: usize = 8;
+
+/// Most triangles per leaf.
+const LEAF_MAX: u32 = 4;
+
+/// Stack entries kept on the call stack; deeper trees use a heap stack (never seen in practice:
+/// a 4-wide tree needs at most 3 entries per level).
+const STACK: usize = 96;
+
+/// Slack of the box test's far distance: the slab distances are rounded twice (subtraction,
+/// multiplication by the rounded inverse), and 1 + 2γ₃ (γ₃ = 3u/(1 − 3u), u = 2⁻²⁴) bounds the
+/// relative error of the comparison, so a box that the exact ray touches is never culled
+/// (Ize 2013, "Robust BVH ray traversal"). 1 + 4ε is slightly larger than 1 + 2γ₃.
+const BOX_SLACK: f32 = 1.0 + 4.0 * f32::EPSILON;
+
+/// The closest hits of a packet of [`LANES`] rays ([`Accel::closest_f32_x8`]), one per lane.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Hits8 {
+    /// Index of the hit triangle in the scene's order; `u32::MAX` where the ray hits nothing.
+    pub triangle: [u32; LANES],
+    /// Ray parameter of the hit (distance along the unit direction, m); +∞ on a miss.
+    pub t: [f32; LANES],
+    /// Barycentric coordinate of the hit (weight of vertex 1); 0 on a miss.
+    pub b1: [f32; LANES],
+    /// Barycentric coordinate of the hit (weight of vertex 2); 0 on a miss.
+    pub b2: [f32; LANES],
+}
+
+impl Hits8 {
+    /// Every lane a miss.
+    pub const MISS: Self = Self {
+        triangle: [u32::MAX; LANES],
+        t: [f32::INFINITY; LANES],
+        b1: [0.0; LANES],
+        b2: [0.0; LANES],
+    };
+
+    /// Lane `k` as a single hit (`None` on a miss), as [`Accel::closest_f32`] returns it.
+    #[inline(always)]
+    pub fn lane(&self, k: usize) -> Option<Hit32> {
+        (self.triangle[k] != u32::MAX).then(|| Hit32 {
+            triangle: self.triangle[k],
+            t: self.t[k],
+            b1: self.b1[k],
+            b2: self.b2[k],
+        })
+    }
+}
+
+/// A node with up to four children: their boxes per axis (`lo[axis][child]`) and references.
+#[derive(Debug, Clone, Copy)]
+struct Node4 {
+    lo: [[f32; 4]; 3],
+    hi: [[f32; 4]; 3],
+    /// Inner child: node index; leaf child: first triangle (leaf order).
+    first: [u32; 4],
+    /// 0 for an inner child, else the number of triangles of the leaf.
+    count: [u32; 4],
+    /// Number of children (2..=4; 1 only for a root that is a single leaf).
+    len: u32,
+}
+
+impl Node4 {
+    const EMPTY: Self = Self {
+        lo: [[f32::INFINITY; 4]; 3],
+        hi: [[f32::NEG_INFINITY; 4]; 3],
+        first: [0; 4],
+        count: [0; 4],
+        len: 0,
+    };
+}
+
+/// The 4-wide BVH of [`Accel::closest_f32_x8`], built once per scene from the same triangles
+/// as the [`Accel`]'s CWBVH.
+#[derive(Debug, Clone, Default)]
+pub struct PacketBvh {
+    /// Node 0 is the root; empty for an empty scene.
+    nodes: Vec<Node4>,
+    /// Leaf-order triangles for f32 Möller–Trumbore: vertex 0 and the edges to vertices 1, 2
+    /// (`[v0, e1, e2]` by component), computed as [`Accel`] computes them.
+    tris: Vec<[f32; 9]>,
+    /// Scene index of each leaf-order triangle.
+    order: Vec<u32>,
+    /// Most stack entries a traversal can need.
+    stack_need: usize,
+}
+
+/// A pending node or leaf, with the nearest entry distance of the rays that hit its box.
+#[derive(Debug, Clone, Copy)]
+struct Entry {
+    first: u32,
+    count: u32,
+    key: f32,
+}
+
+impl Entry {
+    const ZERO: Self = Self {
+        first: 0,
+        count: 0,
+        key: 0.0,
+    };
+}
+
+/// Box of points, per axis.
+#[derive(Clone, Copy)]
+struct Bounds {
+    lo: [f32; 3],
+    hi: [f32; 3],
+}
+
+impl Bounds {
+    const EMPTY: Self = Self {
+        lo: [f32::INFINITY; 3],
+        hi: [f32::NEG_INFINITY; 3],
+    };
+
+    fn add_point(&mut self, p: [f32; 3]) {
+        for a in 0..3 {
+            self.lo[a] = self.lo[a].min(p[a]);
+            self.hi[a] = self.hi[a].max(p[a]);
+        }
+    }
+
+    fn add(&mut self, b: &Bounds) {
+        for a in 0..3 {
+            self.lo[a] = self.lo[a].min(b.lo[a]);
+            self.hi[a] = self.hi[a].max(b.hi[a]);
+        }
+    }
+}
+
+/// Half the surface area of a binary node's box (the collapse opens the largest child first).
+fn half_area(b2: &Bvh2, node: usize) -> f32 {
+    b2.nodes[node].aabb().half_area()
+}
+
+impl PacketBvh {
+    /// Builds the tree: an obvhs binary BVH ("medium" preset, at most 4 triangles per leaf),
+    /// collapsed into 4-wide nodes by opening the child with the largest surface area until a
+    /// node has four children. Boxes are recomputed from the scene's vertices.
+    pub fn build(triangles: &[Triangle]) -> Self {
+        if triangles.is_empty() {
+            return Self::default();
+        }
+        let tris: Vec<BvhTriangle> = triangles
+            .iter()
+            .map(|t| BvhTriangle {
+                v0: t.p[0].into(),
+                v1: t.p[1].into(),
+                v2: t.p[2].into(),
+            })
+            .collect();
+        let params = BvhBuildParams {
+            max_prims_per_leaf: LEAF_MAX,
+            ..BvhBuildParams::medium_build()
+        };
+        let b2 = build_bvh2_from_tris(&tris, params, &mut Duration::default());
+        let mut out = Self {
+            nodes: Vec::new(),
+            tris: Vec::with_capacity(triangles.len()),
+            order: Vec::with_capacity(triangles.len()),
+            stack_need: 0,
+        };
+        let root = &b2.nodes[0];
+        let need = if root.is_leaf() {
+            // A single leaf: a root with one child.
+            let mut node = Node4::EMPTY;
+            let b = out.leaf(&b2, triangles, 0, &mut node, 0);
+            for a in 0..3 {
+                node.lo[a][0] = b.lo[a];
+                node.hi[a][0] = b.hi[a];
+            }
+            node.len = 1;
+            out.nodes.push(node);
+            1
+        } else {
+            out.collapse(&b2, triangles, 0).1
+        };
+        // The root entry itself, then what its subtree pushes.
+        out.stack_need = need + 1;
+        out
+    }
+
+    /// Appends the triangles of binary leaf `leaf` and makes them child `c` of `node`.
+    fn leaf(
+        &mut self,
+        b2: &Bvh2,
+        triangles: &[Triangle],
+        leaf: usize,
+        node: &mut Node4,
+        c: usize,
+    ) -> Bounds {
+        let n = &b2.nodes[leaf];
+        node.first[c] = self.tris.len() as u32;
+        node.count[c] = n.prim_count;
+        let mut b = Bounds::EMPTY;
+        let first = n.first_index as usize;
+        for &i in &b2.primitive_indices[first..first + n.prim_count as usize] {
+            let p = triangles[i as usize].p;
+            // The same f32 operations as the CWBVH path's `Tri32`.
+            let (e1, e2) = (p[1] - p[0], p[2] - p[0]);
+            self.tris
+                .push([p[0].x, p[0].y, p[0].z, e1.x, e1.y, e1.z, e2.x, e2.y, e2.z]);
+            self.order.push(i);
+            for v in p {
+                b.add_point(v.to_array());
+            }
+        }
+        b
+    }
+
+    /// Collapses binary inner node `inner` and its descendants; returns the new node's bounds
+    /// and the most stack entries its traversal pushes (with itself popped).
+    fn collapse(&mut self, b2: &Bvh2, triangles: &[Triangle], inner: usize) -> (Bounds, usize) {
+        let f = b2.nodes[inner].first_index as usize;
+        let mut kids = vec![f, f + 1];
+        while kids.len() < 4 {
+            let open = kids
+                .iter()
+                .enumerate()
+                .filter(|&(_, &k)| !b2.nodes[k].is_leaf())
+                .max_by(|a, b| half_area(b2, *a.1).total_cmp(&half_area(b2, *b.1)));
+            let Some((i, &k)) = open else { break };
+            let f = b2.nodes[k].first_index as usize;
+            kids[i] = f;
+            kids.insert(i + 1, f + 1);
+        }
+        let me = self.nodes.len();
+        self.nodes.push(Node4::EMPTY);
+        let mut node = Node4::EMPTY;
+        node.len = kids.len() as u32;
+        let mut all = Bounds::EMPTY;
+        let mut deepest = 0;
+        for (c, &k) in kids.iter().enumerate() {
+            let b = if b2.nodes[k].is_leaf() {
+                self.leaf(b2, triangles, k, &mut node, c)
+            } else {
+                node.first[c] = self.nodes.len() as u32;
+                node.count[c] = 0;
+                let (b, need) = self.collapse(b2, triangles, k);
+                deepest = deepest.max(need);
+                b
+            };
+            for a in 0..3 {
+                node.lo[a][c] = b.lo[a];
+                node.hi[a][c] = b.hi[a];
+            }
+            all.add(&b);
+        }
+        self.nodes[me] = node;
+        // All children pushed; the nearest is popped and the others wait below its subtree.
+        let n = kids.len();
+        (all, n.max(n - 1 + deepest))
+    }
+
+    /// Number of 4-wide nodes (0 for an empty scene).
+    pub fn node_count(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// Number of triangles.
+    pub fn len(&self) -> usize {
+        self.tris.len()
+    }
+
+    /// Whether the tree holds no triangles.
+    pub fn is_empty(&self) -> bool {
+        self.tris.is_empty()
+    }
+
+    /// Closest hits of 8 rays, `o` and `d` by component (`o[axis][lane]`), `d` unit length;
+    /// see [`Accel::closest_f32_x8`].
+    #[inline(always)]
+    pub fn closest_x8(&self, o: &[[f32; LANES]; 3], d: &[[f32; LANES]; 3]) -> Hits8 {
+        if self.nodes.is_empty() {
+            return Hits8::MISS;
+        }
+        if self.stack_need <= STACK {
+            let mut stack = [Entry::ZERO; STACK];
+            self.traverse(o, d, &mut stack)
+        } else {
+            let mut stack = vec![Entry::ZERO; self.stack_need];
+            self.traverse(o, d, &mut stack)
+        }
+    }
+
+    #[inline(always)]
+    fn traverse(&self, o: &[[f32; LANES]; 3], d: &[[f32; LANES]; 3], stack: &mut [Entry]) -> Hits8 {
+        // Inverse directions: ±∞ for a zero component. The slab test below never forms
+        // min/max of its two distances (it picks the near and far planes by the sign of the
+        // inverse), so the NaN of 0·∞ (origin exactly on a slab plane, direction parallel to
+        // it) only appears as a distance that the comparisons ignore: that slab then does not
+        // constrain the ray, which is right for a ray inside the closed slab.
+        let mut inv = [[0.0f32; LANES]; 3];
+        for a in 0..3 {
+            for k in 0..LANES {
+                inv[a][k] = 1.0 / d[a][k];
+            }
+        }
+        let mut tmax = [f32::INFINITY; LANES];
+        let mut best = [i32::MAX; LANES];
+        let mut hb1 = [0.0f32; LANES];
+        let mut hb2 = [0.0f32; LANES];
+        let mut tmax_any = f32::INFINITY;
+        stack[0] = Entry::ZERO;
+        let mut sp = 1;
+        while sp > 0 {
+            sp -= 1;
+            let e = stack[sp];
+            if e.key > tmax_any * BOX_SLACK {
+                // Every ray has found something nearer than this box.
+                continue;
+            }
+            if e.count == 0 {
+                let node = &self.nodes[e.first as usize];
+                // Children hit by some ray, sorted by decreasing entry distance.
+                let mut hit = [Entry::ZERO; 4];
+                let mut nh = 0;
+                for c in 0..node.len as usize {
+                    let lo = [node.lo[0][c], node.lo[1][c], node.lo[2][c]];
+                    let hi = [node.hi[0][c], node.hi[1][c], node.hi[2][c]];
+                    let key = slab_test(&lo, &hi, o, &inv, &tmax);
+                    if key < f32::INFINITY {
+                        let mut j = nh;
+                        while j > 0 && hit[j - 1].key < key {
+                            hit[j] = hit[j - 1];
+                            j -= 1;
+                        }
+                        hit[j] = Entry {
+                            first: node.first[c],
+                            count: node.count[c],
+                            key,
+                        };
+                        nh += 1;
+                    }
+                }
+                stack[sp..sp + nh].copy_from_slice(&hit[..nh]);
+                sp += nh;
+            } else {
+                let first = e.first as usize;
+                for (i, tri) in self.tris[first..first + e.count as usize]
+                    .iter()
+                    .enumerate()
+                {
+                    intersect_x8(
+                        tri,
+                        (first + i) as i32,
+                        o,
+                        d,
+                        &mut tmax,
+                        &mut best,
+                        &mut hb1,
+                        &mut hb2,
+                    );
+                }
+                tmax_any = max8(&tmax);
+            }
+        }
+        let mut out = Hits8::MISS;
+        for k in 0..LANES {
+            if best[k] != i32::MAX {
+                out.triangle[k] = self.order[best[k] as usize];
+                out.t[k] = tmax[k];
+                out.b1[k] = hb1[k];
+                out.b2[k] = hb2[k];
+            }
+        }
+        out
+    }
+}
+
+/// Largest of 8 values (no NaN among them).
+#[inline(always)]
+fn max8(v: &[f32; LANES]) -> f32 {
+    let mut m4 = [0.0f32; 4];
+    for i in 0..4 {
+        m4[i] = if v[i] > v[i + 4] { v[i] } else { v[i + 4] };
+    }
+    let m2 = [
+        if m4[0] > m4[2] { m4[0] } else { m4[2] },
+        if m4[1] > m4[3] { m4[1] } else { m4[3] },
+    ];
+    if m2[0] > m2[1] { m2[0] } else { m2[1] }
+}
+
+/// Smallest of 8 values (+∞ entries allowed, no NaN).
+#[inline(always)]
+fn min8(v: &[f32; LANES]) -> f32 {
+    let mut m4 = [0.0f32; 4];
+    for i in 0..4 {
+        m4[i] = if v[i] < v[i + 4] { v[i] } else { v[i + 4] };
+    }
+    let m2 = [
+        if m4[0] < m4[2] { m4[0] } else { m4[2] },
+        if m4[1] < m4[3] { m4[1] } else { m4[3] },
+    ];
+    if m2[0] < m2[1] { m2[0] } else { m2[1] }
+}
+
+/// Slab test of box `lo..hi` against 8 rays with per-ray `tmax`: the smallest entry distance
+/// (≥ 0) of the rays that hit it, +∞ if none does.
+#[inline(always)]
+fn slab_test(
+    lo: &[f32; 3],
+    hi: &[f32; 3],
+    o: &[[f32; LANES]; 3],
+    inv: &[[f32; LANES]; 3],
+    tmax: &[f32; LANES],
+) -> f32 {
+    let mut tn = [0.0f32; LANES];
+    let mut tf = *tmax;
+    for a in 0..3 {
+        for k in 0..LANES {
+            let neg = inv[a][k] < 0.0;
+            let near = if neg { hi[a] } else { lo[a] };
+            let far = if neg { lo[a] } else { hi[a] };
+            let t0 = (near - o[a][k]) * inv[a][k];
+            let t1 = (far - o[a][k]) * inv[a][k];
+            // A NaN distance (see `traverse`) fails the comparison and is ignored.
+            tn[k] = if t0 > tn[k] { t0 } else { tn[k] };
+            tf[k] = if t1 < tf[k] { t1 } else { tf[k] };
+        }
+    }
+    let mut key = [f32::INFINITY; LANES];
+    for k in 0..LANES {
+        key[k] = if tn[k] <= tf[k] * BOX_SLACK {
+            tn[k]
+        } else {
+            f32::INFINITY
+        };
+    }
+    min8(&key)
+}
+
+/// Möller–Trumbore of leaf-order triangle `idx` against 8 rays, in the operation order of
+/// `Accel::closest_f32` (glam's `cross` and `dot`): updates each ray's closest hit where this
+/// one is nearer, or equally near with a lower index.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn intersect_x8(
+    tri: &[f32; 9],
+    idx: i32,
+    o: &[[f32; LANES]; 3],
+    d: &[[f32; LANES]; 3],
+    tmax: &mut [f32; LANES],
+    best: &mut [i32; LANES],
+    hb1: &mut [f32; LANES],
+    hb2: &mut [f32; LANES],
+) {
+    let [v0x, v0y, v0z, e1x, e1y, e1z, e2x, e2y, e2z] = *tri;
+    for k in 0..LANES {
+        let (dx, dy, dz) = (d[0][k], d[1][k], d[2][k]);
+        // pv = d × e2
+        let pvx = dy * e2z - dz * e2y;
+        let pvy = dz * e2x - dx * e2z;
+        let pvz = dx * e2y - dy * e2x;
+        let det = (e1x * pvx + e1y * pvy) + e1z * pvz;
+        let inv = 1.0 / det;
+        let (sx, sy, sz) = (o[0][k] - v0x, o[1][k] - v0y, o[2][k] - v0z);
+        let b1 = ((sx * pvx + sy * pvy) + sz * pvz) * inv;
+        // q = s × e1
+        let qx = sy * e1z - sz * e1y;
+        let qy = sz * e1x - sx * e1z;
+        let qz = sx * e1y - sy * e1x;
+        let b2 = ((dx * qx + dy * qy) + dz * qz) * inv;
+        let t = ((e2x * qx + e2y * qy) + e2z * qz) * inv;
+        let nearer = (t < tmax[k]) | ((t == tmax[k]) & (idx < best[k]));
+        let ok = (det != 0.0) & (b1 >= 0.0) & (b2 >= 0.0) & (b1 + b2 <= 1.0) & (t > 0.0) & nearer;
+        tmax[k] = if ok { t } else { tmax[k] };
+        best[k] = if ok { idx } else { best[k] };
+        hb1[k] = if ok { b1 } else { hb1[k] };
+        hb2[k] = if ok { b2 } else { hb2[k] };
+    }
+}
+
+impl Accel {
+    /// Closest hits with `0 < t` of 8 rays at once, origins `o` and unit directions `d` by
+    /// component (`o[axis][lane]`): per lane the hit [`Accel::closest_f32`] returns for that
+    /// ray (same triangle, bit-identical t and barycentrics), except that where two triangles
+    /// give exactly the same t the one first in leaf order wins. Fastest for coherent rays
+    /// (the samples of one pixel); any rays are allowed. No heap allocation.
+    #[inline(always)]
+    pub fn closest_f32_x8(&self, o: &[[f32; LANES]; 3], d: &[[f32; LANES]; 3]) -> Hits8 {
+        self.packet().closest_x8(o, d)
+    }
+}
