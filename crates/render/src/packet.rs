@@ -18,6 +18,9 @@
 //! the lower leaf-order index wins, so the result is a function of the ray alone (not of the
 //! other rays of the packet, nor of the visiting order).
 
+// Lane loops index several arrays by the lane on purpose (that is the form LLVM vectorises).
+#![allow(clippy::needless_range_loop)]
+
 use crate::bvh::{Accel, Hit32};
 use crate::scene::Triangle;
 use obvhs::{
@@ -33,9 +36,10 @@ pub const LANES: usize = 8;
 /// Most triangles per leaf.
 const LEAF_MAX: u32 = 4;
 
-/// Stack entries kept on the call stack; deeper trees use a heap stack (never seen in practice:
-/// a 4-wide tree needs at most 3 entries per level).
-const STACK: usize = 96;
+/// Stack entries kept on the call stack (with 4 spare ones: a node writes all four child slots);
+/// deeper trees use a heap stack (never seen in practice: a 4-wide tree needs at most 3 entries
+/// per level).
+const STACK: usize = 64;
 
 /// Slack of the box test's far distance: the slab distances are rounded twice (subtraction,
 /// multiplication by the rounded inverse), and 1 + 2γ₃ (γ₃ = 3u/(1 − 3u), u = 2⁻²⁴) bounds the
@@ -305,32 +309,50 @@ impl PacketBvh {
         if self.nodes.is_empty() {
             return Hits8::MISS;
         }
-        if self.stack_need <= STACK {
-            let mut stack = [Entry::ZERO; STACK];
-            self.traverse(o, d, &mut stack)
+        let o = [F8(o[0]), F8(o[1]), F8(o[2])];
+        let d = [F8(d[0]), F8(d[1]), F8(d[2])];
+        // Inverse directions: ±∞ for a zero component. The slab test never forms min/max of
+        // its two distances (it picks the near and far planes by the sign of the inverse), so
+        // the NaN of 0·∞ (origin exactly on a slab plane, direction parallel to it) only
+        // appears as a distance that the comparisons ignore: that slab then does not constrain
+        // the ray, which is right for a ray inside the closed slab.
+        let one = F8::splat(1.0);
+        let inv = [one / d[0], one / d[1], one / d[2]];
+        let zero = F8::splat(0.0);
+        let negative = [
+            inv[0].lt(zero).bits(),
+            inv[1].lt(zero).bits(),
+            inv[2].lt(zero).bits(),
+        ];
+        // Whether each axis has the same direction sign in every lane (camera packets mostly
+        // do): then the near and far planes are chosen once per box, not per lane.
+        let uniform = negative.iter().all(|&n| n == 0 || n == ALL);
+        let neg = [negative[0] == ALL, negative[1] == ALL, negative[2] == ALL];
+        let rays = Rays { o, d, inv, neg };
+        let mut on_stack = [Entry::ZERO; STACK];
+        let mut on_heap = Vec::new();
+        let stack: &mut [Entry] = if self.stack_need + 4 <= STACK {
+            &mut on_stack
         } else {
-            let mut stack = vec![Entry::ZERO; self.stack_need];
-            self.traverse(o, d, &mut stack)
+            on_heap.resize(self.stack_need + 4, Entry::ZERO);
+            &mut on_heap
+        };
+        if uniform {
+            self.traverse::<false>(&rays, stack)
+        } else {
+            self.traverse::<true>(&rays, stack)
         }
     }
 
+    /// The traversal; `MIXED`: some axis has directions of both signs.
     #[inline(always)]
-    fn traverse(&self, o: &[[f32; LANES]; 3], d: &[[f32; LANES]; 3], stack: &mut [Entry]) -> Hits8 {
-        // Inverse directions: ±∞ for a zero component. The slab test below never forms
-        // min/max of its two distances (it picks the near and far planes by the sign of the
-        // inverse), so the NaN of 0·∞ (origin exactly on a slab plane, direction parallel to
-        // it) only appears as a distance that the comparisons ignore: that slab then does not
-        // constrain the ray, which is right for a ray inside the closed slab.
-        let mut inv = [[0.0f32; LANES]; 3];
-        for a in 0..3 {
-            for k in 0..LANES {
-                inv[a][k] = 1.0 / d[a][k];
-            }
-        }
-        let mut tmax = [f32::INFINITY; LANES];
-        let mut best = [i32::MAX; LANES];
-        let mut hb1 = [0.0f32; LANES];
-        let mut hb2 = [0.0f32; LANES];
+    fn traverse<const MIXED: bool>(&self, rays: &Rays, stack: &mut [Entry]) -> Hits8 {
+        let mut best = Best {
+            t: F8::splat(f32::INFINITY),
+            index: I8([i32::MAX; LANES]),
+            b1: F8::splat(0.0),
+            b2: F8::splat(0.0),
+        };
         let mut tmax_any = f32::INFINITY;
         stack[0] = Entry::ZERO;
         let mut sp = 1;
@@ -343,13 +365,21 @@ impl PacketBvh {
             }
             if e.count == 0 {
                 let node = &self.nodes[e.first as usize];
+                // Entry distances of the lanes that hit each child (+∞: miss). Stored by an
+                // opaque index, so that each child's test is one 8-lane computation ending
+                // in a store (and is vectorised over the lanes, not across the children).
+                let mut near = [[f32::INFINITY; LANES]; 4];
+                for c in 0..node.len as usize {
+                    let c = std::hint::black_box(c);
+                    let lo = [node.lo[0][c], node.lo[1][c], node.lo[2][c]];
+                    let hi = [node.hi[0][c], node.hi[1][c], node.hi[2][c]];
+                    near[c] = slab_test::<MIXED>(&lo, &hi, rays, best.t).0;
+                }
                 // Children hit by some ray, sorted by decreasing entry distance.
                 let mut hit = [Entry::ZERO; 4];
                 let mut nh = 0;
                 for c in 0..node.len as usize {
-                    let lo = [node.lo[0][c], node.lo[1][c], node.lo[2][c]];
-                    let hi = [node.hi[0][c], node.hi[1][c], node.hi[2][c]];
-                    let key = slab_test(&lo, &hi, o, &inv, &tmax);
+                    let key = F8(near[c]).min_lane();
                     if key < f32::INFINITY {
                         let mut j = nh;
                         while j > 0 && hit[j - 1].key < key {
@@ -364,7 +394,10 @@ impl PacketBvh {
                         nh += 1;
                     }
                 }
-                stack[sp..sp + nh].copy_from_slice(&hit[..nh]);
+                // All four slots are written (the stack has room), `nh` of them count.
+                for (slot, h) in stack[sp..sp + 4].iter_mut().zip(&hit) {
+                    *slot = *h;
+                }
                 sp += nh;
             } else {
                 let first = e.first as usize;
@@ -372,135 +405,269 @@ impl PacketBvh {
                     .iter()
                     .enumerate()
                 {
-                    intersect_x8(
-                        tri,
-                        (first + i) as i32,
-                        o,
-                        d,
-                        &mut tmax,
-                        &mut best,
-                        &mut hb1,
-                        &mut hb2,
-                    );
+                    intersect_x8(tri, (first + i) as i32, rays, &mut best);
                 }
-                tmax_any = max8(&tmax);
+                tmax_any = best.t.max_lane();
             }
         }
         let mut out = Hits8::MISS;
         for k in 0..LANES {
-            if best[k] != i32::MAX {
-                out.triangle[k] = self.order[best[k] as usize];
-                out.t[k] = tmax[k];
-                out.b1[k] = hb1[k];
-                out.b2[k] = hb2[k];
+            if best.index.0[k] != i32::MAX {
+                out.triangle[k] = self.order[best.index.0[k] as usize];
+                out.t[k] = best.t.0[k];
+                out.b1[k] = best.b1.0[k];
+                out.b2[k] = best.b2.0[k];
             }
         }
         out
     }
 }
 
-/// Largest of 8 values (no NaN among them).
-#[inline(always)]
-fn max8(v: &[f32; LANES]) -> f32 {
-    let mut m4 = [0.0f32; 4];
-    for i in 0..4 {
-        m4[i] = if v[i] > v[i + 4] { v[i] } else { v[i + 4] };
-    }
-    let m2 = [
-        if m4[0] > m4[2] { m4[0] } else { m4[2] },
-        if m4[1] > m4[3] { m4[1] } else { m4[3] },
-    ];
-    if m2[0] > m2[1] { m2[0] } else { m2[1] }
-}
+/// All lanes' bits of [`M8::bits`].
+const ALL: u32 = (1 << LANES) - 1;
 
-/// Smallest of 8 values (+∞ entries allowed, no NaN).
-#[inline(always)]
-fn min8(v: &[f32; LANES]) -> f32 {
-    let mut m4 = [0.0f32; 4];
-    for i in 0..4 {
-        m4[i] = if v[i] < v[i + 4] { v[i] } else { v[i + 4] };
-    }
-    let m2 = [
-        if m4[0] < m4[2] { m4[0] } else { m4[2] },
-        if m4[1] < m4[3] { m4[1] } else { m4[3] },
-    ];
-    if m2[0] < m2[1] { m2[0] } else { m2[1] }
-}
+/// 8 f32 lanes; every operation is a loop over the lanes (one 256-bit operation with AVX2).
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(32))]
+struct F8([f32; LANES]);
 
-/// Slab test of box `lo..hi` against 8 rays with per-ray `tmax`: the smallest entry distance
-/// (≥ 0) of the rays that hit it, +∞ if none does.
-#[inline(always)]
-fn slab_test(
-    lo: &[f32; 3],
-    hi: &[f32; 3],
-    o: &[[f32; LANES]; 3],
-    inv: &[[f32; LANES]; 3],
-    tmax: &[f32; LANES],
-) -> f32 {
-    let mut tn = [0.0f32; LANES];
-    let mut tf = *tmax;
-    for a in 0..3 {
+/// 8 i32 lanes.
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(32))]
+struct I8([i32; LANES]);
+
+/// 8 lane masks: −1 (all bits set) for true, 0 for false.
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(32))]
+struct M8([i32; LANES]);
+
+impl F8 {
+    #[inline(always)]
+    fn splat(x: f32) -> Self {
+        Self([x; LANES])
+    }
+
+    #[inline(always)]
+    fn zip(self, b: Self, f: impl Fn(f32, f32) -> f32) -> Self {
+        let mut r = [0.0f32; LANES];
         for k in 0..LANES {
-            let neg = inv[a][k] < 0.0;
-            let near = if neg { hi[a] } else { lo[a] };
-            let far = if neg { lo[a] } else { hi[a] };
-            let t0 = (near - o[a][k]) * inv[a][k];
-            let t1 = (far - o[a][k]) * inv[a][k];
-            // A NaN distance (see `traverse`) fails the comparison and is ignored.
-            tn[k] = if t0 > tn[k] { t0 } else { tn[k] };
-            tf[k] = if t1 < tf[k] { t1 } else { tf[k] };
+            r[k] = f(self.0[k], b.0[k]);
         }
+        Self(r)
     }
-    let mut key = [f32::INFINITY; LANES];
-    for k in 0..LANES {
-        key[k] = if tn[k] <= tf[k] * BOX_SLACK {
-            tn[k]
-        } else {
-            f32::INFINITY
-        };
+
+    #[inline(always)]
+    fn cmp(self, b: Self, f: impl Fn(f32, f32) -> bool) -> M8 {
+        let mut r = [0i32; LANES];
+        for k in 0..LANES {
+            r[k] = -i32::from(f(self.0[k], b.0[k]));
+        }
+        M8(r)
     }
-    min8(&key)
+
+    #[inline(always)]
+    fn lt(self, b: Self) -> M8 {
+        self.cmp(b, |x, y| x < y)
+    }
+
+    /// `self` where `self > b`, else `b` (a NaN in `self` gives `b`).
+    #[inline(always)]
+    fn max_or(self, b: Self) -> Self {
+        self.zip(b, |x, y| if x > y { x } else { y })
+    }
+
+    /// `self` where `self < b`, else `b` (a NaN in `self` gives `b`).
+    #[inline(always)]
+    fn min_or(self, b: Self) -> Self {
+        self.zip(b, |x, y| if x < y { x } else { y })
+    }
+
+    /// Lanes swapped by `perm`.
+    #[inline(always)]
+    fn permute(self, perm: [usize; LANES]) -> Self {
+        let mut r = [0.0f32; LANES];
+        for k in 0..LANES {
+            r[k] = self.0[perm[k]];
+        }
+        Self(r)
+    }
+
+    /// Smallest lane (no NaN lanes).
+    #[inline(always)]
+    fn min_lane(self) -> f32 {
+        let m = self.min_or(self.permute([4, 5, 6, 7, 0, 1, 2, 3]));
+        let m = m.min_or(m.permute([2, 3, 0, 1, 6, 7, 4, 5]));
+        let m = m.min_or(m.permute([1, 0, 3, 2, 5, 4, 7, 6]));
+        m.0[0]
+    }
+
+    /// Largest lane (no NaN lanes).
+    #[inline(always)]
+    fn max_lane(self) -> f32 {
+        let m = self.max_or(self.permute([4, 5, 6, 7, 0, 1, 2, 3]));
+        let m = m.max_or(m.permute([2, 3, 0, 1, 6, 7, 4, 5]));
+        let m = m.max_or(m.permute([1, 0, 3, 2, 5, 4, 7, 6]));
+        m.0[0]
+    }
 }
 
-/// Möller–Trumbore of leaf-order triangle `idx` against 8 rays, in the operation order of
-/// `Accel::closest_f32` (glam's `cross` and `dot`): updates each ray's closest hit where this
-/// one is nearer, or equally near with a lower index.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn intersect_x8(
-    tri: &[f32; 9],
-    idx: i32,
-    o: &[[f32; LANES]; 3],
-    d: &[[f32; LANES]; 3],
-    tmax: &mut [f32; LANES],
-    best: &mut [i32; LANES],
-    hb1: &mut [f32; LANES],
-    hb2: &mut [f32; LANES],
-) {
-    let [v0x, v0y, v0z, e1x, e1y, e1z, e2x, e2y, e2z] = *tri;
-    for k in 0..LANES {
-        let (dx, dy, dz) = (d[0][k], d[1][k], d[2][k]);
-        // pv = d × e2
-        let pvx = dy * e2z - dz * e2y;
-        let pvy = dz * e2x - dx * e2z;
-        let pvz = dx * e2y - dy * e2x;
-        let det = (e1x * pvx + e1y * pvy) + e1z * pvz;
-        let inv = 1.0 / det;
-        let (sx, sy, sz) = (o[0][k] - v0x, o[1][k] - v0y, o[2][k] - v0z);
-        let b1 = ((sx * pvx + sy * pvy) + sz * pvz) * inv;
-        // q = s × e1
-        let qx = sy * e1z - sz * e1y;
-        let qy = sz * e1x - sx * e1z;
-        let qz = sx * e1y - sy * e1x;
-        let b2 = ((dx * qx + dy * qy) + dz * qz) * inv;
-        let t = ((e2x * qx + e2y * qy) + e2z * qz) * inv;
-        let nearer = (t < tmax[k]) | ((t == tmax[k]) & (idx < best[k]));
-        let ok = (det != 0.0) & (b1 >= 0.0) & (b2 >= 0.0) & (b1 + b2 <= 1.0) & (t > 0.0) & nearer;
-        tmax[k] = if ok { t } else { tmax[k] };
-        best[k] = if ok { idx } else { best[k] };
-        hb1[k] = if ok { b1 } else { hb1[k] };
-        hb2[k] = if ok { b2 } else { hb2[k] };
+macro_rules! f8_op {
+    ($tr:ident, $f:ident, $op:tt) => {
+        impl std::ops::$tr for F8 {
+            type Output = F8;
+            #[inline(always)]
+            fn $f(self, b: F8) -> F8 {
+                self.zip(b, |x, y| x $op y)
+            }
+        }
+    };
+}
+f8_op!(Add, add, +);
+f8_op!(Sub, sub, -);
+f8_op!(Mul, mul, *);
+f8_op!(Div, div, /);
+
+impl M8 {
+    #[inline(always)]
+    fn and(self, b: Self) -> Self {
+        let mut r = [0i32; LANES];
+        for k in 0..LANES {
+            r[k] = self.0[k] & b.0[k];
+        }
+        Self(r)
     }
+
+    #[inline(always)]
+    fn or(self, b: Self) -> Self {
+        let mut r = [0i32; LANES];
+        for k in 0..LANES {
+            r[k] = self.0[k] | b.0[k];
+        }
+        Self(r)
+    }
+
+    /// Bit k set where lane k is true.
+    #[inline(always)]
+    fn bits(self) -> u32 {
+        let mut b = 0u32;
+        for k in 0..LANES {
+            b |= ((self.0[k] as u32) >> 31) << k;
+        }
+        b
+    }
+
+    /// `a` where true, else `b`.
+    #[inline(always)]
+    fn select(self, a: F8, b: F8) -> F8 {
+        let mut r = [0.0f32; LANES];
+        for k in 0..LANES {
+            r[k] = if self.0[k] < 0 { a.0[k] } else { b.0[k] };
+        }
+        F8(r)
+    }
+
+    /// `a` where true, else `b`.
+    #[inline(always)]
+    fn select_i(self, a: I8, b: I8) -> I8 {
+        let mut r = [0i32; LANES];
+        for k in 0..LANES {
+            r[k] = if self.0[k] < 0 { a.0[k] } else { b.0[k] };
+        }
+        I8(r)
+    }
+}
+
+/// A packet: origins, directions and inverse directions by axis, and for a packet whose
+/// lanes agree in direction sign per axis, whether that sign is negative.
+struct Rays {
+    o: [F8; 3],
+    d: [F8; 3],
+    inv: [F8; 3],
+    neg: [bool; 3],
+}
+
+/// Each lane's closest hit so far: t (+∞: none), leaf-order index, barycentrics.
+struct Best {
+    t: F8,
+    index: I8,
+    b1: F8,
+    b2: F8,
+}
+
+/// Slab test of box `lo..hi` against the packet with per-lane `tmax`: per lane the entry
+/// distance (≥ 0) if the lane hits it, else +∞. The near plane of an axis is the
+/// low one for a positive inverse direction, else the high one: chosen per lane if `MIXED`,
+/// else once for all lanes (`rays.neg`). Both give the same distances.
+#[inline(always)]
+fn slab_test<const MIXED: bool>(lo: &[f32; 3], hi: &[f32; 3], rays: &Rays, tmax: F8) -> F8 {
+    let mut tn = F8::splat(0.0);
+    let mut tf = tmax;
+    for a in 0..3 {
+        let (o, inv) = (rays.o[a], rays.inv[a]);
+        let (t0, t1) = if MIXED {
+            let tl = (F8::splat(lo[a]) - o) * inv;
+            let th = (F8::splat(hi[a]) - o) * inv;
+            let n = inv.lt(F8::splat(0.0));
+            (n.select(th, tl), n.select(tl, th))
+        } else {
+            let (near, far) = if rays.neg[a] {
+                (hi[a], lo[a])
+            } else {
+                (lo[a], hi[a])
+            };
+            ((F8::splat(near) - o) * inv, (F8::splat(far) - o) * inv)
+        };
+        // A NaN distance (see `closest_x8`) leaves tn and tf as they are.
+        tn = t0.max_or(tn);
+        tf = t1.min_or(tf);
+    }
+    let slack = tf * F8::splat(BOX_SLACK);
+    let hit = tn.cmp(slack, |n, f| n <= f);
+    hit.select(tn, F8::splat(f32::INFINITY))
+}
+
+/// Möller–Trumbore of leaf-order triangle `idx` against the packet, in the operation order of
+/// `Accel::closest_f32` (glam's `cross` and `dot`): updates each lane's closest hit where this
+/// one is nearer, or equally near with a lower index.
+#[inline(always)]
+fn intersect_x8(tri: &[f32; 9], idx: i32, rays: &Rays, best: &mut Best) {
+    let c = |i: usize| F8::splat(tri[i]);
+    let (v0x, v0y, v0z) = (c(0), c(1), c(2));
+    let (e1x, e1y, e1z) = (c(3), c(4), c(5));
+    let (e2x, e2y, e2z) = (c(6), c(7), c(8));
+    let [dx, dy, dz] = rays.d;
+    let [ox, oy, oz] = rays.o;
+    // pv = d × e2
+    let pvx = dy * e2z - dz * e2y;
+    let pvy = dz * e2x - dx * e2z;
+    let pvz = dx * e2y - dy * e2x;
+    let det = (e1x * pvx + e1y * pvy) + e1z * pvz;
+    let inv = F8::splat(1.0) / det;
+    let (sx, sy, sz) = (ox - v0x, oy - v0y, oz - v0z);
+    let b1 = ((sx * pvx + sy * pvy) + sz * pvz) * inv;
+    // q = s × e1
+    let qx = sy * e1z - sz * e1y;
+    let qy = sz * e1x - sx * e1z;
+    let qz = sx * e1y - sy * e1x;
+    let b2 = ((dx * qx + dy * qy) + dz * qz) * inv;
+    let t = ((e2x * qx + e2y * qy) + e2z * qz) * inv;
+    let zero = F8::splat(0.0);
+    let mut lower = [0i32; LANES];
+    for k in 0..LANES {
+        lower[k] = -i32::from(idx < best.index.0[k]);
+    }
+    let nearer = t.lt(best.t).or(t.cmp(best.t, |x, y| x == y).and(M8(lower)));
+    let ok = det
+        .cmp(zero, |x, y| x != y)
+        .and(b1.cmp(zero, |x, y| x >= y))
+        .and(b2.cmp(zero, |x, y| x >= y))
+        .and((b1 + b2).cmp(F8::splat(1.0), |x, y| x <= y))
+        .and(t.cmp(zero, |x, y| x > y))
+        .and(nearer);
+    best.t = ok.select(t, best.t);
+    best.index = ok.select_i(I8([idx; LANES]), best.index);
+    best.b1 = ok.select(b1, best.b1);
+    best.b2 = ok.select(b2, best.b2);
 }
 
 impl Accel {
