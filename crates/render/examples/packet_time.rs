@@ -4,15 +4,19 @@
 //! camera, LC lens at 0 m⁻¹ as in the peer benchmark), single thread, both inside the AVX2
 //! dispatch. Prints the median of several repetitions of each and their ratio.
 //!
-//! `cargo run --release -p lcdepth-render --example packet_time -- [scene.gltf] [reps]`
-//! (default scene `/work/peer/run/scene.gltf`, 5 repetitions; `LCDEPTH_NO_AVX2=1`: the
-//! baseline path).
+//! `cargo run --release -p lcdepth-render --example packet_time -- [scene.gltf|mesh] [reps]`
+//! (default scene `/work/peer/run/scene.gltf`, 7 repetitions; `mesh`: three cards at 10, 16.4
+//! and 35 cm in front of a finely tessellated curved wall at ≈ 50 cm, 500 000 triangles;
+//! `LCDEPTH_NO_AVX2=1`: the baseline path).
 
+use glam::Vec3;
 use glam::Vec3A;
 use lcdepth_optics::CameraConfig;
+use lcdepth_render::bvh::Accel;
 use lcdepth_render::camera::{CameraPose, RenderCamera};
 use lcdepth_render::packet::LANES;
 use lcdepth_render::sampler::{PixelSampler, concentric_disk_f32};
+use lcdepth_render::scene::Triangle;
 use std::path::Path;
 use std::time::Instant;
 
@@ -31,6 +35,52 @@ fn camera() -> RenderCamera {
 
 type Packet = ([[f32; LANES]; 3], [[f32; LANES]; 3]);
 
+/// Cards and a curved wall of `n`×`n` quads in front of the default camera (world −z).
+fn mesh_scene(n: usize) -> Vec<Triangle> {
+    let mut tris = Vec::new();
+    let mut quad = |p: [Vec3; 4]| {
+        tris.push(Triangle {
+            p: [p[0], p[1], p[2]],
+        });
+        tris.push(Triangle {
+            p: [p[0], p[2], p[3]],
+        });
+    };
+    for (x0, x1, y0, y1, z) in [
+        (-0.004, 0.001, -0.003, 0.002, 0.10),
+        (-0.002, 0.006, 0.0, 0.005, 0.164),
+        (-0.01, 0.002, -0.012, -0.001, 0.35),
+    ] {
+        quad([
+            Vec3::new(x0, y0, -z),
+            Vec3::new(x1, y0, -z),
+            Vec3::new(x1, y1, -z),
+            Vec3::new(x0, y1, -z),
+        ]);
+    }
+    // The view is ±0.037 rad wide: ±19 mm at 0.5 m.
+    let wall = |i: usize, j: usize| {
+        let (u, v) = (i as f32 / n as f32 - 0.5, j as f32 / n as f32 - 0.5);
+        let (x, y) = (0.05 * u, 0.04 * v);
+        Vec3::new(
+            x,
+            y,
+            -(0.5 + 0.5 * y + 0.002 * (300.0 * x).sin() * (200.0 * y).cos()),
+        )
+    };
+    for i in 0..n {
+        for j in 0..n {
+            quad([
+                wall(i, j),
+                wall(i + 1, j),
+                wall(i + 1, j + 1),
+                wall(i, j + 1),
+            ]);
+        }
+    }
+    tris
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
@@ -41,12 +91,17 @@ fn main() {
     let path = args
         .next()
         .unwrap_or_else(|| "/work/peer/run/scene.gltf".into());
-    let reps: usize = args.next().map_or(5, |s| s.parse().expect("reps"));
+    let reps: usize = args.next().map_or(7, |s| s.parse().expect("reps"));
     if std::env::var_os("LCDEPTH_NO_AVX2").is_some() {
         lcdepth_render::simd::set_enabled(false);
     }
-    let scene = lcdepth_render::load_gltf(Path::new(&path)).expect("scene");
-    let accel = &scene.accel;
+    let accel = &if path == "mesh" {
+        Accel::build(&mesh_scene(500))
+    } else {
+        lcdepth_render::load_gltf(Path::new(&path))
+            .expect("scene")
+            .accel
+    };
     let cam = camera();
     let fast = cam.fast();
     let (w, h) = (cam.optics.width_px, cam.optics.height_px);
@@ -77,17 +132,18 @@ fn main() {
     }
     let n_rays = (packets.len() * LANES) as f64;
 
+    // Per-lane sums (hits, Σt) so that the bookkeeping is the same small cost for both.
     let single = || {
         lcdepth_render::simd::run(|| {
-            let mut hits = 0usize;
-            let mut sum = 0.0f64;
+            let mut hits = [0u32; LANES];
+            let mut sum = [0.0f32; LANES];
             for (o, d) in &packets {
                 for k in 0..LANES {
                     let ro = Vec3A::new(o[0][k], o[1][k], o[2][k]);
                     let rd = Vec3A::new(d[0][k], d[1][k], d[2][k]);
                     if let Some(hit) = accel.closest_f32(ro, rd) {
-                        hits += 1;
-                        sum += hit.t as f64;
+                        hits[k] += 1;
+                        sum[k] += hit.t;
                     }
                 }
             }
@@ -96,15 +152,14 @@ fn main() {
     };
     let packet = || {
         lcdepth_render::simd::run(|| {
-            let mut hits = 0usize;
-            let mut sum = 0.0f64;
+            let mut hits = [0u32; LANES];
+            let mut sum = [0.0f32; LANES];
             for (o, d) in &packets {
                 let h = accel.closest_f32_x8(o, d);
                 for k in 0..LANES {
-                    if h.triangle[k] != u32::MAX {
-                        hits += 1;
-                        sum += h.t[k] as f64;
-                    }
+                    let hit = h.triangle[k] != u32::MAX;
+                    hits[k] += u32::from(hit);
+                    sum[k] += if hit { h.t[k] } else { 0.0 };
                 }
             }
             (hits, sum)
@@ -128,7 +183,7 @@ fn main() {
     }
 
     let (mut ts, mut tp) = (Vec::new(), Vec::new());
-    let (mut rs, mut rp) = ((0, 0.0), (0, 0.0));
+    let (mut rs, mut rp) = (([0; LANES], [0.0; LANES]), ([0; LANES], [0.0; LANES]));
     for _ in 0..reps {
         let t0 = Instant::now();
         rs = std::hint::black_box(single());
@@ -138,6 +193,13 @@ fn main() {
         tp.push(t0.elapsed().as_secs_f64());
     }
     let (ms, mp) = (median(ts), median(tp));
+    let total = |r: &([u32; LANES], [f32; LANES])| {
+        (
+            r.0.iter().map(|&h| h as u64).sum::<u64>(),
+            r.1.iter().map(|&t| t as f64).sum::<f64>(),
+        )
+    };
+    let (rs, rp) = (total(&rs), total(&rp));
     println!(
         "{path}: {} triangles, {} packet nodes; {w}×{h} px × {LANES} rays = {n_rays} rays, \
          {} hits; AVX2 path: {}; {reps} repetitions, median",

@@ -33,7 +33,7 @@ use std::time::Duration;
 /// Rays per packet.
 pub const LANES: usize = 8;
 
-/// Most triangles per leaf.
+/// Most triangles per leaf (at most 4: the count is stored in 2 bits).
 const LEAF_MAX: u32 = 4;
 
 /// Stack entries kept on the call stack (with 4 spare ones: a node writes all four child slots);
@@ -86,10 +86,9 @@ impl Hits8 {
 struct Node4 {
     lo: [[f32; 4]; 3],
     hi: [[f32; 4]; 3],
-    /// Inner child: node index; leaf child: first triangle (leaf order).
-    first: [u32; 4],
-    /// 0 for an inner child, else the number of triangles of the leaf.
-    count: [u32; 4],
+    /// Children: an inner node's index, or [`LEAF`] | first triangle (leaf order) << 2 |
+    /// (triangle count − 1).
+    child: [u32; 4],
     /// Number of children (2..=4; 1 only for a root that is a single leaf).
     len: u32,
 }
@@ -98,8 +97,7 @@ impl Node4 {
     const EMPTY: Self = Self {
         lo: [[f32::INFINITY; 4]; 3],
         hi: [[f32::NEG_INFINITY; 4]; 3],
-        first: [0; 4],
-        count: [0; 4],
+        child: [0; 4],
         len: 0,
     };
 }
@@ -119,20 +117,22 @@ pub struct PacketBvh {
     stack_need: usize,
 }
 
-/// A pending node or leaf, with the nearest entry distance of the rays that hit its box.
+/// Flag of a leaf reference in [`Node4::child`] and [`Entry`].
+const LEAF: u32 = 1 << 31;
+
+/// Most triangles the leaf references can address.
+const MAX_TRIANGLES: usize = 1 << 29;
+
+/// A pending node or leaf (a [`Node4::child`] reference), with the nearest entry distance of
+/// the rays that hit its box.
 #[derive(Debug, Clone, Copy)]
 struct Entry {
-    first: u32,
-    count: u32,
+    child: u32,
     key: f32,
 }
 
 impl Entry {
-    const ZERO: Self = Self {
-        first: 0,
-        count: 0,
-        key: 0.0,
-    };
+    const ZERO: Self = Self { child: 0, key: 0.0 };
 }
 
 /// Box of points, per axis.
@@ -172,10 +172,19 @@ impl PacketBvh {
     /// Builds the tree: an obvhs binary BVH ("medium" preset, at most 4 triangles per leaf),
     /// collapsed into 4-wide nodes by opening the child with the largest surface area until a
     /// node has four children. Boxes are recomputed from the scene's vertices.
+    ///
+    /// # Panics
+    /// With more than 2²⁹ triangles (the leaf references' range; such a scene would need
+    /// tens of GB).
     pub fn build(triangles: &[Triangle]) -> Self {
         if triangles.is_empty() {
             return Self::default();
         }
+        assert!(
+            triangles.len() <= MAX_TRIANGLES,
+            "packet BVH: {} triangles, at most 2^29",
+            triangles.len()
+        );
         let tris: Vec<BvhTriangle> = triangles
             .iter()
             .map(|t| BvhTriangle {
@@ -225,8 +234,7 @@ impl PacketBvh {
         c: usize,
     ) -> Bounds {
         let n = &b2.nodes[leaf];
-        node.first[c] = self.tris.len() as u32;
-        node.count[c] = n.prim_count;
+        node.child[c] = LEAF | (self.tris.len() as u32) << 2 | (n.prim_count - 1);
         let mut b = Bounds::EMPTY;
         let first = n.first_index as usize;
         for &i in &b2.primitive_indices[first..first + n.prim_count as usize] {
@@ -269,8 +277,7 @@ impl PacketBvh {
             let b = if b2.nodes[k].is_leaf() {
                 self.leaf(b2, triangles, k, &mut node, c)
             } else {
-                node.first[c] = self.nodes.len() as u32;
-                node.count[c] = 0;
+                node.child[c] = self.nodes.len() as u32;
                 let (b, need) = self.collapse(b2, triangles, k);
                 deepest = deepest.max(need);
                 b
@@ -363,8 +370,8 @@ impl PacketBvh {
                 // Every ray has found something nearer than this box.
                 continue;
             }
-            if e.count == 0 {
-                let node = &self.nodes[e.first as usize];
+            if e.child & LEAF == 0 {
+                let node = &self.nodes[e.child as usize];
                 // Entry distances of the lanes that hit each child (+∞: miss). Stored by an
                 // opaque index, so that each child's test is one 8-lane computation ending
                 // in a store (and is vectorised over the lanes, not across the children).
@@ -387,8 +394,7 @@ impl PacketBvh {
                             j -= 1;
                         }
                         hit[j] = Entry {
-                            first: node.first[c],
-                            count: node.count[c],
+                            child: node.child[c],
                             key,
                         };
                         nh += 1;
@@ -400,11 +406,9 @@ impl PacketBvh {
                 }
                 sp += nh;
             } else {
-                let first = e.first as usize;
-                for (i, tri) in self.tris[first..first + e.count as usize]
-                    .iter()
-                    .enumerate()
-                {
+                let first = ((e.child & !LEAF) >> 2) as usize;
+                let count = (e.child & 3) as usize + 1;
+                for (i, tri) in self.tris[first..first + count].iter().enumerate() {
                     intersect_x8(tri, (first + i) as i32, rays, &mut best);
                 }
                 tmax_any = best.t.max_lane();
