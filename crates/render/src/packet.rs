@@ -376,18 +376,21 @@ impl PacketBvh {
                 // opaque index, so that each child's test is one 8-lane computation ending
                 // in a store (and is vectorised over the lanes, not across the children).
                 let mut near = [[f32::INFINITY; LANES]; 4];
+                let mut hits = 0u32;
                 for c in 0..node.len as usize {
                     let c = std::hint::black_box(c);
                     let lo = [node.lo[0][c], node.lo[1][c], node.lo[2][c]];
                     let hi = [node.hi[0][c], node.hi[1][c], node.hi[2][c]];
-                    near[c] = slab_test::<MIXED>(&lo, &hi, rays, best.t).0;
+                    let (t, any) = slab_test::<MIXED>(&lo, &hi, rays, best.t);
+                    near[c] = t.0;
+                    hits |= u32::from(any) << c;
                 }
                 // Children hit by some ray, sorted by decreasing entry distance.
                 let mut hit = [Entry::ZERO; 4];
                 let mut nh = 0;
                 for c in 0..node.len as usize {
-                    let key = F8(near[c]).min_lane();
-                    if key < f32::INFINITY {
+                    if hits & (1 << c) != 0 {
+                        let key = F8(near[c]).min_lane();
                         let mut j = nh;
                         while j > 0 && hit[j - 1].key < key {
                             hit[j] = hit[j - 1];
@@ -599,11 +602,11 @@ struct Best {
 }
 
 /// Slab test of box `lo..hi` against the packet with per-lane `tmax`: per lane the entry
-/// distance (≥ 0) if the lane hits it, else +∞. The near plane of an axis is the
+/// distance (≥ 0) if the lane hits it, else +∞; and whether any lane hits it. The near plane of an axis is the
 /// low one for a positive inverse direction, else the high one: chosen per lane if `MIXED`,
 /// else once for all lanes (`rays.neg`). Both give the same distances.
 #[inline(always)]
-fn slab_test<const MIXED: bool>(lo: &[f32; 3], hi: &[f32; 3], rays: &Rays, tmax: F8) -> F8 {
+fn slab_test<const MIXED: bool>(lo: &[f32; 3], hi: &[f32; 3], rays: &Rays, tmax: F8) -> (F8, bool) {
     let mut tn = F8::splat(0.0);
     let mut tf = tmax;
     for a in 0..3 {
@@ -627,7 +630,7 @@ fn slab_test<const MIXED: bool>(lo: &[f32; 3], hi: &[f32; 3], rays: &Rays, tmax:
     }
     let slack = tf * F8::splat(BOX_SLACK);
     let hit = tn.cmp(slack, |n, f| n <= f);
-    hit.select(tn, F8::splat(f32::INFINITY))
+    (hit.select(tn, F8::splat(f32::INFINITY)), hit.bits() != 0)
 }
 
 /// Möller–Trumbore of leaf-order triangle `idx` against the packet, in the operation order of
