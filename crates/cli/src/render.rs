@@ -3,6 +3,7 @@
 use crate::progress::Progress;
 use anyhow::{Context, Result, bail};
 use lcdepth_optics::CameraConfig;
+use lcdepth_render::TextureFilter;
 use lcdepth_render::stack::{DEFAULT_SPP, RenderOptions, StackEvent, StackJob, render_stack};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -52,6 +53,18 @@ pub struct Args {
     /// ambient 1 at 80 %).
     #[arg(long, default_value_t = 0.8)]
     exposure_scale: f32,
+    /// Texture lookups of camera samples: "footprint" filters each sample's share of what
+    /// its pixel sees through the stop (mip pyramid, where the glTF sampler's minFilter
+    /// allows mipmaps); "point" looks up the full-resolution texture.
+    #[arg(long, value_enum, default_value_t = TextureFilterArg::Footprint)]
+    texture_filter: TextureFilterArg,
+}
+
+/// `--texture-filter` values.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum TextureFilterArg {
+    Footprint,
+    Point,
 }
 
 fn parse_rgb(flag: &str, s: &str) -> Result<[f32; 3]> {
@@ -90,6 +103,10 @@ pub fn run(a: Args) -> Result<()> {
         background_radiance: parse_rgb("background", &a.background)?,
         exposure_scale: a.exposure_scale,
         camera_node: a.camera.clone(),
+        texture_filter: match a.texture_filter {
+            TextureFilterArg::Footprint => TextureFilter::Footprint,
+            TextureFilterArg::Point => TextureFilter::Point,
+        },
     };
     if a.threads == Some(0) {
         bail!("--threads must be at least 1");

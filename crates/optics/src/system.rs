@@ -328,6 +328,32 @@ impl SensorRayCoefficients {
     pub fn slope_f32(&self, p_film: Vec2, p_stop: Vec2, p_lc_dpt: f32) -> Vec2 {
         p_film * self.film as f32 + p_stop * (self.stop as f32 - p_lc_dpt)
     }
+
+    /// Where a camera ray crosses the plane at depth `z` (camera frame, m from the main lens,
+    /// z > d): the ray leaves the LC lens at `p_stop` with slope [`Self::slope`], so
+    ///
+    /// `x(z) = p_stop + (z − d)·t = (z − d)·film·p_film + (1 + (z − d)(stop − P_LC))·p_stop`,
+    ///
+    /// linear in both points. Returns the two scale factors `((z − d)·film, 1 + (z − d)(stop −
+    /// P_LC))`, dimensionless (m on the plane per m on the film, per m on the stop). A pixel of
+    /// pitch `p` covers a square of side `|film scale|·p` of the plane, and the stop of
+    /// diameter `D` a disk of diameter `|stop scale|·D`, the object-space blur (zero on the
+    /// focus plane): the renderer's texture filter sizes each sample's share of it.
+    #[inline]
+    pub fn plane_crossing_scales(&self, z: Meters, p_lc: Diopters) -> (f64, f64) {
+        let dz = z.0 - self.lc_to_main_m;
+        (dz * self.film, 1.0 + dz * (self.stop - p_lc.0))
+    }
+
+    /// [`Self::plane_crossing_scales`] in f32 (z in m, P_LC in m⁻¹), for per-sample use.
+    #[inline(always)]
+    pub fn plane_crossing_scales_f32(&self, z_m: f32, p_lc_dpt: f32) -> (f32, f32) {
+        let dz = z_m - self.lc_to_main_m as f32;
+        (
+            dz * self.film as f32,
+            1.0 + dz * (self.stop as f32 - p_lc_dpt),
+        )
+    }
 }
 
 /// Refraction of a ray by an ideal thin lens of power `p`, in slope space: `t' = t − P·h`.
@@ -369,6 +395,38 @@ mod tests {
             assert!(
                 (t32.as_dvec2() - t).length() < 1e-7 * (1.0 + t.length()),
                 "{k}"
+            );
+        }
+    }
+
+    #[test]
+    fn plane_crossing_scales_follow_the_traced_rays() {
+        // Rays traced step by step, intersected with planes at 5 … 60 cm, against the affine
+        // crossing x = a·p_film + b·p_stop; and b = 0 exactly at the focus distance.
+        let sys = LensSystem::paper();
+        let c = sys.sensor_ray_coefficients();
+        for k in 0..100 {
+            let f = |j: u32| ((k * 7919 + j * 104_729) % 1000) as f64 / 1000.0 - 0.5;
+            let p_film = DVec2::new(f(1), f(2)) * 3e-3;
+            let p_stop = DVec2::new(f(3), f(4)) * 2e-3;
+            let p_lc = Diopters(10.0 * f(5));
+            let z = 0.05 + 0.55 * (f(6) + 0.5);
+            let r = sys.trace_from_sensor(p_film, p_stop, p_lc);
+            let s = (z - r.origin.z) / r.direction.z;
+            let x = r.origin + r.direction * s;
+            let (a, b) = c.plane_crossing_scales(Meters(z), p_lc);
+            let want = p_film * a + p_stop * b;
+            assert!((x.truncate() - want).length() < 1e-15, "{k}: {x} vs {want}");
+            let (a32, b32) = c.plane_crossing_scales_f32(z as f32, p_lc.0 as f32);
+            assert!((a32 as f64 - a).abs() < 1e-6 * a.abs().max(1.0), "{k}");
+            assert!((b32 as f64 - b).abs() < 1e-6 * b.abs().max(1.0), "{k}");
+        }
+        for p in [5.6, 0.0, -4.3] {
+            let u = sys.focus_distance(Diopters(p)).unwrap();
+            let (_, b) = c.plane_crossing_scales(u, Diopters(p));
+            assert!(
+                b.abs() < 1e-12,
+                "P_LC {p}: stop scale {b} on the focus plane"
             );
         }
     }

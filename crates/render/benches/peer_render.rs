@@ -101,14 +101,20 @@ fn main() {
     // The peers light the scene with a constant environment of radiance 1.
     scene.set_ambient(Vec3::ONE);
     let cam = camera();
-    let r = |spp| FrameRenderer {
+    // The peers' environment is also seen by camera rays that miss: the background is white.
+    let rs = |spp, seed| FrameRenderer {
         scene: &scene,
         camera: &cam,
-        sampling: SampleSettings { spp, seed: 0 },
+        sampling: SampleSettings { spp, seed },
         shading: ShadingSettings {
-            background: Vec3::ZERO,
+            background: Vec3::ONE,
+            texture_filter: lcdepth_render::TextureFilter::Footprint,
         },
     };
+    let r = |spp| rs(spp, 0);
+    // The noise references use their own scramble (seed 1), independent of the images they
+    // judge: an n-sample image with seed 0 is a prefix of the seed-0 reference's samples.
+    let r_ref = |spp| rs(spp, 1);
     let threads = rayon::current_num_threads();
     let (w, h) = (cam.optics.width_px, cam.optics.height_px);
     {
@@ -189,9 +195,8 @@ fn main() {
         .step_by(step)
         .flat_map(|row| (0..w).step_by(step).map(move |col| (col, row)))
         .collect();
-    let render_set = |spp: u32| -> Vec<[f64; 3]> {
+    let render_set_with = |rr: FrameRenderer, spp: u32| -> Vec<[f64; 3]> {
         use rayon::prelude::*;
-        let rr = r(spp);
         pix.par_iter()
             .map(|&(c, row)| {
                 let (s, _) = rr.pixel_samples(0, c, row, 0, spp);
@@ -199,9 +204,10 @@ fn main() {
             })
             .collect()
     };
+    let render_set = |spp: u32| render_set_with(r(spp), spp);
     let n_ref = if quick { 1024 } else { 4096 };
     let t0 = Instant::now();
-    let reference = render_set(n_ref);
+    let reference = render_set_with(r_ref(n_ref), n_ref);
     println!(
         "\n== Monte-Carlo noise ({} pixels, reference {n_ref} spp in {:.1} s)",
         pix.len(),
@@ -262,8 +268,7 @@ fn main() {
         let (c0, r0, n, m) = (256usize, 200usize, 152usize, 12usize);
         let bank = lcdepth_render::psf_conv::PsfBank::new(&cam.optics);
         let t = cam.optics.timing.frame_mid_time(0);
-        let crop = |spp: u32| -> RadianceImage {
-            let rr = r(spp);
+        let crop_with = |rr: FrameRenderer, spp: u32| -> RadianceImage {
             let data: Vec<Vec3> = (0..n * n)
                 .into_par_iter()
                 .map(|i| {
@@ -279,7 +284,8 @@ fn main() {
             bank.apply(&mut img, t).expect("psf");
             img
         };
-        let reference = crop(n_ref);
+        let crop = |spp: u32| crop_with(r(spp), spp);
+        let reference = crop_with(r_ref(n_ref), n_ref);
         let inner = |img: &RadianceImage, f: &dyn Fn(f64) -> f64, spp: u32| {
             let mut se = 0.0;
             let mut k = 0usize;

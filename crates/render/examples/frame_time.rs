@@ -1,7 +1,8 @@
 //! Renders one frame of a glTF scene through the paper camera and prints the time and the
 //! primary-ray throughput (for profiling: `perf record` on this binary).
 //!
-//! `cargo run --release -p lcdepth-render --example frame_time -- scene.gltf [spp] [reps]`
+//! `cargo run --release -p lcdepth-render --example frame_time -- scene.gltf [spp] [reps] [point]`
+//! (`point`: point texture lookups instead of the default per-sample footprint filter)
 //! (`LCDEPTH_NO_AVX2=1`: the baseline SSE2 path of the render loop, for comparison).
 
 use glam::Vec3;
@@ -17,6 +18,10 @@ fn main() {
         .expect("usage: frame_time scene.gltf [spp] [reps]");
     let spp: u32 = args.next().map_or(16, |s| s.parse().expect("spp"));
     let reps: usize = args.next().map_or(3, |s| s.parse().expect("reps"));
+    let texture_filter = match args.next().as_deref() {
+        Some("point") => lcdepth_render::TextureFilter::Point,
+        _ => lcdepth_render::TextureFilter::Footprint,
+    };
     if std::env::var_os("LCDEPTH_NO_AVX2").is_some() {
         lcdepth_render::simd::set_enabled(false);
     }
@@ -32,6 +37,7 @@ fn main() {
         sampling: SampleSettings { spp, seed: 0 },
         shading: ShadingSettings {
             background: Vec3::ZERO,
+            texture_filter,
         },
     };
     let (w, h) = (cam.optics.width_px, cam.optics.height_px);

@@ -162,6 +162,21 @@ impl RenderCamera {
         }
     }
 
+    /// The camera constants of the per-sample texture footprint: through the whole stop, or
+    /// for chief rays only (`pinhole`, the all-in-focus image).
+    pub fn footprint_model(&self, pinhole: bool) -> crate::shading::FootprintModel {
+        crate::shading::FootprintModel {
+            coefficients: self.optics.system.sensor_ray_coefficients(),
+            axis: Vec3A::from(self.pose.dir_to_world(glam::DVec3::Z).normalize().as_vec3()),
+            pitch_m: self.optics.pixel_pitch.0 as f32,
+            stop_diameter_m: if pinhole {
+                0.0
+            } else {
+                self.optics.system.aperture.0 as f32
+            },
+        }
+    }
+
     /// Radius of the stop (m).
     pub fn stop_radius(&self) -> f64 {
         0.5 * self.optics.system.aperture.0

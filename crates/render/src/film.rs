@@ -10,7 +10,7 @@ use crate::camera::{FastCamera, RenderCamera};
 use crate::io::DepthMap;
 use crate::sampler::{PixelSampler, concentric_disk_f32};
 use crate::scene::Scene;
-use crate::shading::{ShadingSettings, radiance_f32};
+use crate::shading::{Footprint, FootprintModel, ShadingSettings, radiance_f32};
 use glam::{DVec2, DVec3, Vec3};
 use lcdepth_optics::Diopters;
 use lcdepth_optics::transient::PowerTable;
@@ -70,6 +70,7 @@ struct RowContext {
     fast: FastCamera,
     table: PowerTable,
     polarizer: bool,
+    footprint: FootprintModel,
 }
 
 /// Sampler key used for the all-in-focus image (distinct from every frame index).
@@ -125,6 +126,7 @@ impl FrameRenderer<'_> {
                 .transient
                 .power_table(cam.optics.timing.row_window(frame, row)),
             polarizer: cam.optics.polarizer,
+            footprint: cam.footprint_model(false),
         }
     }
 
@@ -148,6 +150,10 @@ impl FrameRenderer<'_> {
         // overlaps), then their radiance.
         const BATCH: usize = 8;
         let mut rays = [(glam::Vec3A::ZERO, glam::Vec3A::ZERO); BATCH];
+        let mut p_lc = [0.0f32; BATCH];
+        // Samples 0..end of a pixel form a net of `end` points: each stands for 1/end of the
+        // pixel × stop domain (the adaptive rounds end at such counts too).
+        let inv_share = 1.0 / end as f32;
         let mut i = start;
         while i < end {
             let n = ((end - i) as usize).min(BATCH);
@@ -162,7 +168,6 @@ impl FrameRenderer<'_> {
                     (film[0][k], film[1][k]) = (p.x, p.y);
                     (disk[0][k], disk[1][k]) = concentric_disk_f32(u[2][k], u[3][k]);
                 }
-                let mut p_lc = [0.0f32; BATCH];
                 for (p, (&t, &light)) in p_lc.iter_mut().zip(u[4].iter().zip(&u[5])) {
                     let ordinary = !ctx.polarizer && light < 0.5;
                     *p = if ordinary { 0.0 } else { ctx.table.eval(t) };
@@ -175,16 +180,21 @@ impl FrameRenderer<'_> {
                     let p_film = fast.film_point(cx, cy, sp.film);
                     let (dx, dy) = concentric_disk_f32(sp.aperture[0], sp.aperture[1]);
                     let ordinary = !ctx.polarizer && sp.light < 0.5;
-                    let p_lc = if ordinary {
+                    p_lc[k] = if ordinary {
                         0.0
                     } else {
                         ctx.table.eval(sp.time)
                     };
-                    *ray = fast.ray(p_film, glam::Vec2::new(dx, dy), p_lc);
+                    *ray = fast.ray(p_film, glam::Vec2::new(dx, dy), p_lc[k]);
                 }
             }
-            for &(o, d) in &rays[..n] {
-                let l = radiance_f32(self.scene, &self.shading, o, d).as_dvec3();
+            for (&(o, d), &p) in rays[..n].iter().zip(&p_lc) {
+                let fp = Footprint {
+                    model: ctx.footprint,
+                    p_lc_dpt: p,
+                    inv_share,
+                };
+                let l = radiance_f32(self.scene, &self.shading, o, d, Some(&fp)).as_dvec3();
                 sum += l;
                 let m = (l.x + l.y + l.z) / 3.0;
                 sum_sq += m * m;
@@ -248,15 +258,18 @@ impl FrameRenderer<'_> {
             .enumerate()
             .map(|(row, out)| {
                 let ctx = self.row_context(frame, row);
-                lcdepth_simd::run(|| {
-                    let mut t = 0u64;
-                    for (col, px) in out.iter_mut().enumerate() {
-                        let (v, n) = self.adaptive_in(&ctx, frame, col, row, a);
-                        *px = v;
-                        t += n as u64;
-                    }
-                    t
-                })
+                lcdepth_simd::run(
+                    #[inline(always)]
+                    || {
+                        let mut t = 0u64;
+                        for (col, px) in out.iter_mut().enumerate() {
+                            let (v, n) = self.adaptive_in(&ctx, frame, col, row, a);
+                            *px = v;
+                            t += n as u64;
+                        }
+                        t
+                    },
+                )
             })
             .sum();
         (
@@ -276,12 +289,17 @@ impl FrameRenderer<'_> {
         let fast = self.camera.fast();
         let sampler = PixelSampler::new(self.sampling.seed, AIF_FRAME_KEY, col as u32, row as u32);
         let (cx, cy) = fast.pixel_origin(col, row);
+        let fp = Footprint {
+            model: self.camera.footprint_model(true),
+            p_lc_dpt: 0.0,
+            inv_share: 1.0 / self.sampling.spp as f32,
+        };
         let mut sum = DVec3::ZERO;
         for i in 0..self.sampling.spp {
             let p_film = fast.film_point(cx, cy, sampler.film(i));
             // The LC lens does not bend a ray through its centre: any power gives the same ray.
             let (o, d) = fast.ray(p_film, glam::Vec2::ZERO, 0.0);
-            sum += radiance_f32(self.scene, &self.shading, o, d).as_dvec3();
+            sum += radiance_f32(self.scene, &self.shading, o, d, Some(&fp)).as_dvec3();
         }
         (sum / self.sampling.spp as f64).as_vec3()
     }
@@ -290,11 +308,14 @@ impl FrameRenderer<'_> {
         let (w, h) = (self.camera.optics.width_px, self.camera.optics.height_px);
         let mut data = vec![Vec3::ZERO; w * h];
         data.par_chunks_mut(w).enumerate().for_each(|(row, out)| {
-            lcdepth_simd::run(|| {
-                for (col, px) in out.iter_mut().enumerate() {
-                    *px = f(col, row);
-                }
-            });
+            lcdepth_simd::run(
+                #[inline(always)]
+                || {
+                    for (col, px) in out.iter_mut().enumerate() {
+                        *px = f(col, row);
+                    }
+                },
+            );
         });
         RadianceImage {
             width: w,
@@ -311,12 +332,15 @@ impl FrameRenderer<'_> {
         data.par_chunks_mut(w).enumerate().for_each(|(row, out)| {
             let ctx = self.row_context(frame, row);
             // The row's pixels on the AVX2 path where the CPU has it (same bytes).
-            lcdepth_simd::run(|| {
-                for (col, px) in out.iter_mut().enumerate() {
-                    let (sum, _) = self.samples_in(&ctx, frame, col, row, 0, spp);
-                    *px = (sum / spp as f64).as_vec3();
-                }
-            });
+            lcdepth_simd::run(
+                #[inline(always)]
+                || {
+                    for (col, px) in out.iter_mut().enumerate() {
+                        let (sum, _) = self.samples_in(&ctx, frame, col, row, 0, spp);
+                        *px = (sum / spp as f64).as_vec3();
+                    }
+                },
+            );
         });
         RadianceImage {
             width: w,

@@ -179,6 +179,11 @@ impl<'a> Loader<'a> {
             wrap_s: wrap(sampler.wrap_s()),
             wrap_t: wrap(sampler.wrap_t()),
             nearest: sampler.mag_filter() == Some(gltf::texture::MagFilter::Nearest),
+            mipmaps: !matches!(
+                sampler.min_filter(),
+                Some(gltf::texture::MinFilter::Nearest | gltf::texture::MinFilter::Linear)
+            ),
+            uv_area_scale: (transform.scale.x * transform.scale.y).abs() as f32,
         })
     }
 

@@ -58,7 +58,7 @@ pub use film::{FrameRenderer, RadianceImage, SampleSettings};
 pub use gltf_load::load_gltf;
 pub use scene::Scene;
 pub use sensor::IdealSensor;
-pub use shading::ShadingSettings;
+pub use shading::{ShadingSettings, TextureFilter};
 pub use stack::{
     QualityOptions, RenderOptions, StackJob, StackManifest, render_stack, render_stack_with,
 };

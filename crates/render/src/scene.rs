@@ -157,6 +157,40 @@ pub struct Scene {
     pub accel: Accel,
     /// Axis-aligned bounds of all triangles (min, max), for ray offsets.
     pub bounds: (Vec3, Vec3),
+    /// Per triangle, what a footprint-filtered texture lookup needs, same order.
+    pub texel_geometry: Vec<TexelGeometry>,
+}
+
+/// The geometry of one triangle for footprint-filtered texture lookups.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TexelGeometry {
+    /// Unit geometric normal (zero for a degenerate triangle).
+    pub normal: glam::Vec3A,
+    /// UV area per surface area (m⁻²) of TEXCOORD_0 and TEXCOORD_1 (zero for degenerate
+    /// UVs or a degenerate triangle).
+    pub uv_area_per_m2: [f32; 2],
+}
+
+impl TexelGeometry {
+    /// From the triangle's vertices and UVs.
+    pub fn new(t: &Triangle, at: &TriangleAttributes) -> Self {
+        let [p0, p1, p2] = t.p.map(|v| v.as_dvec3());
+        let n = (p1 - p0).cross(p2 - p0);
+        let area = n.length();
+        let density = |uv: &[Vec2; 3]| {
+            let [a, b, c] = uv.map(|v| v.as_dvec2());
+            let d = (b - a).perp_dot(c - a).abs() / area;
+            if d.is_finite() { d as f32 } else { 0.0 }
+        };
+        Self {
+            normal: if area > 0.0 && area.is_finite() {
+                glam::Vec3A::from((n / area).as_vec3())
+            } else {
+                glam::Vec3A::ZERO
+            },
+            uv_area_per_m2: [density(&at.uv0), density(&at.uv1)],
+        }
+    }
 }
 
 impl Scene {
@@ -175,6 +209,11 @@ impl Scene {
             "one attribute record per triangle"
         );
         let accel = Accel::build(&triangles);
+        let texel_geometry = triangles
+            .iter()
+            .zip(&attributes)
+            .map(|(t, a)| TexelGeometry::new(t, a))
+            .collect();
         let mut lo = Vec3::splat(f32::INFINITY);
         let mut hi = Vec3::splat(f32::NEG_INFINITY);
         for t in &triangles {
@@ -199,6 +238,7 @@ impl Scene {
             cameras: Vec::new(),
             accel,
             bounds: (lo, hi),
+            texel_geometry,
         }
     }
 

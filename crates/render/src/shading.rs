@@ -8,12 +8,81 @@
 use crate::bvh::Hit;
 use crate::scene::{LightKind, Scene};
 use glam::{DVec3, Vec3, Vec3A, Vec4};
+use lcdepth_optics::system::SensorRayCoefficients;
 
 /// Shading settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ShadingSettings {
     /// Radiance of camera rays that hit nothing (linear RGB).
     pub background: Vec3,
+    /// How camera samples filter textures.
+    pub texture_filter: TextureFilter,
+}
+
+/// How camera samples look up textures.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TextureFilter {
+    /// Each sample filters the texture over its share of what the pixel sees through the
+    /// stop (see [`Footprint`]), from the mip pyramid, where the glTF sampler allows
+    /// mipmaps. Far less Monte-Carlo noise in blurred regions; in focus the share is below a
+    /// texel and the lookup is the point lookup.
+    #[default]
+    Footprint,
+    /// Bilinear (or nearest) point lookups of the full-resolution texture.
+    Point,
+}
+
+/// The camera constants of the per-sample texture footprint (see [`Footprint`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FootprintModel {
+    /// The lens map (crossing of a camera ray with a plane at depth z).
+    pub coefficients: SensorRayCoefficients,
+    /// The camera's optical axis (+z of the camera frame) in world space.
+    pub axis: Vec3A,
+    /// Pixel pitch (m).
+    pub pitch_m: f32,
+    /// Stop diameter (m); zero for pinhole rays.
+    pub stop_diameter_m: f32,
+}
+
+/// The footprint of one camera sample, for texture filtering: of the region a pixel sees
+/// through the stop on a surface, the share that belongs to one of its `n` samples.
+///
+/// At depth z the pixel × stop domain maps onto the plane z as a square of side
+/// `|a|·pitch` (the pixel) swept by a disk of diameter `|b|·D` (the stop), with `(a, b)` from
+/// [`SensorRayCoefficients::plane_crossing_scales_f32`] (the object-space blur): area
+/// `s² + 2·s·b′ + π·b′²/4` for side `s` and diameter `b′` (Minkowski sum of a square and a
+/// disk). On a surface whose normal makes angle θ with the ray the area grows by `1/|cos θ|`
+/// (limited to 20×). A sample's share is that area over `n`; the texture filter covers a
+/// square of that area. Stratified samples each cover such a share, so filtering over it
+/// averages what a sample stands for: the Monte-Carlo variance from texture detail falls,
+/// and the image is blurred by no more than about one stratum (≤ 1/√n of the pixel in focus).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Footprint {
+    /// Camera constants.
+    pub model: FootprintModel,
+    /// The sample's LC power (m⁻¹).
+    pub p_lc_dpt: f32,
+    /// `1/n`: the sample's share of the domain.
+    pub inv_share: f32,
+}
+
+impl Footprint {
+    /// The sample's share of surface area (m²) at the hit at distance `t` along the unit
+    /// direction `d`, on a triangle with unit normal `n` (the filter covers a square of
+    /// this area).
+    #[inline(always)]
+    pub fn area_m2(&self, t: f32, d: Vec3A, n: Vec3A) -> f32 {
+        let m = &self.model;
+        let z = m.coefficients.lc_to_main_m as f32 + t * d.dot(m.axis);
+        let (a, b) = m.coefficients.plane_crossing_scales_f32(z, self.p_lc_dpt);
+        let side = a.abs() * m.pitch_m;
+        let diam = b.abs() * m.stop_diameter_m;
+        let area = side * side + 2.0 * side * diam + std::f32::consts::FRAC_PI_4 * diam * diam;
+        let cos = n.dot(d).abs().max(0.05);
+        area * self.inv_share / cos
+    }
 }
 
 /// Surface attributes interpolated at a hit.
@@ -33,8 +102,15 @@ pub struct SurfacePoint {
     pub unlit: bool,
 }
 
-/// Interpolates the surface at `hit` for a ray with direction `d`.
-pub fn surface_at(scene: &Scene, o: DVec3, d: DVec3, hit: &Hit) -> SurfacePoint {
+/// Interpolates the surface at `hit` for a ray with direction `d`; textures are filtered
+/// over the sample's footprint `fp` (point lookups for `None`).
+pub fn surface_at(
+    scene: &Scene,
+    o: DVec3,
+    d: DVec3,
+    hit: &Hit,
+    fp: Option<&Footprint>,
+) -> SurfacePoint {
     let tri = &scene.triangles[hit.triangle];
     let at = &scene.attributes[hit.triangle];
     let (b1, b2) = (hit.b1, hit.b2);
@@ -57,7 +133,14 @@ pub fn surface_at(scene: &Scene, o: DVec3, d: DVec3, hit: &Hit) -> SurfacePoint 
     if ns.dot(ng) < 0.0 {
         ns = -ns;
     }
-    let (base, emitted) = material_at(scene, hit.triangle, b1 as f32, b2 as f32);
+    let share_m2 = fp.map_or(0.0, |f| {
+        f.area_m2(
+            hit.t as f32,
+            d.as_vec3a(),
+            scene.texel_geometry[hit.triangle].normal,
+        )
+    });
+    let (base, emitted) = material_at(scene, hit.triangle, b1 as f32, b2 as f32, share_m2);
     let m = &scene.materials[at.material as usize];
     SurfacePoint {
         p,
@@ -71,9 +154,10 @@ pub fn surface_at(scene: &Scene, o: DVec3, d: DVec3, hit: &Hit) -> SurfacePoint 
 
 /// Base colour (linear RGBA: factor × vertex colour × texture) and emitted radiance of
 /// triangle `tri` at barycentrics (b1, b2), in f32 (texture coordinates in f32: see
-/// [`crate::texture::TextureRef::sample`]).
+/// [`crate::texture::TextureRef::sample`]); textures filtered over `share_m2` square metres
+/// of surface (0: point lookups).
 #[inline(always)]
-pub fn material_at(scene: &Scene, tri: usize, b1: f32, b2: f32) -> (Vec4, Vec3) {
+pub fn material_at(scene: &Scene, tri: usize, b1: f32, b2: f32, share_m2: f32) -> (Vec4, Vec3) {
     let at = &scene.attributes[tri];
     let b0 = 1.0 - b1 - b2;
     let m = &scene.materials[at.material as usize];
@@ -81,25 +165,36 @@ pub fn material_at(scene: &Scene, tri: usize, b1: f32, b2: f32) -> (Vec4, Vec3) 
     #[inline(always)]
     fn sample(
         scene: &Scene,
-        at: &crate::scene::TriangleAttributes,
+        (tri, at): (usize, &crate::scene::TriangleAttributes),
         (b0, b1, b2): (f32, f32, f32),
         t: &Option<crate::texture::TextureRef>,
+        share_m2: f32,
     ) -> Vec4 {
         match t {
             Some(t) => {
-                let v = if t.tex_coord == 0 { &at.uv0 } else { &at.uv1 };
+                let set = (t.tex_coord != 0) as usize;
+                let v = if set == 0 { &at.uv0 } else { &at.uv1 };
                 let uv = v[0] * b0 + v[1] * b1 + v[2] * b2;
-                t.sample(&scene.images[t.image], uv)
+                let img = &scene.images[t.image];
+                if share_m2 > 0.0 && t.mipmaps {
+                    let texels = share_m2
+                        * scene.texel_geometry[tri].uv_area_per_m2[set]
+                        * t.texels_per_uv_area(img);
+                    t.sample_footprint(img, uv, texels)
+                } else {
+                    t.sample(img, uv)
+                }
             }
             None => Vec4::ONE,
         }
     }
     let vcol = at.colors[0] * b0 + at.colors[1] * b1 + at.colors[2] * b2;
-    let base = m.base_color * vcol * sample(scene, at, (b0, b1, b2), &m.base_color_texture);
+    let b = (b0, b1, b2);
+    let base = m.base_color * vcol * sample(scene, (tri, at), b, &m.base_color_texture, share_m2);
     let emitted = if m.emissive == Vec3::ZERO {
         Vec3::ZERO
     } else {
-        m.emissive * sample(scene, at, (b0, b1, b2), &m.emissive_texture).truncate()
+        m.emissive * sample(scene, (tri, at), b, &m.emissive_texture, share_m2).truncate()
     };
     (base, emitted)
 }
@@ -163,11 +258,19 @@ pub fn shade(scene: &Scene, s: &SurfacePoint) -> Vec3 {
     l
 }
 
-/// Radiance along a camera ray (o, d).
+/// Radiance along a camera ray (o, d), textures filtered over the footprint `fp` if the
+/// settings ask for it.
 #[inline]
-pub fn radiance(scene: &Scene, settings: &ShadingSettings, o: DVec3, d: DVec3) -> Vec3 {
+pub fn radiance(
+    scene: &Scene,
+    settings: &ShadingSettings,
+    o: DVec3,
+    d: DVec3,
+    fp: Option<&Footprint>,
+) -> Vec3 {
+    let fp = fp.filter(|_| settings.texture_filter == TextureFilter::Footprint);
     match scene.accel.closest(o, d, 0.0, f64::INFINITY) {
-        Some(hit) => shade(scene, &surface_at(scene, o, d, &hit)),
+        Some(hit) => shade(scene, &surface_at(scene, o, d, &hit, fp)),
         None => settings.background,
     }
 }
@@ -178,14 +281,26 @@ pub fn radiance(scene: &Scene, settings: &ShadingSettings, o: DVec3, d: DVec3) -
 /// with lights the ray is traced again in f64 and shaded with shadow rays ([`radiance`]),
 /// so shadow-ray offsets keep their f64 margins.
 #[inline(always)]
-pub fn radiance_f32(scene: &Scene, settings: &ShadingSettings, o: Vec3A, d: Vec3A) -> Vec3 {
+pub fn radiance_f32(
+    scene: &Scene,
+    settings: &ShadingSettings,
+    o: Vec3A,
+    d: Vec3A,
+    fp: Option<&Footprint>,
+) -> Vec3 {
     if !scene.lights.is_empty() {
-        return radiance(scene, settings, o.as_dvec3(), d.as_dvec3().normalize());
+        return radiance(scene, settings, o.as_dvec3(), d.as_dvec3().normalize(), fp);
     }
     match scene.accel.closest_f32(o, d) {
         Some(hit) => {
             let tri = hit.triangle as usize;
-            let (base, emitted) = material_at(scene, tri, hit.b1, hit.b2);
+            let share_m2 = match fp {
+                Some(f) if settings.texture_filter == TextureFilter::Footprint => {
+                    f.area_m2(hit.t, d, scene.texel_geometry[tri].normal)
+                }
+                _ => 0.0,
+            };
+            let (base, emitted) = material_at(scene, tri, hit.b1, hit.b2, share_m2);
             let albedo = base.truncate();
             if scene.materials[scene.attributes[tri].material as usize].unlit {
                 albedo + emitted

@@ -10,7 +10,7 @@ use crate::io::{IoError, StagingDir, write_depth_exr, write_file_atomic};
 use crate::psf_conv::{PsfBank, RMS_STEP_WAVES};
 use crate::scene::{AmbientSource, Scene};
 use crate::sensor::IdealSensor;
-use crate::shading::ShadingSettings;
+use crate::shading::{ShadingSettings, TextureFilter};
 use glam::Vec3;
 use lcdepth_optics::sensor::{ColorMode, SensorModel};
 use lcdepth_optics::{CameraConfig, CaptureTiming, Transient};
@@ -43,6 +43,9 @@ pub struct RenderOptions {
     pub exposure_scale: f32,
     /// Camera node for the pose (name, or `#N` for node index N); default pose when `None`.
     pub camera_node: Option<String>,
+    /// Texture filtering of camera samples (default: each sample's footprint).
+    #[serde(default)]
+    pub texture_filter: TextureFilter,
 }
 
 impl Default for RenderOptions {
@@ -54,6 +57,7 @@ impl Default for RenderOptions {
             background_radiance: [0.0; 3],
             exposure_scale: IdealSensor::default().exposure_scale,
             camera_node: None,
+            texture_filter: TextureFilter::default(),
         }
     }
 }
@@ -102,6 +106,10 @@ pub struct Software {
     pub version: String,
 }
 
+fn point_filter() -> TextureFilter {
+    TextureFilter::Point
+}
+
 /// `render` in stack.json: the options as used, and what the renderer did.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RenderRecord {
@@ -111,6 +119,10 @@ pub struct RenderRecord {
     pub seed: u64,
     /// Sample generator.
     pub sampler: String,
+    /// Texture filtering of camera samples ("footprint" or "point"; stacks written before
+    /// the option existed used point lookups).
+    #[serde(default = "point_filter")]
+    pub texture_filter: TextureFilter,
     /// Ambient dome radiance actually used (linear RGB).
     pub ambient_radiance: [f32; 3],
     /// Where it came from: "scene", "option" or "default".
@@ -378,6 +390,7 @@ fn write_stack(
         },
         shading: ShadingSettings {
             background: Vec3::from_array(opt.background_radiance),
+            texture_filter: opt.texture_filter,
         },
     };
     let optics = &camera.optics;
@@ -452,6 +465,7 @@ fn write_stack(
             spp: opt.spp,
             seed: opt.seed,
             sampler: "owen_scrambled_sobol".into(),
+            texture_filter: opt.texture_filter,
             ambient_radiance: scene.ambient_radiance.to_array(),
             ambient_source: scene.ambient_source,
             background_radiance: opt.background_radiance,

@@ -1,6 +1,7 @@
-//! Textures: decoded once to linear f32 RGBA, sampled without mipmaps with bilinear (or,
-//! when the glTF sampler asks for it, nearest) filtering, glTF wrap modes and
-//! KHR_texture_transform.
+//! Textures: 8-bit images kept as sRGB bytes (16-bit ones decoded to linear f32), sampled
+//! with bilinear (or, when the glTF sampler asks for it, nearest) filtering, glTF wrap modes
+//! and KHR_texture_transform. Each image also carries a mip pyramid (box-filtered in linear
+//! space) for footprint-filtered lookups ([`TextureRef::sample_footprint`]).
 //!
 //! UV (0, 0) is the top-left corner of the image (glTF convention), so texel row 0 is the top
 //! row of the file.
@@ -100,6 +101,67 @@ pub struct Image {
     /// Rows (row 0 = top = v 0).
     pub height: usize,
     texels: Texels,
+    /// `width·height` as f32 (texels per unit of UV area).
+    texel_count: f32,
+    /// Mip levels 1, 2, … down to 1 × 1 (level k: `max(1, ⌊w/2^k⌋) × max(1, ⌊h/2^k⌋)`).
+    mips: Vec<Level>,
+}
+
+/// One level of a mip pyramid.
+#[derive(Debug, Clone, PartialEq)]
+struct Level {
+    width: usize,
+    height: usize,
+    texels: Texels,
+}
+
+/// The sRGB opto-electronic transfer function (IEC 61966-2-1): linear → encoded value.
+#[inline]
+pub fn linear_to_srgb(l: f32) -> f32 {
+    if l <= 0.003_130_8 {
+        12.92 * l
+    } else {
+        1.055 * l.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+/// Box-filters `src` (`w` × `h`, linear RGBA) to `nw` × `nh` (each at most the source size):
+/// every destination texel is the area-weighted mean of the source texels its footprint
+/// covers (exact box resampling, also for odd sizes), one axis after the other.
+fn box_downsample(src: &[Vec4], w: usize, h: usize, nw: usize, nh: usize) -> Vec<Vec4> {
+    // Weights of source index i for destination j on an axis of n → m texels.
+    fn taps(n: usize, m: usize) -> Vec<Vec<(usize, f32)>> {
+        let r = n as f64 / m as f64;
+        (0..m)
+            .map(|j| {
+                let (a, b) = (j as f64 * r, (j + 1) as f64 * r);
+                let mut t = Vec::new();
+                let mut i = a.floor() as usize;
+                while (i as f64) < b && i < n {
+                    let overlap = (b.min(i as f64 + 1.0) - a.max(i as f64)).max(0.0);
+                    if overlap > 0.0 {
+                        t.push((i, (overlap / r) as f32));
+                    }
+                    i += 1;
+                }
+                t
+            })
+            .collect()
+    }
+    let (tx, ty) = (taps(w, nw), taps(h, nh));
+    let mut rows = vec![Vec4::ZERO; nw * h];
+    for y in 0..h {
+        for (x, t) in tx.iter().enumerate() {
+            rows[y * nw + x] = t.iter().map(|&(i, wt)| src[y * w + i] * wt).sum();
+        }
+    }
+    let mut out = vec![Vec4::ZERO; nw * nh];
+    for (y, t) in ty.iter().enumerate() {
+        for x in 0..nw {
+            out[y * nw + x] = t.iter().map(|&(i, wt)| rows[i * nw + x] * wt).sum();
+        }
+    }
+    out
 }
 
 /// The sRGB electro-optical transfer function (IEC 61966-2-1): encoded value → linear.
@@ -127,7 +189,10 @@ impl Image {
             width,
             height,
             texels: Texels::Srgb8 { rgba, lut },
+            texel_count: (width * height) as f32,
+            mips: Vec::new(),
         }
+        .with_mips()
     }
 
     /// Builds a linear image from 16-bit sRGB-encoded RGBA.
@@ -143,14 +208,96 @@ impl Image {
             width,
             height,
             texels: Texels::Linear(texels),
+            texel_count: (width * height) as f32,
+            mips: Vec::new(),
         }
+        .with_mips()
     }
 
     /// Linear RGBA of texel (x, y).
     #[inline(always)]
     pub fn texel(&self, x: usize, y: usize) -> Vec4 {
-        let i = y * self.width + x;
-        match &self.texels {
+        self.texels.get(y * self.width + x)
+    }
+
+    /// Number of mip levels below the image itself.
+    pub fn mip_levels(&self) -> usize {
+        self.mips.len()
+    }
+
+    /// Size and linear RGBA of texel (x, y) of mip level `level` (0 = the image).
+    pub fn mip_texel(&self, level: usize, x: usize, y: usize) -> Vec4 {
+        let l = self.level(level);
+        l.texels.get(y * l.width + x)
+    }
+
+    /// Size (columns, rows) of mip level `level` (0 = the image).
+    pub fn mip_size(&self, level: usize) -> (usize, usize) {
+        let l = self.level(level);
+        (l.width, l.height)
+    }
+
+    #[inline(always)]
+    fn level(&self, level: usize) -> LevelRef<'_> {
+        if level == 0 {
+            LevelRef {
+                width: self.width,
+                height: self.height,
+                texels: &self.texels,
+            }
+        } else {
+            let l = &self.mips[level - 1];
+            LevelRef {
+                width: l.width,
+                height: l.height,
+                texels: &l.texels,
+            }
+        }
+    }
+
+    /// Adds the mip pyramid: each level the box-filtered (linear-space) half of the one
+    /// above, 8-bit images re-encoded to sRGB bytes per level.
+    fn with_mips(mut self) -> Self {
+        let (mut w, mut h) = (self.width, self.height);
+        let mut cur: Vec<Vec4> = (0..w * h).map(|i| self.texels.get(i)).collect();
+        while w > 1 || h > 1 {
+            let (nw, nh) = ((w / 2).max(1), (h / 2).max(1));
+            cur = box_downsample(&cur, w, h, nw, nh);
+            let texels = match &self.texels {
+                Texels::Srgb8 { lut, .. } => Texels::Srgb8 {
+                    rgba: cur
+                        .iter()
+                        .map(|v| {
+                            let e =
+                                |c: f32| (linear_to_srgb(c.clamp(0.0, 1.0)) * 255.0).round() as u8;
+                            [
+                                e(v.x),
+                                e(v.y),
+                                e(v.z),
+                                (v.w.clamp(0.0, 1.0) * 255.0).round() as u8,
+                            ]
+                        })
+                        .collect(),
+                    lut: lut.clone(),
+                },
+                Texels::Linear(_) => Texels::Linear(cur.clone()),
+            };
+            self.mips.push(Level {
+                width: nw,
+                height: nh,
+                texels,
+            });
+            (w, h) = (nw, nh);
+        }
+        self
+    }
+}
+
+impl Texels {
+    /// Linear RGBA of texel `i`.
+    #[inline(always)]
+    fn get(&self, i: usize) -> Vec4 {
+        match self {
             Texels::Srgb8 { rgba, lut } => {
                 let p = rgba[i];
                 Vec4::new(
@@ -163,6 +310,24 @@ impl Image {
             Texels::Linear(t) => t[i],
         }
     }
+}
+
+/// A borrowed view of one mip level.
+#[derive(Clone, Copy)]
+struct LevelRef<'a> {
+    width: usize,
+    height: usize,
+    texels: &'a Texels,
+}
+
+/// `log2(x)` for x ≥ 1, piecewise linear between powers of two (exact at them, at most
+/// 0.086 low in between), from the float's exponent and mantissa: a mip level needs no more.
+#[inline(always)]
+fn log2_approx(x: f32) -> f32 {
+    let bits = x.to_bits();
+    let e = ((bits >> 23) & 0xff) as i32 - 127;
+    let m = f32::from_bits((bits & 0x007f_ffff) | 0x3f80_0000);
+    e as f32 + (m - 1.0)
 }
 
 /// `x.floor()` for |x| < 2²³ without a library call (baseline x86-64 has no rounding
@@ -240,21 +405,70 @@ pub struct TextureRef {
     pub wrap_t: Wrap,
     /// Nearest-neighbour instead of bilinear (glTF magFilter NEAREST).
     pub nearest: bool,
+    /// Whether lookups may use the mip pyramid (glTF minFilter unset or one of the
+    /// `*_MIPMAP_*` modes); `false` for minFilter NEAREST or LINEAR.
+    pub mipmaps: bool,
+    /// `|s_u·s_v|` of the transform (UV area scale), cached for footprint lookups.
+    pub uv_area_scale: f32,
 }
 
 impl TextureRef {
-    /// Samples `img` at `uv` (before the transform), in f32.
+    /// Samples `img` at `uv` (before the transform), in f32: a point lookup (bilinear or
+    /// nearest) of the full-resolution image.
     #[inline(always)]
     pub fn sample(&self, img: &Image, uv: Vec2) -> Vec4 {
         let uv = self.transform.apply_f32(uv);
-        let (w, h) = (img.width, img.height);
         if self.nearest {
+            let (w, h) = (img.width, img.height);
             return img.texel(self.wrap_s.nearest(uv.x, w), self.wrap_t.nearest(uv.y, h));
         }
-        let (xa, xb, fx) = self.wrap_s.bilinear(uv.x, w);
-        let (ya, yb, fy) = self.wrap_t.bilinear(uv.y, h);
-        let top = img.texel(xa, ya).lerp(img.texel(xb, ya), fx);
-        let bot = img.texel(xa, yb).lerp(img.texel(xb, yb), fx);
+        self.bilinear(img.level(0), uv)
+    }
+
+    /// Texels of level 0 per unit of UV area: `w·h` times the transform's area scale
+    /// `|s_u·s_v|`.
+    #[inline(always)]
+    pub fn texels_per_uv_area(&self, img: &Image) -> f32 {
+        img.texel_count * self.uv_area_scale
+    }
+
+    /// Samples `img` at `uv` (before the transform) filtered like a box covering `area`
+    /// texels of level 0 (a square of side `w = √area`): trilinear between the mip levels
+    /// around `lod = log2(0.55·w)`.
+    ///
+    /// The 0.55 matches the spread: a box of width w has a standard deviation of
+    /// w/√12 = 0.289·w per axis; a bilinear lookup of level L (texels that are box means of
+    /// 2^L × 2^L texels, interpolated by a tent of half-width 2^L) has
+    /// 2^L·√(1/12 + 1/6) = 0.5·2^L, and blending levels L and L + 1 at fraction f gives
+    /// 0.50–0.56·2^(L+f). Where `0.55·w` is at most one texel (or the texture has no mipmaps,
+    /// or nearest filtering) this is the point lookup [`Self::sample`], bit for bit.
+    #[inline(always)]
+    pub fn sample_footprint(&self, img: &Image, uv: Vec2, area: f32) -> Vec4 {
+        let a = 0.3025 * area; // (0.55·w)²
+        // `!(a > 1)` also sends NaN to the point lookup.
+        if !(a > 1.0) || !self.mipmaps || self.nearest || img.mips.is_empty() {
+            return self.sample(img, uv);
+        }
+        let top = img.mips.len() as f32;
+        let lod = (0.5 * log2_approx(a.min(1e30))).min(top);
+        let l0 = lod as usize; // lod ≥ 0: truncation is floor
+        let f = lod - l0 as f32;
+        let uv = self.transform.apply_f32(uv);
+        let a = self.bilinear(img.level(l0), uv);
+        if f == 0.0 || l0 + 1 > img.mips.len() {
+            return a;
+        }
+        a.lerp(self.bilinear(img.level(l0 + 1), uv), f)
+    }
+
+    /// Bilinear lookup of one level at transformed coordinates `uv`.
+    #[inline(always)]
+    fn bilinear(&self, l: LevelRef<'_>, uv: Vec2) -> Vec4 {
+        let (xa, xb, fx) = self.wrap_s.bilinear(uv.x, l.width);
+        let (ya, yb, fy) = self.wrap_t.bilinear(uv.y, l.height);
+        let t = |x: usize, y: usize| l.texels.get(y * l.width + x);
+        let top = t(xa, ya).lerp(t(xb, ya), fx);
+        let bot = t(xa, yb).lerp(t(xb, yb), fx);
         top.lerp(bot, fy)
     }
 }
@@ -271,6 +485,8 @@ mod tests {
             wrap_s: wrap,
             wrap_t: wrap,
             nearest: false,
+            mipmaps: true,
+            uv_area_scale: 1.0,
         }
     }
 
@@ -297,6 +513,99 @@ mod tests {
         // Mirror: u in [1, 2] reads the image backwards.
         assert_eq!(tex(Wrap::Mirror).sample(&img, Vec2::new(1.25, 0.5)).x, 1.0);
         assert_eq!(tex(Wrap::Mirror).sample(&img, Vec2::new(1.75, 0.5)).x, 0.0);
+    }
+
+    /// A `w`×`h` sRGB8 image of pseudo-random colours.
+    fn random_srgb8(w: usize, h: usize) -> Image {
+        let bytes: Vec<u8> = (0..w * h * 4)
+            .map(|i| (crate::sampler::hash(&[i as u64, 5]) >> 24) as u8)
+            .collect();
+        Image::from_srgb8(w, h, &bytes)
+    }
+
+    #[test]
+    fn mip_levels_are_box_means_of_the_image() {
+        // Brute force: level k texel = mean of the 2^k × 2^k linear texels it covers, to the
+        // sRGB 8-bit re-encoding (half a code step: ≤ 0.0047 in linear).
+        let img = random_srgb8(16, 8);
+        assert_eq!(img.mip_levels(), 4); // 8×4, 4×2, 2×1, 1×1
+        for level in 1..=img.mip_levels() {
+            let (w, h) = img.mip_size(level);
+            let (bx, by) = (16 / w, 8 / h);
+            for y in 0..h {
+                for x in 0..w {
+                    let mut sum = Vec4::ZERO;
+                    for j in 0..by {
+                        for i in 0..bx {
+                            sum += img.texel(x * bx + i, y * by + j);
+                        }
+                    }
+                    let want = sum / (bx * by) as f32;
+                    let got = img.mip_texel(level, x, y);
+                    assert!(
+                        (got - want).abs().max_element() < 0.0048,
+                        "level {level} ({x}, {y}): {got} vs {want}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn odd_sized_levels_keep_the_mean() {
+        // 5×3 linear (16-bit) image: exact area-weighted box resampling keeps the mean on
+        // every level, down to the 1×1 top.
+        let raw: Vec<u16> = (0..5 * 3 * 4)
+            .map(|i| (crate::sampler::hash(&[i as u64, 6]) >> 16) as u16)
+            .collect();
+        let img = Image::from_srgb16(5, 3, &raw);
+        let mean = |l: usize| {
+            let (w, h) = img.mip_size(l);
+            let mut s = Vec4::ZERO;
+            for y in 0..h {
+                for x in 0..w {
+                    s += img.mip_texel(l, x, y);
+                }
+            }
+            s / (w * h) as f32
+        };
+        let m0 = mean(0);
+        assert_eq!(img.mip_size(1), (2, 1));
+        for l in 1..=img.mip_levels() {
+            assert!((mean(l) - m0).abs().max_element() < 1e-5, "level {l}");
+        }
+    }
+
+    #[test]
+    fn footprint_lookup_spans_point_to_mean() {
+        let img = random_srgb8(64, 32);
+        let t = tex(Wrap::Repeat);
+        let top = img.mip_levels();
+        for k in 0..50 {
+            let uv = Vec2::new(k as f32 * 0.0731, k as f32 * 0.0417);
+            // Footprints of at most (1/0.55)² texels are the point lookup, bit for bit.
+            let p = t.sample(&img, uv);
+            assert_eq!(t.sample_footprint(&img, uv, 0.0), p);
+            assert_eq!(t.sample_footprint(&img, uv, 3.3), p);
+            assert_eq!(t.sample_footprint(&img, uv, f32::NAN), p);
+            // A footprint larger than the image is the top level: the image's mean.
+            assert_eq!(t.sample_footprint(&img, uv, 1e9), img.mip_texel(top, 0, 0));
+        }
+        // Without mipmaps (minFilter LINEAR) every lookup is the point lookup.
+        let flat = TextureRef {
+            mipmaps: false,
+            ..t
+        };
+        let uv = Vec2::new(0.3, 0.7);
+        assert_eq!(flat.sample_footprint(&img, uv, 1e4), flat.sample(&img, uv));
+    }
+
+    #[test]
+    fn srgb_encoding_inverts_decoding() {
+        for i in 0..=255u32 {
+            let v = i as f32 / 255.0;
+            assert!((linear_to_srgb(srgb_to_linear(v)) - v).abs() < 1e-5, "{i}");
+        }
     }
 
     #[test]

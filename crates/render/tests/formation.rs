@@ -47,6 +47,7 @@ fn renderer<'a>(scene: &'a Scene, cam: &'a RenderCamera, spp: u32) -> FrameRende
         sampling: SampleSettings { spp, seed: 3 },
         shading: ShadingSettings {
             background: Vec3::ZERO,
+            texture_filter: lcdepth_render::TextureFilter::Footprint,
         },
     }
 }

@@ -66,6 +66,7 @@ fn bits(scene: &lcdepth_render::scene::Scene, polarizer: bool, spp: u32) -> Vec<
         sampling: SampleSettings { spp, seed: 7 },
         shading: ShadingSettings {
             background: Vec3::new(0.1, 0.2, 0.3),
+            texture_filter: lcdepth_render::TextureFilter::Footprint,
         },
     };
     let mut v = Vec::new();
