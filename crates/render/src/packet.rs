@@ -417,16 +417,20 @@ impl PacketBvh {
                 tmax_any = best.t.max_lane();
             }
         }
-        let mut out = Hits8::MISS;
+        // Without branches per lane (hits and misses mix at silhouettes): a miss has t = +∞
+        // and barycentrics 0 already, and looks up triangle 0 before the select.
+        let mut triangle = [0u32; LANES];
         for k in 0..LANES {
-            if best.index.0[k] != i32::MAX {
-                out.triangle[k] = self.order[best.index.0[k] as usize];
-                out.t[k] = best.t.0[k];
-                out.b1[k] = best.b1.0[k];
-                out.b2[k] = best.b2.0[k];
-            }
+            let miss = best.index.0[k] == i32::MAX;
+            let i = if miss { 0 } else { best.index.0[k] as usize };
+            triangle[k] = if miss { u32::MAX } else { self.order[i] };
         }
-        out
+        Hits8 {
+            triangle,
+            t: best.t.0,
+            b1: best.b1.0,
+            b2: best.b2.0,
+        }
     }
 }
 
