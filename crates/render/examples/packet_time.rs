@@ -201,10 +201,11 @@ fn main() {
     };
     let (rs, rp) = (total(&rs), total(&rp));
     println!(
-        "{path}: {} triangles, {} packet nodes; {w}×{h} px × {LANES} rays = {n_rays} rays, \
+        "{path}: {} triangles, {} packet nodes (stack ≤ {}); {w}×{h} px × {LANES} rays = {n_rays} rays, \
          {} hits; AVX2 path: {}; {reps} repetitions, median",
         accel.len(),
         accel.packet().node_count(),
+        accel.packet().stack_need(),
         rs.0,
         lcdepth_render::simd::active(),
     );

@@ -304,6 +304,11 @@ impl PacketBvh {
         self.tris.len()
     }
 
+    /// Most stack entries a traversal can need (a heap stack is used above 60).
+    pub fn stack_need(&self) -> usize {
+        self.stack_need
+    }
+
     /// Whether the tree holds no triangles.
     pub fn is_empty(&self) -> bool {
         self.tris.is_empty()
