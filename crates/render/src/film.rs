@@ -73,6 +73,19 @@ struct RowContext {
     footprint: FootprintModel,
 }
 
+/// The mip-level choice of a sample from its light coordinate `light` ∈ [0, 1): the
+/// coordinate itself with a polariser (no light choice is made), else the part of it the
+/// choice `light < 0.5` leaves free, `2·light mod 1`.
+#[inline(always)]
+fn level_choice(light: f32, polarizer: bool) -> f32 {
+    if polarizer {
+        light
+    } else {
+        let x = 2.0 * light;
+        if x >= 1.0 { x - 1.0 } else { x }
+    }
+}
+
 /// Sampler key used for the all-in-focus image (distinct from every frame index).
 const AIF_FRAME_KEY: u64 = 1 << 40;
 
@@ -151,6 +164,9 @@ impl FrameRenderer<'_> {
         const BATCH: usize = 8;
         let mut rays = [(glam::Vec3A::ZERO, glam::Vec3A::ZERO); BATCH];
         let mut p_lc = [0.0f32; BATCH];
+        // The light coordinate also picks the mip level of footprint lookups: as it is
+        // (polariser: no light choice) or its half not used by the choice, both stratified.
+        let mut level_u = [0.0f32; BATCH];
         // Samples 0..end of a pixel form a net of `end` points: each stands for 1/end of the
         // pixel × stop domain (the adaptive rounds end at such counts too).
         let inv_share = 1.0 / end as f32;
@@ -172,11 +188,15 @@ impl FrameRenderer<'_> {
                     let ordinary = !ctx.polarizer && light < 0.5;
                     *p = if ordinary { 0.0 } else { ctx.table.eval(t) };
                 }
+                for (l, &light) in level_u.iter_mut().zip(&u[5]) {
+                    *l = level_choice(light, ctx.polarizer);
+                }
                 rays = fast.rays(&film[0], &film[1], &disk[0], &disk[1], &p_lc);
             } else {
                 // A partial batch (only with fewer or adaptive samples).
                 for (k, ray) in rays.iter_mut().enumerate().take(n) {
-                    let sp = sampler.get_with(i + k as u32, !ctx.polarizer);
+                    let sp = sampler.get(i + k as u32);
+                    level_u[k] = level_choice(sp.light, ctx.polarizer);
                     let p_film = fast.film_point(cx, cy, sp.film);
                     let (dx, dy) = concentric_disk_f32(sp.aperture[0], sp.aperture[1]);
                     let ordinary = !ctx.polarizer && sp.light < 0.5;
@@ -188,11 +208,12 @@ impl FrameRenderer<'_> {
                     *ray = fast.ray(p_film, glam::Vec2::new(dx, dy), p_lc[k]);
                 }
             }
-            for (&(o, d), &p) in rays[..n].iter().zip(&p_lc) {
+            for ((&(o, d), &p), &lu) in rays[..n].iter().zip(&p_lc).zip(&level_u) {
                 let fp = Footprint {
                     model: ctx.footprint,
                     p_lc_dpt: p,
                     inv_share,
+                    level_u: lu,
                 };
                 let l = radiance_f32(self.scene, &self.shading, o, d, Some(&fp)).as_dvec3();
                 sum += l;
@@ -293,6 +314,8 @@ impl FrameRenderer<'_> {
             model: self.camera.footprint_model(true),
             p_lc_dpt: 0.0,
             inv_share: 1.0 / self.sampling.spp as f32,
+            // Chief rays have no spare coordinate: the nearer mip level.
+            level_u: 0.5,
         };
         let mut sum = DVec3::ZERO;
         for i in 0..self.sampling.spp {

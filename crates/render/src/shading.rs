@@ -66,6 +66,9 @@ pub struct Footprint {
     pub p_lc_dpt: f32,
     /// `1/n`: the sample's share of the domain.
     pub inv_share: f32,
+    /// A uniform number in [0, 1) of the sample that picks the mip level
+    /// ([`crate::texture::TextureRef::sample_footprint`]).
+    pub level_u: f32,
 }
 
 impl Footprint {
@@ -83,6 +86,23 @@ impl Footprint {
         let cos = n.dot(d).abs().max(0.05);
         area * self.inv_share / cos
     }
+}
+
+/// How one texture lookup is filtered.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TexelLookup {
+    /// The sample's share of surface (m², see [`Footprint::area_m2`]); 0: a point lookup.
+    pub share_m2: f32,
+    /// The sample's uniform number for the mip-level choice.
+    pub level_u: f32,
+}
+
+impl TexelLookup {
+    /// A point lookup.
+    pub const POINT: Self = Self {
+        share_m2: 0.0,
+        level_u: 0.0,
+    };
 }
 
 /// Surface attributes interpolated at a hit.
@@ -133,14 +153,15 @@ pub fn surface_at(
     if ns.dot(ng) < 0.0 {
         ns = -ns;
     }
-    let share_m2 = fp.map_or(0.0, |f| {
-        f.area_m2(
+    let lookup = fp.map_or(TexelLookup::POINT, |f| TexelLookup {
+        share_m2: f.area_m2(
             hit.t as f32,
             d.as_vec3a(),
             scene.texel_geometry[hit.triangle].normal,
-        )
+        ),
+        level_u: f.level_u,
     });
-    let (base, emitted) = material_at(scene, hit.triangle, b1 as f32, b2 as f32, share_m2);
+    let (base, emitted) = material_at(scene, hit.triangle, b1 as f32, b2 as f32, lookup);
     let m = &scene.materials[at.material as usize];
     SurfacePoint {
         p,
@@ -154,10 +175,15 @@ pub fn surface_at(
 
 /// Base colour (linear RGBA: factor × vertex colour × texture) and emitted radiance of
 /// triangle `tri` at barycentrics (b1, b2), in f32 (texture coordinates in f32: see
-/// [`crate::texture::TextureRef::sample`]); textures filtered over `share_m2` square metres
-/// of surface (0: point lookups).
+/// [`crate::texture::TextureRef::sample`]); textures filtered as `lookup` says.
 #[inline(always)]
-pub fn material_at(scene: &Scene, tri: usize, b1: f32, b2: f32, share_m2: f32) -> (Vec4, Vec3) {
+pub fn material_at(
+    scene: &Scene,
+    tri: usize,
+    b1: f32,
+    b2: f32,
+    lookup: TexelLookup,
+) -> (Vec4, Vec3) {
     let at = &scene.attributes[tri];
     let b0 = 1.0 - b1 - b2;
     let m = &scene.materials[at.material as usize];
@@ -168,7 +194,7 @@ pub fn material_at(scene: &Scene, tri: usize, b1: f32, b2: f32, share_m2: f32) -
         (tri, at): (usize, &crate::scene::TriangleAttributes),
         (b0, b1, b2): (f32, f32, f32),
         t: &Option<crate::texture::TextureRef>,
-        share_m2: f32,
+        lookup: TexelLookup,
     ) -> Vec4 {
         match t {
             Some(t) => {
@@ -176,11 +202,11 @@ pub fn material_at(scene: &Scene, tri: usize, b1: f32, b2: f32, share_m2: f32) -
                 let v = if set == 0 { &at.uv0 } else { &at.uv1 };
                 let uv = v[0] * b0 + v[1] * b1 + v[2] * b2;
                 let img = &scene.images[t.image];
-                if share_m2 > 0.0 && t.mipmaps {
-                    let texels = share_m2
+                if lookup.share_m2 > 0.0 && t.mipmaps {
+                    let texels = lookup.share_m2
                         * scene.texel_geometry[tri].uv_area_per_m2[set]
                         * t.texels_per_uv_area(img);
-                    t.sample_footprint(img, uv, texels)
+                    t.sample_footprint(img, uv, texels, lookup.level_u)
                 } else {
                     t.sample(img, uv)
                 }
@@ -190,11 +216,11 @@ pub fn material_at(scene: &Scene, tri: usize, b1: f32, b2: f32, share_m2: f32) -
     }
     let vcol = at.colors[0] * b0 + at.colors[1] * b1 + at.colors[2] * b2;
     let b = (b0, b1, b2);
-    let base = m.base_color * vcol * sample(scene, (tri, at), b, &m.base_color_texture, share_m2);
+    let base = m.base_color * vcol * sample(scene, (tri, at), b, &m.base_color_texture, lookup);
     let emitted = if m.emissive == Vec3::ZERO {
         Vec3::ZERO
     } else {
-        m.emissive * sample(scene, (tri, at), b, &m.emissive_texture, share_m2).truncate()
+        m.emissive * sample(scene, (tri, at), b, &m.emissive_texture, lookup).truncate()
     };
     (base, emitted)
 }
@@ -294,13 +320,14 @@ pub fn radiance_f32(
     match scene.accel.closest_f32(o, d) {
         Some(hit) => {
             let tri = hit.triangle as usize;
-            let share_m2 = match fp {
-                Some(f) if settings.texture_filter == TextureFilter::Footprint => {
-                    f.area_m2(hit.t, d, scene.texel_geometry[tri].normal)
-                }
-                _ => 0.0,
+            let lookup = match fp {
+                Some(f) if settings.texture_filter == TextureFilter::Footprint => TexelLookup {
+                    share_m2: f.area_m2(hit.t, d, scene.texel_geometry[tri].normal),
+                    level_u: f.level_u,
+                },
+                _ => TexelLookup::POINT,
             };
-            let (base, emitted) = material_at(scene, tri, hit.b1, hit.b2, share_m2);
+            let (base, emitted) = material_at(scene, tri, hit.b1, hit.b2, lookup);
             let albedo = base.truncate();
             if scene.materials[scene.attributes[tri].material as usize].unlit {
                 albedo + emitted

@@ -433,17 +433,19 @@ impl TextureRef {
     }
 
     /// Samples `img` at `uv` (before the transform) filtered like a box covering `area`
-    /// texels of level 0 (a square of side `w = √area`): trilinear between the mip levels
-    /// around `lod = log2(0.55·w)`.
+    /// texels of level 0 (a square of side `w = √area`): a bilinear lookup of one of the two
+    /// mip levels around `lod = log2(0.55·w)`, the upper one with probability equal to the
+    /// fraction of `lod`, chosen by the uniform number `level_u` ∈ [0, 1) (in expectation
+    /// the trilinear lookup, with half its texel fetches).
     ///
     /// The 0.55 matches the spread: a box of width w has a standard deviation of
     /// w/√12 = 0.289·w per axis; a bilinear lookup of level L (texels that are box means of
     /// 2^L × 2^L texels, interpolated by a tent of half-width 2^L) has
-    /// 2^L·√(1/12 + 1/6) = 0.5·2^L, and blending levels L and L + 1 at fraction f gives
+    /// 2^L·√(1/12 + 1/6) = 0.5·2^L, and mixing levels L and L + 1 at fraction f gives
     /// 0.50–0.56·2^(L+f). Where `0.55·w` is at most one texel (or the texture has no mipmaps,
     /// or nearest filtering) this is the point lookup [`Self::sample`], bit for bit.
     #[inline(always)]
-    pub fn sample_footprint(&self, img: &Image, uv: Vec2, area: f32) -> Vec4 {
+    pub fn sample_footprint(&self, img: &Image, uv: Vec2, area: f32, level_u: f32) -> Vec4 {
         let a = 0.3025 * area; // (0.55·w)²
         // `!(a > 1)` also sends NaN to the point lookup.
         if !(a > 1.0) || !self.mipmaps || self.nearest || img.mips.is_empty() {
@@ -452,13 +454,12 @@ impl TextureRef {
         let top = img.mips.len() as f32;
         let lod = (0.5 * log2_approx(a.min(1e30))).min(top);
         let l0 = lod as usize; // lod ≥ 0: truncation is floor
-        let f = lod - l0 as f32;
-        let uv = self.transform.apply_f32(uv);
-        let a = self.bilinear(img.level(l0), uv);
-        if f == 0.0 || l0 + 1 > img.mips.len() {
-            return a;
-        }
-        a.lerp(self.bilinear(img.level(l0 + 1), uv), f)
+        let level = if level_u < lod - l0 as f32 {
+            l0 + 1
+        } else {
+            l0
+        };
+        self.bilinear(img.level(level), self.transform.apply_f32(uv))
     }
 
     /// Bilinear lookup of one level at transformed coordinates `uv`.
@@ -585,19 +586,41 @@ mod tests {
             let uv = Vec2::new(k as f32 * 0.0731, k as f32 * 0.0417);
             // Footprints of at most (1/0.55)² texels are the point lookup, bit for bit.
             let p = t.sample(&img, uv);
-            assert_eq!(t.sample_footprint(&img, uv, 0.0), p);
-            assert_eq!(t.sample_footprint(&img, uv, 3.3), p);
-            assert_eq!(t.sample_footprint(&img, uv, f32::NAN), p);
+            let u = (k as f32 + 0.5) / 50.0;
+            assert_eq!(t.sample_footprint(&img, uv, 0.0, u), p);
+            assert_eq!(t.sample_footprint(&img, uv, 3.3, u), p);
+            assert_eq!(t.sample_footprint(&img, uv, f32::NAN, u), p);
             // A footprint larger than the image is the top level: the image's mean.
-            assert_eq!(t.sample_footprint(&img, uv, 1e9), img.mip_texel(top, 0, 0));
+            assert_eq!(
+                t.sample_footprint(&img, uv, 1e9, u),
+                img.mip_texel(top, 0, 0)
+            );
         }
+        // The level choice averages to the trilinear blend: at lod = 2.5 exactly (area =
+        // 2^5/0.3025) uniform `level_u` picks levels 2 and 3 half the time each.
+        let area = 32.0 / 0.3025;
+        let uv = Vec2::new(0.37, 0.61);
+        let (l2, l3) = (
+            t.sample_footprint(&img, uv, area, 0.99),
+            t.sample_footprint(&img, uv, area, 0.0),
+        );
+        assert_ne!(l2, l3);
+        let n = 1000;
+        let avg = (0..n)
+            .map(|i| t.sample_footprint(&img, uv, area, (i as f32 + 0.5) / n as f32))
+            .sum::<Vec4>()
+            / n as f32;
+        assert!((avg - 0.5 * (l2 + l3)).abs().max_element() < 1e-5, "{avg}");
         // Without mipmaps (minFilter LINEAR) every lookup is the point lookup.
         let flat = TextureRef {
             mipmaps: false,
             ..t
         };
         let uv = Vec2::new(0.3, 0.7);
-        assert_eq!(flat.sample_footprint(&img, uv, 1e4), flat.sample(&img, uv));
+        assert_eq!(
+            flat.sample_footprint(&img, uv, 1e4, 0.5),
+            flat.sample(&img, uv)
+        );
     }
 
     #[test]
