@@ -2,7 +2,8 @@
 //! `Accel::closest_f32_x8` (8-ray packets), on the camera rays of one 640×480 frame with
 //! 8 samples per pixel (the renderer's rays: Sobol' film and stop samples of the paper
 //! camera, LC lens at 0 m⁻¹ as in the peer benchmark), single thread, both inside the AVX2
-//! dispatch. Prints the median of several repetitions of each and their ratio.
+//! dispatch, timed row by row with the row's rays in the cache. Prints the median of several
+//! repetitions of each and their ratio.
 //!
 //! `cargo run --release -p lcdepth-render --example packet_time -- [scene.gltf|mesh] [reps]`
 //! (default scene `/work/peer/run/scene.gltf`, 7 repetitions; `mesh`: three cards at 10, 16.4
@@ -133,36 +134,31 @@ fn main() {
     let n_rays = (packets.len() * LANES) as f64;
 
     // Per-lane sums (hits, Σt) so that the bookkeeping is the same small cost for both.
-    let single = || {
+    type Sums = ([u32; LANES], [f32; LANES]);
+    let single = |rows: &[Packet], acc: &mut Sums| {
         lcdepth_render::simd::run(|| {
-            let mut hits = [0u32; LANES];
-            let mut sum = [0.0f32; LANES];
-            for (o, d) in &packets {
+            for (o, d) in rows {
                 for k in 0..LANES {
                     let ro = Vec3A::new(o[0][k], o[1][k], o[2][k]);
                     let rd = Vec3A::new(d[0][k], d[1][k], d[2][k]);
                     if let Some(hit) = accel.closest_f32(ro, rd) {
-                        hits[k] += 1;
-                        sum[k] += hit.t;
+                        acc.0[k] += 1;
+                        acc.1[k] += hit.t;
                     }
                 }
             }
-            (hits, sum)
         })
     };
-    let packet = || {
+    let packet = |rows: &[Packet], acc: &mut Sums| {
         lcdepth_render::simd::run(|| {
-            let mut hits = [0u32; LANES];
-            let mut sum = [0.0f32; LANES];
-            for (o, d) in &packets {
+            for (o, d) in rows {
                 let h = accel.closest_f32_x8(o, d);
                 for k in 0..LANES {
                     let hit = h.triangle[k] != u32::MAX;
-                    hits[k] += u32::from(hit);
-                    sum[k] += if hit { h.t[k] } else { 0.0 };
+                    acc.0[k] += u32::from(hit);
+                    acc.1[k] += if hit { h.t[k] } else { 0.0 };
                 }
             }
-            (hits, sum)
         })
     };
 
@@ -182,18 +178,28 @@ fn main() {
         }
     }
 
+    // Timed one image row (640 packets, 123 kB) at a time, after an untimed pass over the row
+    // that brings its rays into the cache: the renderer makes its rays in registers, so
+    // neither method should pay for streaming 59 MB of rays from memory.
     let (mut ts, mut tp) = (Vec::new(), Vec::new());
-    let (mut rs, mut rp) = (([0; LANES], [0.0; LANES]), ([0; LANES], [0.0; LANES]));
+    let (mut rs, mut rp): (Sums, Sums) = Default::default();
     for _ in 0..reps {
-        let t0 = Instant::now();
-        rs = std::hint::black_box(single());
-        ts.push(t0.elapsed().as_secs_f64());
-        let t0 = Instant::now();
-        rp = std::hint::black_box(packet());
-        tp.push(t0.elapsed().as_secs_f64());
+        let (mut s, mut p) = (0.0, 0.0);
+        (rs, rp) = Default::default();
+        for row in packets.chunks(w) {
+            std::hint::black_box(row.iter().map(|r| r.0[0][0]).sum::<f32>());
+            let t0 = Instant::now();
+            single(std::hint::black_box(row), &mut rs);
+            s += t0.elapsed().as_secs_f64();
+            let t0 = Instant::now();
+            packet(std::hint::black_box(row), &mut rp);
+            p += t0.elapsed().as_secs_f64();
+        }
+        ts.push(s);
+        tp.push(p);
     }
     let (ms, mp) = (median(ts), median(tp));
-    let total = |r: &([u32; LANES], [f32; LANES])| {
+    let total = |r: &Sums| {
         (
             r.0.iter().map(|&h| h as u64).sum::<u64>(),
             r.1.iter().map(|&t| t as f64).sum::<f64>(),
