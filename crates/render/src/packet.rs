@@ -697,3 +697,84 @@ impl Accel {
         self.packet().closest_x8(o, d)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3;
+
+    #[test]
+    fn heap_stack_gives_the_same_hits() {
+        // A grid of small triangles; the same packets with the stack on the heap (as for a
+        // tree deeper than `STACK` allows) must give the same bits.
+        let tris: Vec<Triangle> = (0..40 * 40)
+            .map(|i| {
+                let (x, y) = ((i % 40) as f32 * 0.025, (i / 40) as f32 * 0.025);
+                let z = 1.0 + 0.3 * x * y;
+                Triangle {
+                    p: [
+                        Vec3::new(x, y, z),
+                        Vec3::new(x + 0.03, y, z + 0.01),
+                        Vec3::new(x, y + 0.03, z - 0.01),
+                    ],
+                }
+            })
+            .collect();
+        let bvh = PacketBvh::build(&tris);
+        assert!(bvh.stack_need() + 4 <= STACK);
+        let mut deep = bvh.clone();
+        deep.stack_need = 10 * STACK;
+        let mut hits = 0;
+        for p in 0..64 {
+            let mut o = [[0.0f32; LANES]; 3];
+            let mut d = [[0.0f32; LANES]; 3];
+            for k in 0..LANES {
+                let i = (p * LANES + k) as f32;
+                o[0][k] = 0.5 + 0.01 * (i * 0.37).sin();
+                o[1][k] = 0.5 + 0.01 * (i * 0.73).cos();
+                let dir =
+                    Vec3::new(0.4 * (i * 0.11).sin(), 0.4 * (i * 0.17).cos(), 1.0).normalize();
+                (d[0][k], d[1][k], d[2][k]) = (dir.x, dir.y, dir.z);
+            }
+            let a = bvh.closest_x8(&o, &d);
+            let b = deep.closest_x8(&o, &d);
+            assert_eq!(a.triangle, b.triangle);
+            assert_eq!(a.t.map(f32::to_bits), b.t.map(f32::to_bits));
+            assert_eq!(a.b1.map(f32::to_bits), b.b1.map(f32::to_bits));
+            assert_eq!(a.b2.map(f32::to_bits), b.b2.map(f32::to_bits));
+            hits += a.triangle.iter().filter(|&&t| t != u32::MAX).count();
+        }
+        assert!(hits > 200, "{hits} hits: not a useful test set");
+    }
+
+    #[test]
+    fn stack_bound_covers_the_collapsed_tree() {
+        // The bound from the build against the depth of the tree: every level pushes at most
+        // 3 entries that wait (plus the 4 slots a node writes).
+        let tris: Vec<Triangle> = (0..5000)
+            .map(|i| {
+                let c = Vec3::new((i % 17) as f32, (i % 23) as f32, (i % 29) as f32) * 0.1;
+                Triangle {
+                    p: [c, c + Vec3::X * 0.05, c + Vec3::Y * 0.05],
+                }
+            })
+            .collect();
+        let bvh = PacketBvh::build(&tris);
+        fn depth(b: &PacketBvh, n: usize) -> usize {
+            let node = &b.nodes[n];
+            1 + (0..node.len as usize)
+                .filter(|&c| node.child[c] & LEAF == 0)
+                .map(|c| depth(b, node.child[c] as usize))
+                .max()
+                .unwrap_or(0)
+        }
+        let levels = depth(&bvh, 0);
+        assert!(bvh.stack_need() >= 2 && bvh.stack_need() <= 3 * levels + 2);
+        // Every triangle is in exactly one leaf.
+        let mut seen = vec![0u32; tris.len()];
+        for &i in &bvh.order {
+            seen[i as usize] += 1;
+        }
+        assert!(seen.iter().all(|&n| n == 1));
+    }
+}

@@ -448,3 +448,116 @@ fn packet_that_misses_everything() {
     let h = accel.closest_f32_x8(&q.0, &q.1);
     assert!(h.triangle.iter().filter(|&&t| t != u32::MAX).count() >= 4);
 }
+
+#[test]
+fn a_lane_hit_does_not_depend_on_the_other_lanes() {
+    // The same rays regrouped into other packets (lane k of packet p moved to packet
+    // (p + 3k) mod n, lane 7 − k): every ray's hit must be the same bits.
+    let cases = [
+        (Accel::build(&soup(3000, 0.1)), random_packets(400)),
+        (Accel::build(&camera_scene()), camera_packets(20, 20)),
+    ];
+    for (accel, packets) in &cases {
+        let n = packets.len();
+        let mut moved = vec![([[0.0f32; LANES]; 3], [[0.0f32; LANES]; 3]); n];
+        for (p, (o, d)) in packets.iter().enumerate() {
+            for k in 0..LANES {
+                let (q, j) = ((p + 3 * k) % n, LANES - 1 - k);
+                for a in 0..3 {
+                    moved[q].0[a][j] = o[a][k];
+                    moved[q].1[a][j] = d[a][k];
+                }
+            }
+        }
+        let mut hits = 0;
+        for (p, (o, d)) in packets.iter().enumerate() {
+            let h = accel.closest_f32_x8(o, d);
+            for k in 0..LANES {
+                let (q, j) = ((p + 3 * k) % n, LANES - 1 - k);
+                let g = accel.closest_f32_x8(&moved[q].0, &moved[q].1);
+                assert_eq!(h.triangle[k], g.triangle[j], "packet {p} lane {k}");
+                assert_eq!(h.t[k].to_bits(), g.t[j].to_bits(), "packet {p} lane {k}");
+                assert_eq!(h.b1[k].to_bits(), g.b1[j].to_bits(), "packet {p} lane {k}");
+                assert_eq!(h.b2[k].to_bits(), g.b2[j].to_bits(), "packet {p} lane {k}");
+                hits += usize::from(h.triangle[k] != u32::MAX);
+            }
+        }
+        assert!(hits > 500, "{hits} hits: not a useful test set");
+    }
+}
+
+#[test]
+fn shared_edges_resolve_ties_by_a_rule_of_the_ray_alone() {
+    // Rays exactly through the diagonal of axis-aligned quads hit both triangles at the
+    // same t: the packet path must report one of them, with that t, for every grouping.
+    let mut tris = Vec::new();
+    for i in 0..8 {
+        let x = i as f32 * 0.25;
+        tris.extend(quad([x, x + 0.25], [x, x + 0.25], 1.0 + i as f32 * 0.125));
+    }
+    let accel = Accel::build(&tris);
+    let rays: Vec<(Vec3A, Vec3A)> = (0..64)
+        .map(|i| {
+            // Points on the diagonals x = y (exact in f32), straight along +z.
+            let u = (i as f32 + 0.5) / 32.0;
+            (Vec3A::new(u, u, 0.0), Vec3A::Z)
+        })
+        .collect();
+    let packets: Vec<Packet> = rays.chunks_exact(LANES).map(packet).collect();
+    let t = check(&accel, &packets);
+    println!("{t:?}");
+    assert_eq!(t.brute_t + t.f32_t, 0, "{t:?}");
+    assert_eq!(t.misses, 0, "{t:?}");
+    // The same rays in reverse order (other packets, other lanes): the same triangles.
+    let reversed: Vec<(Vec3A, Vec3A)> = rays.iter().rev().copied().collect();
+    let back: Vec<Packet> = reversed.chunks_exact(LANES).map(packet).collect();
+    let tri = |ps: &[Packet]| -> Vec<u32> {
+        ps.iter()
+            .flat_map(|p| accel.closest_f32_x8(&p.0, &p.1).triangle)
+            .collect()
+    };
+    let mut b = tri(&back);
+    b.reverse();
+    assert_eq!(tri(&packets), b);
+}
+
+#[test]
+fn deep_tree_uses_the_heap_stack_and_still_agrees() {
+    // Triangles at exponentially growing distances (×1.5 each) make a deep, unbalanced tree
+    // whose stack bound exceeds the fixed on-stack array: the traversal must take the heap
+    // stack of exactly that bound and give the same hits.
+    let tris: Vec<Triangle> = (0..200)
+        .map(|i| {
+            let s = 1.5f32.powi(i - 100);
+            let c = Vec3::splat(s);
+            Triangle {
+                p: [c, c + Vec3::X * (0.5 * s), c + Vec3::Y * (0.5 * s)],
+            }
+        })
+        .collect();
+    let accel = Accel::build(&tris);
+    assert!(
+        accel.packet().stack_need() > 64,
+        "stack bound {}: not a deep tree",
+        accel.packet().stack_need()
+    );
+    // Straight down onto each triangle from above it, and slanted rays through the origin,
+    // for triangles from 1e-6 to 1e6 in size (smaller ones are below f32 Möller–Trumbore's
+    // range: det ∝ size³ underflows).
+    let mut rays = Vec::new();
+    for i in (66..134).step_by(2) {
+        let s = 1.5f32.powi(i - 100);
+        rays.push((Vec3A::new(1.1 * s, 1.1 * s, 2.0 * s), -Vec3A::Z));
+        rays.push((
+            Vec3A::new(-s, -s, -s),
+            Vec3A::new(1.0 + (i % 7) as f32 * 0.01, 1.0, 1.05).normalize(),
+        ));
+    }
+    let packets: Vec<Packet> = rays.chunks_exact(LANES).map(packet).collect();
+    let t = check(&accel, &packets);
+    println!("{t:?}");
+    assert!(t.hits >= 30, "{t:?}");
+    // Against the f64 truth only: `closest_f32` (the CWBVH) misses these straight-down rays,
+    // whose x and y direction components are exactly zero (its `f32_t` count is printed).
+    assert_eq!(t.brute_t, 0, "{t:?}");
+}
