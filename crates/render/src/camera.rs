@@ -243,6 +243,27 @@ impl FastCamera {
         disk_y: &[f32; N],
         p_lc_dpt: &[f32; N],
     ) -> [(Vec3A, Vec3A); N] {
+        let (o, d) = self.rays_soa(film_x, film_y, disk_x, disk_y, p_lc_dpt);
+        std::array::from_fn(|k| {
+            (
+                Vec3A::new(o[0][k], o[1][k], o[2][k]),
+                Vec3A::new(d[0][k], d[1][k], d[2][k]),
+            )
+        })
+    }
+
+    /// [`Self::rays`] as coordinate-major arrays: `(o, d)` with `o[j][k]` component `j` of
+    /// ray `k`'s origin (the layout of the packet traversal).
+    #[inline(always)]
+    #[allow(clippy::type_complexity)]
+    pub fn rays_soa<const N: usize>(
+        &self,
+        film_x: &[f32; N],
+        film_y: &[f32; N],
+        disk_x: &[f32; N],
+        disk_y: &[f32; N],
+        p_lc_dpt: &[f32; N],
+    ) -> ([[f32; N]; 3], [[f32; N]; 3]) {
         let (rx, ry, rz) = (
             self.rot.x_axis.to_array(),
             self.rot.y_axis.to_array(),
@@ -263,12 +284,7 @@ impl FastCamera {
                 d[j][k] = ((rx[j] * tx + ry[j] * ty) + rz[j] * 1.0) * s;
             }
         }
-        std::array::from_fn(|k| {
-            (
-                Vec3A::new(o[0][k], o[1][k], o[2][k]),
-                Vec3A::new(d[0][k], d[1][k], d[2][k]),
-            )
-        })
+        (o, d)
     }
 }
 

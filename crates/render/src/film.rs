@@ -10,7 +10,7 @@ use crate::camera::{FastCamera, RenderCamera};
 use crate::io::DepthMap;
 use crate::sampler::{PixelSampler, concentric_disk_f32};
 use crate::scene::Scene;
-use crate::shading::{Footprint, FootprintModel, ShadingSettings, radiance_f32};
+use crate::shading::{Footprint, FootprintModel, ShadingSettings, radiance_f32, shade_hit_f32};
 use glam::{DVec2, DVec3, Vec3};
 use lcdepth_optics::Diopters;
 use lcdepth_optics::transient::PowerTable;
@@ -173,7 +173,7 @@ impl FrameRenderer<'_> {
         let mut i = start;
         while i < end {
             let n = ((end - i) as usize).min(BATCH);
-            if n == BATCH {
+            let hits = if n == BATCH {
                 // A whole batch: samples, film and disk points and rays one per SIMD lane
                 // (the same values as the loop below).
                 let u = sampler.batch::<BATCH>(i);
@@ -191,7 +191,19 @@ impl FrameRenderer<'_> {
                 for (l, &light) in level_u.iter_mut().zip(&u[5]) {
                     *l = level_choice(light, ctx.polarizer);
                 }
-                rays = fast.rays(&film[0], &film[1], &disk[0], &disk[1], &p_lc);
+                let (o8, d8) = fast.rays_soa(&film[0], &film[1], &disk[0], &disk[1], &p_lc);
+                rays = std::array::from_fn(|k| {
+                    (
+                        glam::Vec3A::new(o8[0][k], o8[1][k], o8[2][k]),
+                        glam::Vec3A::new(d8[0][k], d8[1][k], d8[2][k]),
+                    )
+                });
+                // Without punctual lights a whole batch is traced as one packet (the same
+                // hit per ray as one at a time, see `Accel::closest_f32_x8`).
+                self.scene
+                    .lights
+                    .is_empty()
+                    .then(|| self.scene.accel.closest_f32_x8(&o8, &d8))
             } else {
                 // A partial batch (only with fewer or adaptive samples).
                 for (k, ray) in rays.iter_mut().enumerate().take(n) {
@@ -207,15 +219,20 @@ impl FrameRenderer<'_> {
                     };
                     *ray = fast.ray(p_film, glam::Vec2::new(dx, dy), p_lc[k]);
                 }
-            }
-            for ((&(o, d), &p), &lu) in rays[..n].iter().zip(&p_lc).zip(&level_u) {
+                None
+            };
+            for (k, ((&(o, d), &p), &lu)) in rays[..n].iter().zip(&p_lc).zip(&level_u).enumerate() {
                 let fp = Footprint {
                     model: ctx.footprint,
                     p_lc_dpt: p,
                     inv_share,
                     level_u: lu,
                 };
-                let l = radiance_f32(self.scene, &self.shading, o, d, Some(&fp)).as_dvec3();
+                let l = match &hits {
+                    Some(h) => shade_hit_f32(self.scene, &self.shading, h.lane(k), d, Some(&fp)),
+                    None => radiance_f32(self.scene, &self.shading, o, d, Some(&fp)),
+                }
+                .as_dvec3();
                 sum += l;
                 let m = (l.x + l.y + l.z) / 3.0;
                 sum_sq += m * m;

@@ -317,7 +317,20 @@ pub fn radiance_f32(
     if !scene.lights.is_empty() {
         return radiance(scene, settings, o.as_dvec3(), d.as_dvec3().normalize(), fp);
     }
-    match scene.accel.closest_f32(o, d) {
+    shade_hit_f32(scene, settings, scene.accel.closest_f32(o, d), d, fp)
+}
+
+/// The radiance [`radiance_f32`] gives a ray with direction `d` whose closest hit is `hit`,
+/// in a scene without punctual lights.
+#[inline(always)]
+pub fn shade_hit_f32(
+    scene: &Scene,
+    settings: &ShadingSettings,
+    hit: Option<crate::bvh::Hit32>,
+    d: Vec3A,
+    fp: Option<&Footprint>,
+) -> Vec3 {
+    match hit {
         Some(hit) => {
             let tri = hit.triangle as usize;
             let lookup = match fp {
