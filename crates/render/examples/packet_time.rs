@@ -96,13 +96,20 @@ fn main() {
     if std::env::var_os("LCDEPTH_NO_AVX2").is_some() {
         lcdepth_render::simd::set_enabled(false);
     }
-    let accel = &if path == "mesh" {
-        Accel::build(&mesh_scene(500))
+    let triangles = if path == "mesh" {
+        mesh_scene(500)
     } else {
         lcdepth_render::load_gltf(Path::new(&path))
             .expect("scene")
-            .accel
+            .triangles
     };
+    // Build cost: the whole `Accel` (CWBVH + packet BVH) and the packet BVH alone.
+    let t0 = Instant::now();
+    let accel = &Accel::build(&triangles);
+    let t_accel = t0.elapsed().as_secs_f64();
+    let t0 = Instant::now();
+    std::hint::black_box(lcdepth_render::packet::PacketBvh::build(&triangles));
+    let t_packet = t0.elapsed().as_secs_f64();
     let cam = camera();
     let fast = cam.fast();
     let (w, h) = (cam.optics.width_px, cam.optics.height_px);
@@ -214,6 +221,10 @@ fn main() {
         accel.packet().stack_need(),
         rs.0,
         lcdepth_render::simd::active(),
+    );
+    println!(
+        "build: Accel {:.3} s, of which the packet BVH {:.3} s",
+        t_accel, t_packet
     );
     println!(
         "closest_f32    (1 ray):  {:.3} s, {:.2} Mrays/s, {:.1} ns/ray",
