@@ -37,8 +37,9 @@ pub const LANES: usize = 8;
 const LEAF_MAX: u32 = 4;
 
 /// Stack entries kept on the call stack (with 4 spare ones: a node writes all four child slots);
-/// deeper trees use a heap stack (never seen in practice: a 4-wide tree needs at most 3 entries
-/// per level).
+/// deeper trees use a heap stack. A 4-wide tree needs at most 3 entries per level: 35 for a
+/// 500 000-triangle mesh; only degenerate geometry (e.g. triangles at exponentially growing
+/// distances) needs more.
 const STACK: usize = 64;
 
 /// Slack of the box test's far distance: the slab distances are rounded twice (subtraction,
@@ -690,8 +691,10 @@ impl Accel {
     /// Closest hits with `0 < t` of 8 rays at once, origins `o` and unit directions `d` by
     /// component (`o[axis][lane]`): per lane the hit [`Accel::closest_f32`] returns for that
     /// ray (same triangle, bit-identical t and barycentrics), except that where two triangles
-    /// give exactly the same t the one first in leaf order wins. Fastest for coherent rays
-    /// (the samples of one pixel); any rays are allowed. No heap allocation.
+    /// give exactly the same t the one first in leaf order wins, and that rays with direction
+    /// components exactly zero are traced exactly (the CWBVH path misses some of those, see
+    /// the tests). Fastest for coherent rays (the samples of one pixel); any rays are allowed.
+    /// No heap allocation (except for degenerate trees needing more than 60 stack entries).
     #[inline(always)]
     pub fn closest_f32_x8(&self, o: &[[f32; LANES]; 3], d: &[[f32; LANES]; 3]) -> Hits8 {
         self.packet().closest_x8(o, d)
