@@ -158,6 +158,20 @@ fn main() {
         println!("lcdepth            spp {spp:4}: {med:7.3} s  {mrays:6.2} Mrays/s");
         ours.push(mrays);
     }
+    // The same with point texture lookups (no footprint filter), for the cost of the filter.
+    for &spp in &spps {
+        let mut rr = r(spp);
+        rr.shading.texture_filter = lcdepth_render::TextureFilter::Point;
+        let mut times = Vec::new();
+        for _ in 0..reps {
+            let t0 = Instant::now();
+            std::hint::black_box(rr.frame(0));
+            times.push(t0.elapsed().as_secs_f64());
+        }
+        let med = median(times);
+        let mrays = (w * h) as f64 * spp as f64 / med / 1e6;
+        println!("lcdepth (point lookups) spp {spp:4}: {med:7.3} s  {mrays:6.2} Mrays/s");
+    }
     if python.exists() {
         for integrator in ["path", "unlit"] {
             let reps_s = reps.to_string();
