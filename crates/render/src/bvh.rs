@@ -58,6 +58,43 @@ pub struct Accel {
     tris32: Vec<Tri32>,
     /// The 4-wide BVH of the 8-ray packet path ([`Accel::closest_f32_x8`]).
     packet: PacketBvh,
+    /// Length of the diagonal of the triangles' bounds (m), for [`traversal_rays`].
+    extent: f32,
+}
+
+/// The rays obvhs's traversal runs for the ray (o, d), as origins and one direction. obvhs
+/// replaces a zero direction component by a slope of ±2⁻²³ (`safe_inverse`) but picks the
+/// child order from `d < 0`, which disagree for −0: such rays were culled. So the direction is
+/// `d + 0` (−0 → +0). A ray with a zero component that lies in a box's face plane can still be
+/// culled by that slope, so it is traversed from `o` moved by ±δ along each such axis, every
+/// sign combination (2 or 4 origins), with δ = 2⁻²⁰·(|o_k| + `extent`) (`extent`: the size of
+/// the scene's bounds): moving along an axis the ray does not travel in leaves its t
+/// unchanged, and a box the ray touches contains one of the moved rays as long as the slope's
+/// drift 2⁻²³·t stays below δ (t up to 8× the scene's size plus |o_k|) and the box is wider
+/// than δ across the ray. Only culling uses the moved rays; every candidate is intersected
+/// with the true ray, so the union of their candidates gives the true closest hit.
+#[inline(always)]
+fn traversal_rays(o: Vec3A, d: Vec3A, extent: f32) -> ([Vec3A; 4], usize, Vec3A) {
+    let d = d + Vec3A::ZERO;
+    let zero = [d.x == 0.0, d.y == 0.0, d.z == 0.0];
+    let n_zero = zero.iter().filter(|&&z| z).count();
+    if n_zero == 0 || n_zero == 3 {
+        return ([o; 4], 1, d);
+    }
+    let mut out = [o; 4];
+    let mut n = 1;
+    for (k, &z) in zero.iter().enumerate() {
+        if z {
+            let delta = (o[k].abs() + extent) * (1.0 / 1_048_576.0);
+            for j in 0..n {
+                out[j + n] = out[j];
+                out[j][k] += delta;
+                out[j + n][k] -= delta;
+            }
+            n *= 2;
+        }
+    }
+    (out, n, d)
 }
 
 /// Möller–Trumbore in f32, two-sided: (t, b1, b2) with 0 < t < tmax, or `None`.
@@ -130,6 +167,7 @@ impl Accel {
                 tris64,
                 tris32: Vec::new(),
                 packet: PacketBvh::default(),
+                extent: 0.0,
             };
         }
         let bvh = build_cwbvh_from_tris(
@@ -155,6 +193,17 @@ impl Accel {
             tris64,
             tris32,
             packet: PacketBvh::build(triangles),
+            extent: {
+                let (mut lo, mut hi) =
+                    (Vec3A::splat(f32::INFINITY), Vec3A::splat(f32::NEG_INFINITY));
+                for t in triangles {
+                    for p in t.p {
+                        lo = lo.min(p.into());
+                        hi = hi.max(p.into());
+                    }
+                }
+                (hi - lo).length()
+            },
         }
     }
 
@@ -178,31 +227,40 @@ impl Accel {
     /// barycentrics, watertight enough at shared edges for the scenes here).
     pub fn closest(&self, o: DVec3, d: DVec3, tmin: f64, tmax: f64) -> Option<Hit> {
         let bvh = self.bvh.as_ref()?;
-        let ray = Ray::new(
+        let (origins, n, d32) = traversal_rays(
             Vec3A::from(o.as_vec3()),
             Vec3A::from(d.as_vec3()),
-            tmin as f32,
-            tmax.min(f32::MAX as f64) as f32,
+            self.extent,
         );
-        let mut hit = RayHit::none();
         let mut best: Option<Hit> = None;
-        bvh.ray_traverse(ray, &mut hit, |_, id| {
-            let tri = self.order[id] as usize;
+        for &o32 in &origins[..n] {
             let limit = best.map_or(tmax, |b| b.t);
-            match intersect_triangle(o, d, &self.tris64[tri], tmin, limit) {
-                Some((t, b1, b2)) => {
-                    best = Some(Hit {
-                        triangle: tri,
-                        t,
-                        b1,
-                        b2,
-                    });
-                    // Round up so that f32 culling never drops a candidate that is closer in f64.
-                    (t as f32).next_up()
+            let ray = Ray::new(
+                o32,
+                d32,
+                tmin as f32,
+                (limit.min(f32::MAX as f64) as f32).next_up(),
+            );
+            let mut hit = RayHit::none();
+            bvh.ray_traverse(ray, &mut hit, |_, id| {
+                let tri = self.order[id] as usize;
+                let limit = best.map_or(tmax, |b| b.t);
+                match intersect_triangle(o, d, &self.tris64[tri], tmin, limit) {
+                    Some((t, b1, b2)) => {
+                        best = Some(Hit {
+                            triangle: tri,
+                            t,
+                            b1,
+                            b2,
+                        });
+                        // Round up so that f32 culling never drops a candidate that is closer
+                        // in f64.
+                        (t as f32).next_up()
+                    }
+                    None => f32::INFINITY,
                 }
-                None => f32::INFINITY,
-            }
-        });
+            });
+        }
         best
     }
 
@@ -215,28 +273,29 @@ impl Accel {
     #[inline(always)]
     pub fn closest_f32(&self, o: Vec3A, d: Vec3A) -> Option<Hit32> {
         let bvh = self.bvh.as_ref()?;
-        let ray = Ray::new(o, d, 0.0, f32::INFINITY);
+        let (origins, n, d_t) = traversal_rays(o, d, self.extent);
         let mut hit = RayHit::none();
         let (mut b1, mut b2) = (0.0, 0.0);
+        let mut found = false;
         let tris = &self.tris32;
-        if bvh.ray_traverse(ray, &mut hit, |r, id| {
-            match intersect_f32(o, d, &tris[id], r.tmax) {
-                Some((t, u, v)) => {
-                    (b1, b2) = (u, v);
-                    t
+        for &o_t in &origins[..n] {
+            let ray = Ray::new(o_t, d_t, 0.0, hit.t);
+            found |= bvh.ray_traverse(ray, &mut hit, |r, id| {
+                match intersect_f32(o, d, &tris[id], r.tmax) {
+                    Some((t, u, v)) => {
+                        (b1, b2) = (u, v);
+                        t
+                    }
+                    None => f32::INFINITY,
                 }
-                None => f32::INFINITY,
-            }
-        }) {
-            Some(Hit32 {
-                triangle: self.order[hit.primitive_id as usize],
-                t: hit.t,
-                b1,
-                b2,
-            })
-        } else {
-            None
+            });
         }
+        found.then(|| Hit32 {
+            triangle: self.order[hit.primitive_id as usize],
+            t: hit.t,
+            b1,
+            b2,
+        })
     }
 
     /// Whether anything lies on the segment `tmin < t < tmax`.
@@ -244,17 +303,19 @@ impl Accel {
         let Some(bvh) = self.bvh.as_ref() else {
             return false;
         };
-        let ray = Ray::new(
+        let (origins, n, d32) = traversal_rays(
             Vec3A::from(o.as_vec3()),
             Vec3A::from(d.as_vec3()),
-            tmin as f32,
-            (tmax as f32).next_up(),
+            self.extent,
         );
-        !bvh.ray_traverse_miss(ray, |_, id| {
-            match intersect_triangle(o, d, &self.tris64[self.order[id] as usize], tmin, tmax) {
-                Some((t, _, _)) => (t as f32).min(ray.tmax),
-                None => f32::INFINITY,
-            }
+        origins[..n].iter().any(|&o32| {
+            let ray = Ray::new(o32, d32, tmin as f32, (tmax as f32).next_up());
+            !bvh.ray_traverse_miss(ray, |_, id| {
+                match intersect_triangle(o, d, &self.tris64[self.order[id] as usize], tmin, tmax) {
+                    Some((t, _, _)) => (t as f32).min(ray.tmax),
+                    None => f32::INFINITY,
+                }
+            })
         })
     }
 
@@ -357,6 +418,71 @@ mod tests {
             f32_mismatch <= 20,
             "{f32_mismatch} f32 mismatches in 20000 rays"
         );
+    }
+
+    #[test]
+    fn axis_parallel_rays_from_box_planes_are_traced() {
+        // Cubes whose faces lie on the planes x, y, z ∈ {0, 0.25, 0.5, …}; rays along ±axes
+        // (+0 or −0 in the other components) starting on those planes and between them. Every
+        // path must agree with brute force (traversed from the true origin alone, obvhs culls
+        // rays lying in a box's face plane: 0·∞ = NaN in its slab test).
+        let mut tris = Vec::new();
+        for i in 0..4 {
+            for j in 0..4 {
+                let lo = Vec3::new(i as f32 * 0.5, j as f32 * 0.5, (i + j) as f32 * 0.25);
+                let c = |k: usize| {
+                    lo + 0.25 * Vec3::new((k & 1) as f32, ((k >> 1) & 1) as f32, (k >> 2) as f32)
+                };
+                for f in [
+                    [0, 1, 3, 2],
+                    [4, 5, 7, 6],
+                    [0, 1, 5, 4],
+                    [2, 3, 7, 6],
+                    [0, 2, 6, 4],
+                    [1, 3, 7, 5],
+                ] {
+                    tris.push(Triangle {
+                        p: [c(f[0]), c(f[1]), c(f[2])],
+                    });
+                    tris.push(Triangle {
+                        p: [c(f[0]), c(f[2]), c(f[3])],
+                    });
+                }
+            }
+        }
+        let accel = Accel::build(&tris);
+        let coords = [-0.25, 0.0, 0.1, 0.25, 0.3, 0.5, 0.75, 1.0, 1.25, 1.6];
+        let mut hits = 0;
+        for (n, &u) in coords.iter().enumerate() {
+            for &v in &coords {
+                for a in 0..3 {
+                    for sgn in [1.0, -1.0] {
+                        let mut d = [0.0f64; 3];
+                        d[a] = sgn;
+                        if n % 2 == 1 {
+                            d[(a + 1) % 3] = -0.0;
+                            d[(a + 2) % 3] = -0.0;
+                        }
+                        let mut o = [0.0f64; 3];
+                        o[a] = if sgn > 0.0 { -1.0 } else { 3.0 };
+                        o[(a + 1) % 3] = u;
+                        o[(a + 2) % 3] = v;
+                        let (o, d) = (DVec3::from_array(o), DVec3::from_array(d));
+                        let b = accel.closest_brute_force(o, d, 0.0, f64::INFINITY);
+                        let a = accel.closest(o, d, 0.0, f64::INFINITY);
+                        assert_eq!(a.map(|h| h.t), b.map(|h| h.t), "closest {o} {d}");
+                        let c = accel.closest_f32(o.as_vec3a(), d.as_vec3a());
+                        assert_eq!(c.map(|h| h.t as f64), b.map(|h| h.t), "closest_f32 {o} {d}");
+                        if let Some(b) = b {
+                            hits += 1;
+                            assert!(accel.occluded(o, d, 0.0, b.t * (1.0 + 1e-9)), "{o} {d}");
+                            assert!(!accel.occluded(o, d, 0.0, b.t * (1.0 - 1e-9)), "{o} {d}");
+                        }
+                    }
+                }
+            }
+        }
+        assert!(hits > 100, "{hits} hits: not a useful test");
     }
 
     #[test]

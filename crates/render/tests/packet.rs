@@ -557,7 +557,9 @@ fn deep_tree_uses_the_heap_stack_and_still_agrees() {
     let t = check(&accel, &packets);
     println!("{t:?}");
     assert!(t.hits >= 30, "{t:?}");
-    // Against the f64 truth only: `closest_f32` (the CWBVH) misses these straight-down rays,
-    // whose x and y direction components are exactly zero (its `f32_t` count is printed).
+    // Against the f64 truth only: for these straight-down rays, whose x and y direction
+    // components are exactly zero, `closest_f32` (the CWBVH) moves the traversal origin by a
+    // fraction of the scene's size, larger than the smallest triangles of a scene spanning 12
+    // decades, and misses those (its `f32_t` count is printed).
     assert_eq!(t.brute_t, 0, "{t:?}");
 }
