@@ -100,11 +100,11 @@ pub struct Image {
     pub width: usize,
     /// Rows (row 0 = top = v 0).
     pub height: usize,
-    texels: Texels,
     /// `width·height` as f32 (texels per unit of UV area).
     texel_count: f32,
-    /// Mip levels 1, 2, … down to 1 × 1 (level k: `max(1, ⌊w/2^k⌋) × max(1, ⌊h/2^k⌋)`).
-    mips: Vec<Level>,
+    /// The image (level 0) and its mip levels 1, 2, … down to 1 × 1 (level k:
+    /// `max(1, ⌊w/2^k⌋) × max(1, ⌊h/2^k⌋)`).
+    levels: Vec<Level>,
 }
 
 /// One level of a mip pyramid.
@@ -188,9 +188,12 @@ impl Image {
         Self {
             width,
             height,
-            texels: Texels::Srgb8 { rgba, lut },
             texel_count: (width * height) as f32,
-            mips: Vec::new(),
+            levels: vec![Level {
+                width,
+                height,
+                texels: Texels::Srgb8 { rgba, lut },
+            }],
         }
         .with_mips()
     }
@@ -207,9 +210,12 @@ impl Image {
         Self {
             width,
             height,
-            texels: Texels::Linear(texels),
             texel_count: (width * height) as f32,
-            mips: Vec::new(),
+            levels: vec![Level {
+                width,
+                height,
+                texels: Texels::Linear(texels),
+            }],
         }
         .with_mips()
     }
@@ -217,12 +223,12 @@ impl Image {
     /// Linear RGBA of texel (x, y).
     #[inline(always)]
     pub fn texel(&self, x: usize, y: usize) -> Vec4 {
-        self.texels.get(y * self.width + x)
+        self.levels[0].texels.get(y * self.width + x)
     }
 
     /// Number of mip levels below the image itself.
     pub fn mip_levels(&self) -> usize {
-        self.mips.len()
+        self.levels.len() - 1
     }
 
     /// Size and linear RGBA of texel (x, y) of mip level `level` (0 = the image).
@@ -238,32 +244,19 @@ impl Image {
     }
 
     #[inline(always)]
-    fn level(&self, level: usize) -> LevelRef<'_> {
-        if level == 0 {
-            LevelRef {
-                width: self.width,
-                height: self.height,
-                texels: &self.texels,
-            }
-        } else {
-            let l = &self.mips[level - 1];
-            LevelRef {
-                width: l.width,
-                height: l.height,
-                texels: &l.texels,
-            }
-        }
+    fn level(&self, level: usize) -> &Level {
+        &self.levels[level]
     }
 
     /// Adds the mip pyramid: each level the box-filtered (linear-space) half of the one
     /// above, 8-bit images re-encoded to sRGB bytes per level.
     fn with_mips(mut self) -> Self {
         let (mut w, mut h) = (self.width, self.height);
-        let mut cur: Vec<Vec4> = (0..w * h).map(|i| self.texels.get(i)).collect();
+        let mut cur: Vec<Vec4> = (0..w * h).map(|i| self.levels[0].texels.get(i)).collect();
         while w > 1 || h > 1 {
             let (nw, nh) = ((w / 2).max(1), (h / 2).max(1));
             cur = box_downsample(&cur, w, h, nw, nh);
-            let texels = match &self.texels {
+            let texels = match &self.levels[0].texels {
                 Texels::Srgb8 { lut, .. } => Texels::Srgb8 {
                     rgba: cur
                         .iter()
@@ -282,7 +275,7 @@ impl Image {
                 },
                 Texels::Linear(_) => Texels::Linear(cur.clone()),
             };
-            self.mips.push(Level {
+            self.levels.push(Level {
                 width: nw,
                 height: nh,
                 texels,
@@ -310,14 +303,6 @@ impl Texels {
             Texels::Linear(t) => t[i],
         }
     }
-}
-
-/// A borrowed view of one mip level.
-#[derive(Clone, Copy)]
-struct LevelRef<'a> {
-    width: usize,
-    height: usize,
-    texels: &'a Texels,
 }
 
 /// `log2(x)` for x ≥ 1, piecewise linear between powers of two (exact at them, at most
@@ -448,10 +433,10 @@ impl TextureRef {
     pub fn sample_footprint(&self, img: &Image, uv: Vec2, area: f32, level_u: f32) -> Vec4 {
         let a = 0.3025 * area; // (0.55·w)²
         // `!(a > 1)` also sends NaN to the point lookup.
-        if !(a > 1.0) || !self.mipmaps || self.nearest || img.mips.is_empty() {
+        if !(a > 1.0) || !self.mipmaps || self.nearest || img.levels.len() < 2 {
             return self.sample(img, uv);
         }
-        let top = img.mips.len() as f32;
+        let top = (img.levels.len() - 1) as f32;
         let lod = (0.5 * log2_approx(a.min(1e30))).min(top);
         let l0 = lod as usize; // lod ≥ 0: truncation is floor
         let level = if level_u < lod - l0 as f32 {
@@ -464,7 +449,7 @@ impl TextureRef {
 
     /// Bilinear lookup of one level at transformed coordinates `uv`.
     #[inline(always)]
-    fn bilinear(&self, l: LevelRef<'_>, uv: Vec2) -> Vec4 {
+    fn bilinear(&self, l: &Level, uv: Vec2) -> Vec4 {
         let (xa, xb, fx) = self.wrap_s.bilinear(uv.x, l.width);
         let (ya, yb, fy) = self.wrap_t.bilinear(uv.y, l.height);
         let t = |x: usize, y: usize| l.texels.get(y * l.width + x);
