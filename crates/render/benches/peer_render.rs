@@ -11,8 +11,7 @@
 //! Without the venv, the Mitsuba part is skipped with a message.
 
 use glam::Vec3;
-use lcdepth_optics::CameraConfig;
-use lcdepth_render::camera::{CameraPose, RenderCamera};
+use lcdepth_render::camera::RenderCamera;
 use lcdepth_render::film::{FrameRenderer, RadianceImage, SampleSettings};
 use lcdepth_render::shading::ShadingSettings;
 use std::path::{Path, PathBuf};
@@ -24,15 +23,7 @@ fn env_path(key: &str, default: &str) -> PathBuf {
 
 /// The paper's camera with the LC lens held at 0 m⁻¹ (the peers' `--p-lc 0` frame).
 fn camera() -> RenderCamera {
-    let mut cfg = CameraConfig::default();
-    cfg.transient.p_from_dpt = Some(1e-6);
-    cfg.transient.p_to_dpt = Some(-1e-6);
-    cfg.transient.model = lcdepth_optics::config::TransientModel::PowerLinear;
-    cfg.capture.frame_count = 1;
-    RenderCamera {
-        optics: cfg.build(Path::new(".")).expect("camera"),
-        pose: CameraPose::default(),
-    }
+    RenderCamera::paper_static(0.0).expect("camera")
 }
 
 fn median(mut v: Vec<f64>) -> f64 {

@@ -12,26 +12,17 @@
 
 use glam::Vec3;
 use glam::Vec3A;
-use lcdepth_optics::CameraConfig;
 use lcdepth_render::bvh::Accel;
-use lcdepth_render::camera::{CameraPose, RenderCamera};
+use lcdepth_render::camera::RenderCamera;
 use lcdepth_render::packet::LANES;
 use lcdepth_render::sampler::{PixelSampler, concentric_disk_f32};
 use lcdepth_render::scene::Triangle;
 use std::path::Path;
 use std::time::Instant;
 
-/// The paper's camera with the LC lens held at 0 m⁻¹ (the peer benchmark's camera).
+/// The paper's camera with the LC lens held at 0 m⁻¹ (the peers' `--p-lc 0` frame).
 fn camera() -> RenderCamera {
-    let mut cfg = CameraConfig::default();
-    cfg.transient.p_from_dpt = Some(1e-6);
-    cfg.transient.p_to_dpt = Some(-1e-6);
-    cfg.transient.model = lcdepth_optics::config::TransientModel::PowerLinear;
-    cfg.capture.frame_count = 1;
-    RenderCamera {
-        optics: cfg.build(Path::new(".")).expect("camera"),
-        pose: CameraPose::default(),
-    }
+    RenderCamera::paper_static(0.0).expect("camera")
 }
 
 type Packet = ([[f32; LANES]; 3], [[f32; LANES]; 3]);
@@ -127,15 +118,7 @@ fn main() {
                 (film[0][k], film[1][k]) = (p.x, p.y);
                 (disk[0][k], disk[1][k]) = concentric_disk_f32(u[2][k], u[3][k]);
             }
-            let rays = fast.rays(&film[0], &film[1], &disk[0], &disk[1], &[0.0; LANES]);
-            let mut o = [[0.0f32; LANES]; 3];
-            let mut d = [[0.0f32; LANES]; 3];
-            for (k, (ro, rd)) in rays.iter().enumerate() {
-                for a in 0..3 {
-                    (o[a][k], d[a][k]) = (ro[a], rd[a]);
-                }
-            }
-            packets.push((o, d));
+            packets.push(fast.rays(&film[0], &film[1], &disk[0], &disk[1], &[0.0; LANES]));
         }
     }
     let n_rays = (packets.len() * LANES) as f64;

@@ -97,6 +97,18 @@ fn traversal_rays(o: Vec3A, d: Vec3A, extent: f32) -> ([Vec3A; 4], usize, Vec3A)
     (out, n, d)
 }
 
+/// The scene's triangles as obvhs builds them.
+pub(crate) fn bvh_triangles(triangles: &[Triangle]) -> Vec<BvhTriangle> {
+    triangles
+        .iter()
+        .map(|t| BvhTriangle {
+            v0: t.p[0].into(),
+            v1: t.p[1].into(),
+            v2: t.p[2].into(),
+        })
+        .collect()
+}
+
 /// Möller–Trumbore in f32, two-sided: (t, b1, b2) with 0 < t < tmax, or `None`.
 #[inline(always)]
 fn intersect_f32(o: Vec3A, d: Vec3A, tri: &Tri32, tmax: f32) -> Option<(f32, f32, f32)> {
@@ -148,14 +160,7 @@ pub fn intersect_triangle(
 impl Accel {
     /// Builds the CWBVH (obvhs "medium" preset: no triangle splitting).
     pub fn build(triangles: &[Triangle]) -> Self {
-        let tris: Vec<BvhTriangle> = triangles
-            .iter()
-            .map(|t| BvhTriangle {
-                v0: t.p[0].into(),
-                v1: t.p[1].into(),
-                v2: t.p[2].into(),
-            })
-            .collect();
+        let tris = bvh_triangles(triangles);
         let tris64 = triangles
             .iter()
             .map(|t| t.p.map(|v| v.as_dvec3()))

@@ -162,6 +162,22 @@ impl RenderCamera {
         }
     }
 
+    /// The paper's camera (default configuration, one frame) with the LC power held at
+    /// `p_lc_dpt` m⁻¹ through the whole exposure, at the default pose: a static-focus camera,
+    /// as other renderers model one frame (the peer benchmarks use P_LC = 0, focus 16.4 cm).
+    pub fn paper_static(p_lc_dpt: f64) -> crate::Result<Self> {
+        let mut cfg = lcdepth_optics::CameraConfig::default();
+        cfg.transient.model = lcdepth_optics::config::TransientModel::PowerLinear;
+        // A linear ramp of 2e-6 m⁻¹ across the switch: constant to far below any effect.
+        cfg.transient.p_from_dpt = Some(p_lc_dpt + 1e-6);
+        cfg.transient.p_to_dpt = Some(p_lc_dpt - 1e-6);
+        cfg.capture.frame_count = 1;
+        Ok(Self {
+            optics: cfg.build(std::path::Path::new("."))?,
+            pose: CameraPose::default(),
+        })
+    }
+
     /// The camera constants of the per-sample texture footprint: through the whole stop, or
     /// for chief rays only (`pinhole`, the all-in-focus image).
     pub fn footprint_model(&self, pinhole: bool) -> crate::shading::FootprintModel {
@@ -231,32 +247,14 @@ impl FastCamera {
     }
 
     /// [`Self::ray`] for `N` rays at once, from film points `(film_x, film_y)`, unit-disk
-    /// points `(disk_x, disk_y)` and LC powers `p_lc_dpt`, one ray per index: the same
-    /// operations in the same order, written per component so that the loop vectorises
-    /// (one ray per SIMD lane). Gives the same rays as [`Self::ray`], bit for bit.
-    #[inline(always)]
-    pub fn rays<const N: usize>(
-        &self,
-        film_x: &[f32; N],
-        film_y: &[f32; N],
-        disk_x: &[f32; N],
-        disk_y: &[f32; N],
-        p_lc_dpt: &[f32; N],
-    ) -> [(Vec3A, Vec3A); N] {
-        let (o, d) = self.rays_soa(film_x, film_y, disk_x, disk_y, p_lc_dpt);
-        std::array::from_fn(|k| {
-            (
-                Vec3A::new(o[0][k], o[1][k], o[2][k]),
-                Vec3A::new(d[0][k], d[1][k], d[2][k]),
-            )
-        })
-    }
-
-    /// [`Self::rays`] as coordinate-major arrays: `(o, d)` with `o[j][k]` component `j` of
-    /// ray `k`'s origin (the layout of the packet traversal).
+    /// points `(disk_x, disk_y)` and LC powers `p_lc_dpt`, one ray per index, as
+    /// coordinate-major arrays `(o, d)` (`o[j][k]`: component `j` of ray `k`'s origin, the
+    /// layout of the packet traversal): the same operations in the same order, written per
+    /// component so that the loop vectorises (one ray per SIMD lane). Gives the same rays as
+    /// [`Self::ray`], bit for bit.
     #[inline(always)]
     #[allow(clippy::type_complexity)]
-    pub fn rays_soa<const N: usize>(
+    pub fn rays<const N: usize>(
         &self,
         film_x: &[f32; N],
         film_y: &[f32; N],
@@ -346,7 +344,7 @@ mod tests {
                 d[2] = Vec2::ZERO;
                 d
             };
-            let rays = fast.rays(
+            let (ro, rd) = fast.rays(
                 &film.map(|p| p.x),
                 &film.map(|p| p.y),
                 &disk.map(|p| p.x),
@@ -356,12 +354,9 @@ mod tests {
             for k in 0..N {
                 let (o, d) = fast.ray(film[k], disk[k], p_lc[k]);
                 let bits = |v: Vec3A| v.to_array().map(f32::to_bits);
-                assert_eq!(bits(rays[k].0), bits(o), "origin, batch {batch}, ray {k}");
-                assert_eq!(
-                    bits(rays[k].1),
-                    bits(d),
-                    "direction, batch {batch}, ray {k}"
-                );
+                let at = |a: &[[f32; N]; 3]| Vec3A::new(a[0][k], a[1][k], a[2][k]);
+                assert_eq!(bits(at(&ro)), bits(o), "origin, batch {batch}, ray {k}");
+                assert_eq!(bits(at(&rd)), bits(d), "direction, batch {batch}, ray {k}");
             }
         }
     }

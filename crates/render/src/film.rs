@@ -191,7 +191,7 @@ impl FrameRenderer<'_> {
                 for (l, &light) in level_u.iter_mut().zip(&u[5]) {
                     *l = level_choice(light, ctx.polarizer);
                 }
-                let (o8, d8) = fast.rays_soa(&film[0], &film[1], &disk[0], &disk[1], &p_lc);
+                let (o8, d8) = fast.rays(&film[0], &film[1], &disk[0], &disk[1], &p_lc);
                 rays = std::array::from_fn(|k| {
                     (
                         glam::Vec3A::new(o8[0][k], o8[1][k], o8[2][k]),

@@ -26,7 +26,6 @@ use crate::scene::Triangle;
 use obvhs::{
     BvhBuildParams,
     bvh2::{Bvh2, builder::build_bvh2_from_tris},
-    triangle::Triangle as BvhTriangle,
 };
 use std::time::Duration;
 
@@ -186,14 +185,7 @@ impl PacketBvh {
             "packet BVH: {} triangles, at most 2^29",
             triangles.len()
         );
-        let tris: Vec<BvhTriangle> = triangles
-            .iter()
-            .map(|t| BvhTriangle {
-                v0: t.p[0].into(),
-                v1: t.p[1].into(),
-                v2: t.p[2].into(),
-            })
-            .collect();
+        let tris = crate::bvh::bvh_triangles(triangles);
         let params = BvhBuildParams {
             max_prims_per_leaf: LEAF_MAX,
             ..BvhBuildParams::medium_build()
