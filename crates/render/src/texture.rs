@@ -439,11 +439,9 @@ impl TextureRef {
         let top = (img.levels.len() - 1) as f32;
         let lod = (0.5 * log2_approx(a.min(1e30))).min(top);
         let l0 = lod as usize; // lod ≥ 0: truncation is floor
-        let level = if level_u < lod - l0 as f32 {
-            l0 + 1
-        } else {
-            l0
-        };
+        // Without a branch: the upper level with probability equal to the fraction (at
+        // lod = top the fraction is 0 and the level stays in range).
+        let level = l0 + (level_u < lod - l0 as f32) as usize;
         self.bilinear(img.level(level), self.transform.apply_f32(uv))
     }
 
