@@ -8,7 +8,7 @@
 use crate::figures;
 use crate::progress::Progress;
 use crate::solve::{self as solve_cmd};
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use lcdepth_dff::input::StackInput;
 use lcdepth_dff::{DepthResult, SolveEvent};
 use lcdepth_eval::EvalRegions;
@@ -242,14 +242,7 @@ pub fn run(a: Args) -> Result<()> {
     let t0 = Instant::now();
     let spec = a.spec();
     let cfg = spec.camera_config()?;
-    let mut builder = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = a.threads {
-        if n == 0 {
-            bail!("--threads 0: must be ≥ 1");
-        }
-        builder = builder.num_threads(n);
-    }
-    let pool = builder.build().context("cannot start the worker threads")?;
+    let pool = crate::pool::thread_pool(a.threads)?;
     let (date, stamp) = now_utc();
     let host = host_name();
     let target = run_folder(&a.out, &date, &host);
