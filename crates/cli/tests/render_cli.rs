@@ -77,6 +77,7 @@ fn renders_a_small_stack() {
     assert_eq!(m["height"], 24);
     assert_eq!(m["seed"], 5);
     assert_eq!(m["render"]["spp"], 2);
+    assert_eq!(m["render"]["texture_filter"], "footprint");
     assert_eq!(m["frames"].as_array().unwrap().len(), 3);
     assert_eq!(m["camera_config"]["sensor"]["pixel_pitch_um"], 2.2);
     // A white diffuse card under the default ambient (1.0, no lights) is at 80 % of full scale.
@@ -87,6 +88,46 @@ fn renders_a_small_stack() {
         ["aif.png", "depth.exr", "frames", "stack.json"]
     );
     assert_eq!(entries(&dir), ["card.gltf", "stack"]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn texture_filter_option_is_recorded() {
+    let dir = tmp_dir("filter");
+    let s = scene(&dir);
+    let out = dir.join("stack");
+    let o = lcdepth(&[
+        "render",
+        s.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--frames",
+        "1",
+        "--width",
+        "8",
+        "--height",
+        "6",
+        "--spp",
+        "1",
+        "--texture-filter",
+        "point",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("stack.json")).unwrap()).unwrap();
+    assert_eq!(m["render"]["texture_filter"], "point");
+    // An unknown value is a usage error (clap: exit 2) that names the accepted ones.
+    let bad = lcdepth(&[
+        "render",
+        s.to_str().unwrap(),
+        "--out",
+        dir.join("bad").to_str().unwrap(),
+        "--texture-filter",
+        "mipmap",
+    ]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("footprint"));
+    assert!(!dir.join("bad").exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
