@@ -19,6 +19,18 @@ fn lcdepth(args: &[&str]) -> std::process::Output {
         .unwrap()
 }
 
+/// `lcdepth render SCENE --out OUT` with `extra` arguments.
+fn render(scene: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    let mut args = vec![
+        "render",
+        scene.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    lcdepth(&args)
+}
+
 fn scene(dir: &Path) -> PathBuf {
     let b = SceneBuilder {
         cards: vec![Card {
@@ -49,24 +61,24 @@ fn renders_a_small_stack() {
     let dir = tmp_dir("ok");
     let s = scene(&dir);
     let out = dir.join("stack");
-    let o = lcdepth(&[
-        "render",
-        s.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--frames",
-        "3",
-        "--width",
-        "32",
-        "--height",
-        "24",
-        "--spp",
-        "2",
-        "--seed",
-        "5",
-        "--threads",
-        "2",
-    ]);
+    let o = render(
+        &s,
+        &out,
+        &[
+            "--frames",
+            "3",
+            "--width",
+            "32",
+            "--height",
+            "24",
+            "--spp",
+            "2",
+            "--seed",
+            "5",
+            "--threads",
+            "2",
+        ],
+    );
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
     // Not a terminal: plain progress lines ending with the last step.
@@ -96,35 +108,28 @@ fn texture_filter_option_is_recorded() {
     let dir = tmp_dir("filter");
     let s = scene(&dir);
     let out = dir.join("stack");
-    let o = lcdepth(&[
-        "render",
-        s.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--frames",
-        "1",
-        "--width",
-        "8",
-        "--height",
-        "6",
-        "--spp",
-        "1",
-        "--texture-filter",
-        "point",
-    ]);
+    let o = render(
+        &s,
+        &out,
+        &[
+            "--frames",
+            "1",
+            "--width",
+            "8",
+            "--height",
+            "6",
+            "--spp",
+            "1",
+            "--texture-filter",
+            "point",
+        ],
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let m: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("stack.json")).unwrap()).unwrap();
     assert_eq!(m["render"]["texture_filter"], "point");
     // An unknown value is a usage error (clap: exit 2) that names the accepted ones.
-    let bad = lcdepth(&[
-        "render",
-        s.to_str().unwrap(),
-        "--out",
-        dir.join("bad").to_str().unwrap(),
-        "--texture-filter",
-        "mipmap",
-    ]);
+    let bad = render(&s, &dir.join("bad"), &["--texture-filter", "mipmap"]);
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("footprint"));
     assert!(!dir.join("bad").exists());
