@@ -20,6 +20,10 @@ pub const MAX_IMAGE_BYTES: u64 = 1 << 30;
 /// Limit on the triangles of one scene.
 pub const MAX_TRIANGLES: usize = 50_000_000;
 
+/// Largest world coordinate accepted (m): f32 bounds, their extents and surface areas stay
+/// finite far beyond this (1e12 m is ≈ 7 astronomical units).
+const MAX_COORDINATE_M: f32 = 1e12;
+
 fn named(kind: &str, index: usize, name: Option<&str>) -> String {
     match name {
         Some(n) if !n.is_empty() => format!("{kind} {index} '{n}'"),
@@ -537,6 +541,19 @@ impl<'a> Loader<'a> {
                 return Err(self.err(
                     &el,
                     format!("vertex {i} is not finite after the node transform"),
+                ));
+            }
+            // The BVH builders sum and multiply f32 extents: keep them far from overflow.
+            if let Some(i) = world_p
+                .iter()
+                .position(|p| p.abs().max_element() > MAX_COORDINATE_M)
+            {
+                return Err(self.err(
+                    &el,
+                    format!(
+                        "vertex {i} lies at {} m after the node transform: beyond ±{MAX_COORDINATE_M:e} m",
+                        world_p[i]
+                    ),
                 ));
             }
             let world_n: Option<Vec<Vec3>> = normals.map(|ns| {

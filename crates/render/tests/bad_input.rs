@@ -233,6 +233,17 @@ fn non_finite_positions() {
         );
         expect_error(&p, "mesh 0 'tri' primitive 0", "not finite");
     }
+    // Finite but absurdly far (the BVH build's f32 extents would overflow).
+    let mut pos = GOOD;
+    pos[2][0] = 3e37;
+    let b = triangle_buffer(pos, [0, 1, 2]);
+    let p = write(
+        &dir,
+        "far.gltf",
+        &doc(&data_uri(&b), b.len(), 4, None, None),
+    );
+    let e = expect_error(&p, "mesh 0 'tri' primitive 0", "beyond ±1e12 m");
+    assert!(e.contains("vertex 2"), "{e}");
     std::fs::remove_dir_all(dir).unwrap();
 }
 
