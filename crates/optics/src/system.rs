@@ -354,6 +354,26 @@ impl SensorRayCoefficients {
             1.0 + dz * (self.stop as f32 - p_lc_dpt),
         )
     }
+
+    /// Area (m²) of the plane at depth `z_m` that one pixel of pitch `pitch_m` sees through the
+    /// whole stop of diameter `stop_diameter_m`, in f32: the pixel's square of side
+    /// `s = |a|·pitch` swept by the stop's disk of diameter `b′ = |b|·D` (`(a, b)` from
+    /// [`Self::plane_crossing_scales_f32`]), whose area is, by Steiner's formula for a square
+    /// plus a disk, `s² + 2·s·b′ + π·b′²/4`. On the focus plane it is the pixel's footprint
+    /// alone; for a pinhole (D = 0) too.
+    #[inline(always)]
+    pub fn pixel_footprint_area_f32(
+        &self,
+        z_m: f32,
+        p_lc_dpt: f32,
+        pitch_m: f32,
+        stop_diameter_m: f32,
+    ) -> f32 {
+        let (a, b) = self.plane_crossing_scales_f32(z_m, p_lc_dpt);
+        let side = a.abs() * pitch_m;
+        let diam = b.abs() * stop_diameter_m;
+        side * side + 2.0 * side * diam + std::f32::consts::FRAC_PI_4 * diam * diam
+    }
 }
 
 /// Refraction of a ray by an ideal thin lens of power `p`, in slope space: `t' = t − P·h`.
@@ -429,6 +449,41 @@ mod tests {
                 "P_LC {p}: stop scale {b} on the focus plane"
             );
         }
+    }
+
+    #[test]
+    fn pixel_footprint_area_is_the_square_swept_by_the_disk() {
+        // Brute force: the fraction of a fine grid over the bounding square that lies within
+        // b′/2 of the pixel's square (the square ⊕ disk), at depths in and out of focus.
+        let sys = LensSystem::paper();
+        let c = sys.sensor_ray_coefficients();
+        let (pitch, d) = (2.2e-6f32, 2.0e-3f32);
+        for (z, p_lc) in [(0.12f32, 0.0f32), (0.164, 0.0), (0.30, 0.0), (0.2, 3.0)] {
+            let (a, b) = c.plane_crossing_scales_f32(z, p_lc);
+            let (s, r) = ((a.abs() * pitch) as f64, 0.5 * (b.abs() * d) as f64);
+            let half = 0.5 * s + r;
+            let n = 2000;
+            let mut inside = 0u64;
+            for i in 0..n {
+                for j in 0..n {
+                    let x = (-half + (i as f64 + 0.5) / n as f64 * 2.0 * half).abs() - 0.5 * s;
+                    let y = (-half + (j as f64 + 0.5) / n as f64 * 2.0 * half).abs() - 0.5 * s;
+                    if x.max(0.0).hypot(y.max(0.0)) <= r {
+                        inside += 1;
+                    }
+                }
+            }
+            let brute = inside as f64 / (n * n) as f64 * (2.0 * half).powi(2);
+            let area = c.pixel_footprint_area_f32(z, p_lc, pitch, d) as f64;
+            assert!(
+                (area - brute).abs() < 2e-3 * brute,
+                "z {z}, P_LC {p_lc}: {area} vs brute force {brute}"
+            );
+        }
+        // Pinhole: the pixel's square alone.
+        let (a, _) = c.plane_crossing_scales_f32(0.3, 0.0);
+        let sq = (a.abs() * pitch).powi(2);
+        assert_eq!(c.pixel_footprint_area_f32(0.3, 0.0, pitch, 0.0), sq);
     }
 
     #[test]

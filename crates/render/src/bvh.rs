@@ -3,7 +3,7 @@
 
 use crate::packet::PacketBvh;
 use crate::scene::Triangle;
-use glam::{DVec3, Vec3A};
+use glam::{DVec3, Vec3, Vec3A};
 use obvhs::{
     BvhBuildParams,
     cwbvh::{CwBvh, builder::build_cwbvh_from_tris},
@@ -58,7 +58,9 @@ pub struct Accel {
     tris32: Vec<Tri32>,
     /// The 4-wide BVH of the 8-ray packet path ([`Accel::closest_f32_x8`]).
     packet: PacketBvh,
-    /// Length of the diagonal of the triangles' bounds (m), for [`traversal_rays`].
+    /// Axis-aligned bounds of all triangles (min, max; +∞/−∞ without triangles).
+    bounds: (Vec3, Vec3),
+    /// Length of the bounds' diagonal (m), for [`traversal_rays`].
     extent: f32,
 }
 
@@ -165,6 +167,14 @@ impl Accel {
             .iter()
             .map(|t| t.p.map(|v| v.as_dvec3()))
             .collect();
+        let mut lo = Vec3::splat(f32::INFINITY);
+        let mut hi = Vec3::splat(f32::NEG_INFINITY);
+        for t in triangles {
+            for p in t.p {
+                lo = lo.min(p);
+                hi = hi.max(p);
+            }
+        }
         if tris.is_empty() {
             return Self {
                 bvh: None,
@@ -172,6 +182,7 @@ impl Accel {
                 tris64,
                 tris32: Vec::new(),
                 packet: PacketBvh::default(),
+                bounds: (lo, hi),
                 extent: 0.0,
             };
         }
@@ -198,18 +209,14 @@ impl Accel {
             tris64,
             tris32,
             packet: PacketBvh::build(triangles),
-            extent: {
-                let (mut lo, mut hi) =
-                    (Vec3A::splat(f32::INFINITY), Vec3A::splat(f32::NEG_INFINITY));
-                for t in triangles {
-                    for p in t.p {
-                        lo = lo.min(p.into());
-                        hi = hi.max(p.into());
-                    }
-                }
-                (hi - lo).length()
-            },
+            bounds: (lo, hi),
+            extent: (hi - lo).length(),
         }
+    }
+
+    /// Axis-aligned bounds of all triangles (min, max; +∞/−∞ without triangles).
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        self.bounds
     }
 
     /// The 4-wide BVH of the packet path.

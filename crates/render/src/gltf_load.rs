@@ -187,7 +187,6 @@ impl<'a> Loader<'a> {
                 sampler.min_filter(),
                 Some(gltf::texture::MinFilter::Nearest | gltf::texture::MinFilter::Linear)
             ),
-            uv_area_scale: (transform.scale.x * transform.scale.y).abs() as f32,
         })
     }
 

@@ -221,21 +221,15 @@ impl PixelSampler {
     }
 
     /// Sample `i` of the pixel.
-    #[inline]
-    pub fn get(&self, i: u32) -> SamplePoint {
-        self.get_with(i, true)
-    }
-
-    /// Sample `i`; the light coordinate only when `light` is set (1.0 otherwise).
     #[inline(always)]
-    pub fn get_with(&self, i: u32, light: bool) -> SamplePoint {
+    pub fn get(&self, i: u32) -> SamplePoint {
         let idx = self.index(i);
         let c = |d| to_unit(self.coord(idx, d));
         SamplePoint {
             film: [c(0), c(1)],
             aperture: [c(2), c(3)],
             time: c(4),
-            light: if light { c(5) } else { 1.0 },
+            light: c(5),
         }
     }
 

@@ -214,14 +214,6 @@ impl Scene {
             .zip(&attributes)
             .map(|(t, a)| TexelGeometry::new(t, a))
             .collect();
-        let mut lo = Vec3::splat(f32::INFINITY);
-        let mut hi = Vec3::splat(f32::NEG_INFINITY);
-        for t in &triangles {
-            for p in t.p {
-                lo = lo.min(p);
-                hi = hi.max(p);
-            }
-        }
         let (ambient_radiance, ambient_source) = match ambient {
             Some(a) => (a, AmbientSource::Scene),
             None if lights.is_empty() => (Vec3::ONE, AmbientSource::Default),
@@ -236,8 +228,8 @@ impl Scene {
             ambient_radiance,
             ambient_source,
             cameras: Vec::new(),
+            bounds: accel.bounds(),
             accel,
-            bounds: (lo, hi),
             texel_geometry,
         }
     }

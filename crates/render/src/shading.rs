@@ -49,11 +49,9 @@ pub struct FootprintModel {
 /// The footprint of one camera sample, for texture filtering: of the region a pixel sees
 /// through the stop on a surface, the share that belongs to one of its `n` samples.
 ///
-/// At depth z the pixel × stop domain maps onto the plane z as a square of side
-/// `|a|·pitch` (the pixel) swept by a disk of diameter `|b|·D` (the stop), with `(a, b)` from
-/// [`SensorRayCoefficients::plane_crossing_scales_f32`] (the object-space blur): area
-/// `s² + 2·s·b′ + π·b′²/4` for side `s` and diameter `b′` (Minkowski sum of a square and a
-/// disk). On a surface whose normal makes angle θ with the ray the area grows by `1/|cos θ|`
+/// At depth z the pixel × stop domain maps onto the plane z as a square (the pixel) swept by
+/// a disk (the stop, the object-space blur), of area
+/// [`SensorRayCoefficients::pixel_footprint_area_f32`]. On a surface whose normal makes angle θ with the ray the area grows by `1/|cos θ|`
 /// (limited to 20×). A sample's share is that area over `n`; the texture filter covers a
 /// square of that area. Stratified samples each cover such a share, so filtering over it
 /// averages what a sample stands for: the Monte-Carlo variance from texture detail falls,
@@ -79,12 +77,20 @@ impl Footprint {
     pub fn area_m2(&self, t: f32, d: Vec3A, n: Vec3A) -> f32 {
         let m = &self.model;
         let z = m.coefficients.lc_to_main_m as f32 + t * d.dot(m.axis);
-        let (a, b) = m.coefficients.plane_crossing_scales_f32(z, self.p_lc_dpt);
-        let side = a.abs() * m.pitch_m;
-        let diam = b.abs() * m.stop_diameter_m;
-        let area = side * side + 2.0 * side * diam + std::f32::consts::FRAC_PI_4 * diam * diam;
+        let area =
+            m.coefficients
+                .pixel_footprint_area_f32(z, self.p_lc_dpt, m.pitch_m, m.stop_diameter_m);
         let cos = n.dot(d).abs().max(0.05);
         area * self.inv_share / cos
+    }
+
+    /// The texture lookup of this sample at a hit (see [`Self::area_m2`]).
+    #[inline(always)]
+    pub fn lookup(&self, t: f32, d: Vec3A, n: Vec3A) -> TexelLookup {
+        TexelLookup {
+            share_m2: self.area_m2(t, d, n),
+            level_u: self.level_u,
+        }
     }
 }
 
@@ -153,13 +159,12 @@ pub fn surface_at(
     if ns.dot(ng) < 0.0 {
         ns = -ns;
     }
-    let lookup = fp.map_or(TexelLookup::POINT, |f| TexelLookup {
-        share_m2: f.area_m2(
+    let lookup = fp.map_or(TexelLookup::POINT, |f| {
+        f.lookup(
             hit.t as f32,
             d.as_vec3a(),
             scene.texel_geometry[hit.triangle].normal,
-        ),
-        level_u: f.level_u,
+        )
     });
     let (base, emitted) = material_at(scene, hit.triangle, b1 as f32, b2 as f32, lookup);
     let m = &scene.materials[at.material as usize];
@@ -334,10 +339,9 @@ pub fn shade_hit_f32(
         Some(hit) => {
             let tri = hit.triangle as usize;
             let lookup = match fp {
-                Some(f) if settings.texture_filter == TextureFilter::Footprint => TexelLookup {
-                    share_m2: f.area_m2(hit.t, d, scene.texel_geometry[tri].normal),
-                    level_u: f.level_u,
-                },
+                Some(f) if settings.texture_filter == TextureFilter::Footprint => {
+                    f.lookup(hit.t, d, scene.texel_geometry[tri].normal)
+                }
                 _ => TexelLookup::POINT,
             };
             let (base, emitted) = material_at(scene, tri, hit.b1, hit.b2, lookup);

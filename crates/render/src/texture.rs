@@ -100,8 +100,6 @@ pub struct Image {
     pub width: usize,
     /// Rows (row 0 = top = v 0).
     pub height: usize,
-    /// `width·height` as f32 (texels per unit of UV area).
-    texel_count: f32,
     /// The image (level 0) and its mip levels 1, 2, … down to 1 × 1 (level k:
     /// `max(1, ⌊w/2^k⌋) × max(1, ⌊h/2^k⌋)`).
     levels: Vec<Level>,
@@ -188,7 +186,6 @@ impl Image {
         Self {
             width,
             height,
-            texel_count: (width * height) as f32,
             levels: vec![Level {
                 width,
                 height,
@@ -210,7 +207,6 @@ impl Image {
         Self {
             width,
             height,
-            texel_count: (width * height) as f32,
             levels: vec![Level {
                 width,
                 height,
@@ -231,7 +227,7 @@ impl Image {
         self.levels.len() - 1
     }
 
-    /// Size and linear RGBA of texel (x, y) of mip level `level` (0 = the image).
+    /// Linear RGBA of texel (x, y) of mip level `level` (0 = the image).
     pub fn mip_texel(&self, level: usize, x: usize, y: usize) -> Vec4 {
         let l = self.level(level);
         l.texels.get(y * l.width + x)
@@ -393,8 +389,6 @@ pub struct TextureRef {
     /// Whether lookups may use the mip pyramid (glTF minFilter unset or one of the
     /// `*_MIPMAP_*` modes); `false` for minFilter NEAREST or LINEAR.
     pub mipmaps: bool,
-    /// `|s_u·s_v|` of the transform (UV area scale), cached for footprint lookups.
-    pub uv_area_scale: f32,
 }
 
 impl TextureRef {
@@ -414,7 +408,8 @@ impl TextureRef {
     /// `|s_u·s_v|`.
     #[inline(always)]
     pub fn texels_per_uv_area(&self, img: &Image) -> f32 {
-        img.texel_count * self.uv_area_scale
+        let s = self.transform.scale;
+        (img.width * img.height) as f32 * (s.x * s.y).abs() as f32
     }
 
     /// Samples `img` at `uv` (before the transform) filtered like a box covering `area`
@@ -470,7 +465,6 @@ mod tests {
             wrap_t: wrap,
             nearest: false,
             mipmaps: true,
-            uv_area_scale: 1.0,
         }
     }
 
