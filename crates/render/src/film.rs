@@ -10,7 +10,9 @@ use crate::camera::{FastCamera, RenderCamera};
 use crate::io::DepthMap;
 use crate::sampler::{PixelSampler, concentric_disk_f32};
 use crate::scene::Scene;
-use crate::shading::{Footprint, FootprintModel, ShadingSettings, radiance_f32, shade_hit_f32};
+use crate::shading::{
+    Footprint, FootprintModel, Footprints8, ShadingSettings, radiance_f32, shade_hits_x8,
+};
 use glam::{DVec2, DVec3, Vec3};
 use lcdepth_optics::Diopters;
 use lcdepth_optics::transient::PowerTable;
@@ -160,20 +162,23 @@ impl FrameRenderer<'_> {
         let mut sum = DVec3::ZERO;
         let mut sum_sq = 0.0;
         // Batches of samples: first all rays of the batch (independent arithmetic the CPU
-        // overlaps), then their radiance.
-        const BATCH: usize = 8;
-        let mut rays = [(glam::Vec3A::ZERO, glam::Vec3A::ZERO); BATCH];
-        let mut p_lc = [0.0f32; BATCH];
-        // The light coordinate also picks the mip level of footprint lookups: as it is
-        // (polariser: no light choice) or its half not used by the choice, both stratified.
-        let mut level_u = [0.0f32; BATCH];
+        // overlaps), then their radiance. The light coordinate also picks the mip level of
+        // footprint lookups: as it is (polariser: no light choice) or its half not used by
+        // the choice, both stratified.
+        const BATCH: usize = crate::texture::LANES;
         // Samples 0..end of a pixel form a net of `end` points: each stands for 1/end of the
         // pixel × stop domain (the adaptive rounds end at such counts too).
         let inv_share = 1.0 / end as f32;
         let mut i = start;
+        let mut add = |l: Vec3| {
+            let l = l.as_dvec3();
+            sum += l;
+            let m = (l.x + l.y + l.z) / 3.0;
+            sum_sq += m * m;
+        };
         while i < end {
             let n = ((end - i) as usize).min(BATCH);
-            let hits = if n == BATCH {
+            if n == BATCH {
                 // A whole batch: samples, film and disk points and rays one per SIMD lane
                 // (the same values as the loop below).
                 let u = sampler.batch::<BATCH>(i);
@@ -184,58 +189,61 @@ impl FrameRenderer<'_> {
                     (film[0][k], film[1][k]) = (p.x, p.y);
                     (disk[0][k], disk[1][k]) = concentric_disk_f32(u[2][k], u[3][k]);
                 }
-                for (p, (&t, &light)) in p_lc.iter_mut().zip(u[4].iter().zip(&u[5])) {
+                let mut fps = Footprints8 {
+                    model: ctx.footprint,
+                    inv_share,
+                    p_lc_dpt: [0.0; BATCH],
+                    level_u: [0.0; BATCH],
+                };
+                for (p, (&t, &light)) in fps.p_lc_dpt.iter_mut().zip(u[4].iter().zip(&u[5])) {
                     let ordinary = !ctx.polarizer && light < 0.5;
                     *p = if ordinary { 0.0 } else { ctx.table.eval(t) };
                 }
-                for (l, &light) in level_u.iter_mut().zip(&u[5]) {
+                for (l, &light) in fps.level_u.iter_mut().zip(&u[5]) {
                     *l = level_choice(light, ctx.polarizer);
                 }
-                let (o8, d8) = fast.rays(&film[0], &film[1], &disk[0], &disk[1], &p_lc);
-                rays = std::array::from_fn(|k| {
-                    (
-                        glam::Vec3A::new(o8[0][k], o8[1][k], o8[2][k]),
-                        glam::Vec3A::new(d8[0][k], d8[1][k], d8[2][k]),
-                    )
-                });
-                // Without punctual lights a whole batch is traced as one packet (the same
-                // hit per ray as one at a time, see `Accel::closest_f32_x8`).
-                self.scene
-                    .lights
-                    .is_empty()
-                    .then(|| self.scene.accel.closest_f32_x8(&o8, &d8))
+                let (o8, d8) = fast.rays(&film[0], &film[1], &disk[0], &disk[1], &fps.p_lc_dpt);
+                if self.scene.lights.is_empty() {
+                    // Without punctual lights the batch is traced as one packet (the same
+                    // hit per ray as one at a time, see `Accel::closest_f32_x8`) and shaded
+                    // lane-parallel (the same radiance as `radiance_f32`).
+                    let hits = self.scene.accel.closest_f32_x8(&o8, &d8);
+                    for l in shade_hits_x8(self.scene, &self.shading, &hits, &d8, &fps) {
+                        add(l);
+                    }
+                } else {
+                    for k in 0..BATCH {
+                        let o = glam::Vec3A::new(o8[0][k], o8[1][k], o8[2][k]);
+                        let d = glam::Vec3A::new(d8[0][k], d8[1][k], d8[2][k]);
+                        add(radiance_f32(
+                            self.scene,
+                            &self.shading,
+                            o,
+                            d,
+                            Some(&fps.lane(k)),
+                        ));
+                    }
+                }
             } else {
                 // A partial batch (only with fewer or adaptive samples).
-                for (k, ray) in rays.iter_mut().enumerate().take(n) {
+                for k in 0..n {
                     let sp = sampler.get(i + k as u32);
-                    level_u[k] = level_choice(sp.light, ctx.polarizer);
                     let p_film = fast.film_point(cx, cy, sp.film);
                     let (dx, dy) = concentric_disk_f32(sp.aperture[0], sp.aperture[1]);
                     let ordinary = !ctx.polarizer && sp.light < 0.5;
-                    p_lc[k] = if ordinary {
-                        0.0
-                    } else {
-                        ctx.table.eval(sp.time)
+                    let fp = Footprint {
+                        model: ctx.footprint,
+                        p_lc_dpt: if ordinary {
+                            0.0
+                        } else {
+                            ctx.table.eval(sp.time)
+                        },
+                        inv_share,
+                        level_u: level_choice(sp.light, ctx.polarizer),
                     };
-                    *ray = fast.ray(p_film, glam::Vec2::new(dx, dy), p_lc[k]);
+                    let (o, d) = fast.ray(p_film, glam::Vec2::new(dx, dy), fp.p_lc_dpt);
+                    add(radiance_f32(self.scene, &self.shading, o, d, Some(&fp)));
                 }
-                None
-            };
-            for (k, ((&(o, d), &p), &lu)) in rays[..n].iter().zip(&p_lc).zip(&level_u).enumerate() {
-                let fp = Footprint {
-                    model: ctx.footprint,
-                    p_lc_dpt: p,
-                    inv_share,
-                    level_u: lu,
-                };
-                let l = match &hits {
-                    Some(h) => shade_hit_f32(self.scene, &self.shading, h.lane(k), d, Some(&fp)),
-                    None => radiance_f32(self.scene, &self.shading, o, d, Some(&fp)),
-                }
-                .as_dvec3();
-                sum += l;
-                let m = (l.x + l.y + l.z) / 3.0;
-                sum_sq += m * m;
             }
             i += n as u32;
         }

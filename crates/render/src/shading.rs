@@ -5,8 +5,13 @@
 //! ambient dome of radiance L_a reflects radiance L_a; an unlit surface emits its base colour.
 //! Surfaces are two-sided.
 
+// Lane loops index several arrays by the lane on purpose (the form LLVM vectorises).
+#![allow(clippy::needless_range_loop)]
+
 use crate::bvh::Hit;
+use crate::packet::Hits8;
 use crate::scene::{LightKind, Scene};
+use crate::texture::{LANES, Lanes};
 use glam::{DVec3, Vec3, Vec3A, Vec4};
 use lcdepth_optics::system::SensorRayCoefficients;
 
@@ -46,6 +51,50 @@ pub struct FootprintModel {
     pub stop_diameter_m: f32,
 }
 
+impl FootprintModel {
+    /// [`Footprint::area_m2`] from components, for a sample of LC power `p_lc_dpt` and share
+    /// `inv_share` (dot products summed x, y, z in order, as `Vec3A::dot`).
+    #[inline(always)]
+    fn share_m2(&self, t: f32, d: [f32; 3], n: [f32; 3], p_lc_dpt: f32, inv_share: f32) -> f32 {
+        let dot = |a: [f32; 3], b: [f32; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        let z = self.coefficients.lc_to_main_m as f32 + t * dot(d, self.axis.to_array());
+        let area = self.coefficients.pixel_footprint_area_f32(
+            z,
+            p_lc_dpt,
+            self.pitch_m,
+            self.stop_diameter_m,
+        );
+        let cos = dot(n, d).abs().max(0.05);
+        area * inv_share / cos
+    }
+}
+
+/// The footprints of the [`LANES`] samples of a packet ([`Footprint`] per lane).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Footprints8 {
+    /// Camera constants.
+    pub model: FootprintModel,
+    /// `1/n`: each sample's share of the domain.
+    pub inv_share: f32,
+    /// Each sample's LC power (m⁻¹).
+    pub p_lc_dpt: Lanes<f32>,
+    /// Each sample's uniform number for the mip-level choice.
+    pub level_u: Lanes<f32>,
+}
+
+impl Footprints8 {
+    /// Lane `k` as one footprint.
+    #[inline(always)]
+    pub fn lane(&self, k: usize) -> Footprint {
+        Footprint {
+            model: self.model,
+            p_lc_dpt: self.p_lc_dpt[k],
+            inv_share: self.inv_share,
+            level_u: self.level_u[k],
+        }
+    }
+}
+
 /// The footprint of one camera sample, for texture filtering: of the region a pixel sees
 /// through the stop on a surface, the share that belongs to one of its `n` samples.
 ///
@@ -75,13 +124,8 @@ impl Footprint {
     /// this area).
     #[inline(always)]
     pub fn area_m2(&self, t: f32, d: Vec3A, n: Vec3A) -> f32 {
-        let m = &self.model;
-        let z = m.coefficients.lc_to_main_m as f32 + t * d.dot(m.axis);
-        let area =
-            m.coefficients
-                .pixel_footprint_area_f32(z, self.p_lc_dpt, m.pitch_m, m.stop_diameter_m);
-        let cos = n.dot(d).abs().max(0.05);
-        area * self.inv_share / cos
+        self.model
+            .share_m2(t, d.to_array(), n.to_array(), self.p_lc_dpt, self.inv_share)
     }
 
     /// The texture lookup of this sample at a hit (see [`Self::area_m2`]).
@@ -354,4 +398,176 @@ pub fn shade_hit_f32(
         }
         None => settings.background,
     }
+}
+
+/// [`shade_hit_f32`] of the [`LANES`] rays of a packet (directions `d[axis][lane]`, closest
+/// hits `hits`, footprints `fp`), with the same value per lane. The shading runs in stages
+/// over the lanes (one sample per SIMD lane, the texture lookups through
+/// [`crate::texture::TextureRef::sample_x8`]), once per material among the hits: once for
+/// most packets, which are the samples of one pixel.
+#[inline(always)]
+pub fn shade_hits_x8(
+    scene: &Scene,
+    settings: &ShadingSettings,
+    hits: &Hits8,
+    d: &[Lanes<f32>; 3],
+    fp: &Footprints8,
+) -> Lanes<Vec3> {
+    let mut out = [settings.background; LANES];
+    // Misses keep the background.
+    let mut todo = [false; LANES];
+    for k in 0..LANES {
+        todo[k] = hits.triangle[k] != u32::MAX;
+    }
+    // (Loops rather than closures or `array::from_fn` here: everything must be inlined
+    // into the caller's AVX2 code.)
+    while let Some(first) = todo.iter().position(|&t| t) {
+        let material = scene.attributes[hits.triangle[first] as usize].material;
+        // The lanes of this material; the others shade the first lane's triangle with
+        // their own coordinates (finite values, discarded).
+        let mut tri = [hits.triangle[first] as usize; LANES];
+        let mut mine = [false; LANES];
+        for k in 0..LANES {
+            let t = hits.triangle[k];
+            if todo[k] && scene.attributes[t as usize].material == material {
+                (tri[k], mine[k]) = (t as usize, true);
+            }
+        }
+        let l = shade_material_x8(scene, settings, material as usize, &tri, hits, d, fp);
+        for k in 0..LANES {
+            if mine[k] {
+                (out[k], todo[k]) = (l[k], false);
+            }
+        }
+    }
+    out
+}
+
+/// The lanes of [`shade_hits_x8`] as if each hit triangle `tri[lane]`, all of material
+/// `material`.
+#[inline(always)]
+fn shade_material_x8(
+    scene: &Scene,
+    settings: &ShadingSettings,
+    material: usize,
+    tri: &Lanes<usize>,
+    hits: &Hits8,
+    d: &[Lanes<f32>; 3],
+    fp: &Footprints8,
+) -> Lanes<Vec3> {
+    let m = &scene.materials[material];
+    let mut b = [[0.0f32; LANES]; 3];
+    for k in 0..LANES {
+        let (b1, b2) = (hits.b1[k], hits.b2[k]);
+        (b[0][k], b[1][k], b[2][k]) = (1.0 - b1 - b2, b1, b2);
+    }
+    // The sample's share of surface (m²) where footprints are on; `None`: point lookups.
+    let mut share = None;
+    if settings.texture_filter == TextureFilter::Footprint {
+        let mut s = [0.0f32; LANES];
+        for k in 0..LANES {
+            let n = scene.texel_geometry[tri[k]].normal.to_array();
+            let dk = [d[0][k], d[1][k], d[2][k]];
+            s[k] = fp
+                .model
+                .share_m2(hits.t[k], dk, n, fp.p_lc_dpt[k], fp.inv_share);
+        }
+        share = Some(s);
+    }
+    // A vertex attribute (C channels, `get` of a triangle's attributes) at the lanes'
+    // barycentrics: v0·b0 + v1·b1 + v2·b2 per channel.
+    #[inline(always)]
+    fn interpolate<const C: usize>(
+        scene: &Scene,
+        tri: &Lanes<usize>,
+        b: &[Lanes<f32>; 3],
+        get: impl Fn(&crate::scene::TriangleAttributes) -> [[f32; C]; 3],
+    ) -> [Lanes<f32>; C] {
+        let mut out = [[0.0; LANES]; C];
+        if tri.iter().all(|&t| t == tri[0]) {
+            // One triangle (most packets): the same values from one read.
+            let v = get(&scene.attributes[tri[0]]);
+            for (c, o) in out.iter_mut().enumerate() {
+                for k in 0..LANES {
+                    o[k] = v[0][c] * b[0][k] + v[1][c] * b[1][k] + v[2][c] * b[2][k];
+                }
+            }
+            return out;
+        }
+        for k in 0..LANES {
+            let v = get(&scene.attributes[tri[k]]);
+            for (c, o) in out.iter_mut().enumerate() {
+                o[k] = v[0][c] * b[0][k] + v[1][c] * b[1][k] + v[2][c] * b[2][k];
+            }
+        }
+        out
+    }
+    /// The lanes' lookups of texture `t` (white without one), as `material_at` makes them.
+    #[inline(always)]
+    fn texture(
+        scene: &Scene,
+        tri: &Lanes<usize>,
+        b: &[Lanes<f32>; 3],
+        share: &Option<Lanes<f32>>,
+        level_u: &Lanes<f32>,
+        t: &Option<crate::texture::TextureRef>,
+    ) -> [Lanes<f32>; 4] {
+        let Some(t) = t else {
+            return [[1.0; LANES]; 4];
+        };
+        let set = (t.tex_coord != 0) as usize;
+        let uv = interpolate(scene, tri, b, |at| {
+            let v = if set == 0 { &at.uv0 } else { &at.uv1 };
+            [v[0].to_array(), v[1].to_array(), v[2].to_array()]
+        });
+        let img = &scene.images[t.image];
+        match share {
+            Some(s) => {
+                let per_uv = t.texels_per_uv_area(img);
+                let mut texels = [0.0f32; LANES];
+                for k in 0..LANES {
+                    let uv_area = scene.texel_geometry[tri[k]].uv_area_per_m2[set];
+                    // (share × UV area per m²) × texels per UV area, as `material_at`.
+                    texels[k] = s[k] * uv_area * per_uv;
+                }
+                t.sample_x8(img, &uv, Some(&texels), level_u)
+            }
+            None => t.sample_x8(img, &uv, None, level_u),
+        }
+    }
+    let vcol = interpolate(scene, tri, &b, |at| {
+        let c = &at.colors;
+        [c[0].to_array(), c[1].to_array(), c[2].to_array()]
+    });
+    let tex = texture(scene, tri, &b, &share, &fp.level_u, &m.base_color_texture);
+    let emissive = m.emissive != Vec3::ZERO;
+    let etex = if emissive {
+        texture(scene, tri, &b, &share, &fp.level_u, &m.emissive_texture)
+    } else {
+        [[0.0; LANES]; 4]
+    };
+    let (bc, em, amb) = (
+        m.base_color.to_array(),
+        m.emissive.to_array(),
+        scene.ambient_radiance.to_array(),
+    );
+    let mut out = [[0.0f32; LANES]; 3];
+    for (c, o) in out.iter_mut().enumerate() {
+        for k in 0..LANES {
+            // As `material_at` and `shade_hit_f32`: factor × vertex colour × texture, then
+            // emission + albedo × ambient (or the unlit colour).
+            let albedo = bc[c] * vcol[c][k] * tex[c][k];
+            let e = if emissive { em[c] * etex[c][k] } else { 0.0 };
+            o[k] = if m.unlit {
+                albedo + e
+            } else {
+                e + albedo * amb[c]
+            };
+        }
+    }
+    let mut l = [Vec3::ZERO; LANES];
+    for (k, l) in l.iter_mut().enumerate() {
+        *l = Vec3::new(out[0][k], out[1][k], out[2][k]);
+    }
+    l
 }

@@ -6,7 +6,11 @@
 //! UV (0, 0) is the top-left corner of the image (glTF convention), so texel row 0 is the top
 //! row of the file.
 
+// Lane loops index several arrays by the lane on purpose (the form LLVM vectorises).
+#![allow(clippy::needless_range_loop)]
+
 use glam::{DVec2, Vec2, Vec4};
+use lcdepth_simd::texture::Srgb8Pyramid;
 
 /// How coordinates outside [0, 1] are mapped (glTF sampler wrap modes).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -66,6 +70,16 @@ impl Wrap {
         }
     }
 
+    /// The same mode for [`Srgb8Pyramid::bilinear_x8`].
+    #[inline(always)]
+    fn simd(self) -> lcdepth_simd::texture::Wrap {
+        match self {
+            Wrap::Repeat => lcdepth_simd::texture::Wrap::Repeat,
+            Wrap::Clamp => lcdepth_simd::texture::Wrap::Clamp,
+            Wrap::Mirror => lcdepth_simd::texture::Wrap::Mirror,
+        }
+    }
+
     /// The texel index for nearest filtering at coordinate `u`.
     #[inline(always)]
     fn nearest(self, u: f32, n: usize) -> usize {
@@ -78,16 +92,15 @@ impl Wrap {
     }
 }
 
-/// Texel storage: 8-bit sources keep their sRGB bytes (4 bytes a texel, decoded through a
-/// 256-entry table at fetch: the same linear values as decoding up front, in a quarter of the
-/// memory, which keeps large textures in cache); 16-bit sources are decoded to linear f32.
+/// Texel storage of all levels, level after level: 8-bit sources keep their sRGB bytes (4
+/// bytes a texel, decoded through a 256-entry table at fetch: the same linear values as
+/// decoding up front, in a quarter of the memory, which keeps large textures in cache);
+/// 16-bit sources are decoded to linear f32.
 #[derive(Debug, Clone, PartialEq)]
 enum Texels {
-    /// sRGB-encoded RGB and linear alpha bytes, with the decoding table of the colour bytes.
-    Srgb8 {
-        rgba: Vec<[u8; 4]>,
-        lut: Box<[f32; 256]>,
-    },
+    /// sRGB-encoded RGB and linear alpha bytes, with the decoding table of the colour bytes
+    /// (and the AVX2 lookup, [`Srgb8Pyramid::bilinear_x8`]).
+    Srgb8(Srgb8Pyramid),
     /// Linear RGBA.
     Linear(Vec<Vec4>),
 }
@@ -103,14 +116,16 @@ pub struct Image {
     /// The image (level 0) and its mip levels 1, 2, … down to 1 × 1 (level k:
     /// `max(1, ⌊w/2^k⌋) × max(1, ⌊h/2^k⌋)`).
     levels: Vec<Level>,
+    /// The texels of all levels.
+    texels: Texels,
 }
 
-/// One level of a mip pyramid.
-#[derive(Debug, Clone, PartialEq)]
+/// One level of a mip pyramid: texel (x, y) is texel `offset + y·width + x` of the image.
+#[derive(Debug, Clone, Copy, PartialEq)]
 struct Level {
     width: usize,
     height: usize,
-    texels: Texels,
+    offset: usize,
 }
 
 /// The sRGB opto-electronic transfer function (IEC 61966-2-1): linear → encoded value.
@@ -179,47 +194,57 @@ impl Image {
         for (i, v) in lut.iter_mut().enumerate() {
             *v = srgb_to_linear(i as f32 / 255.0);
         }
-        let rgba = rgba
+        let rgba: Vec<u32> = rgba
             .chunks_exact(4)
-            .map(|p| [p[0], p[1], p[2], p[3]])
+            .map(|p| u32::from_le_bytes([p[0], p[1], p[2], p[3]]))
             .collect();
+        // Level 0's linear values, then the pyramid below it.
+        let linear = rgba.iter().map(|&p| decode_srgb8(p, &lut)).collect();
+        let (levels, mips) = mip_pyramid(width, height, linear);
+        let mut all = rgba;
+        for m in &mips[1..] {
+            all.extend(m.iter().map(|v| {
+                let e = |c: f32| (linear_to_srgb(c.clamp(0.0, 1.0)) * 255.0).round() as u8;
+                let a = (v.w.clamp(0.0, 1.0) * 255.0).round() as u8;
+                u32::from_le_bytes([e(v.x), e(v.y), e(v.z), a])
+            }));
+        }
+        let table: Vec<_> = levels
+            .iter()
+            .map(|l| (l.width, l.height, l.offset))
+            .collect();
+        let pyramid = Srgb8Pyramid::new(all, lut, &table)
+            .expect("the levels lie inside the texel array (fewer than 2^31 texels)");
         Self {
             width,
             height,
-            levels: vec![Level {
-                width,
-                height,
-                texels: Texels::Srgb8 { rgba, lut },
-            }],
+            levels,
+            texels: Texels::Srgb8(pyramid),
         }
-        .with_mips()
     }
 
     /// Builds a linear image from 16-bit sRGB-encoded RGBA.
     pub fn from_srgb16(width: usize, height: usize, rgba: &[u16]) -> Self {
-        let texels = rgba
+        let texels: Vec<Vec4> = rgba
             .chunks_exact(4)
             .map(|p| {
                 let f = |v: u16| srgb_to_linear(v as f32 / 65535.0);
                 Vec4::new(f(p[0]), f(p[1]), f(p[2]), p[3] as f32 / 65535.0)
             })
             .collect();
+        let (levels, mips) = mip_pyramid(width, height, texels);
         Self {
             width,
             height,
-            levels: vec![Level {
-                width,
-                height,
-                texels: Texels::Linear(texels),
-            }],
+            levels,
+            texels: Texels::Linear(mips.concat()),
         }
-        .with_mips()
     }
 
     /// Linear RGBA of texel (x, y).
     #[inline(always)]
     pub fn texel(&self, x: usize, y: usize) -> Vec4 {
-        self.levels[0].texels.get(y * self.width + x)
+        self.texels.get(y * self.width + x)
     }
 
     /// Number of mip levels below the image itself.
@@ -230,7 +255,7 @@ impl Image {
     /// Linear RGBA of texel (x, y) of mip level `level` (0 = the image).
     pub fn mip_texel(&self, level: usize, x: usize, y: usize) -> Vec4 {
         let l = self.level(level);
-        l.texels.get(y * l.width + x)
+        self.texels.get(l.offset + y * l.width + x)
     }
 
     /// Size (columns, rows) of mip level `level` (0 = the image).
@@ -243,43 +268,45 @@ impl Image {
     fn level(&self, level: usize) -> &Level {
         &self.levels[level]
     }
+}
 
-    /// Adds the mip pyramid: each level the box-filtered (linear-space) half of the one
-    /// above, 8-bit images re-encoded to sRGB bytes per level.
-    fn with_mips(mut self) -> Self {
-        let (mut w, mut h) = (self.width, self.height);
-        let mut cur: Vec<Vec4> = (0..w * h).map(|i| self.levels[0].texels.get(i)).collect();
-        while w > 1 || h > 1 {
-            let (nw, nh) = ((w / 2).max(1), (h / 2).max(1));
-            cur = box_downsample(&cur, w, h, nw, nh);
-            let texels = match &self.levels[0].texels {
-                Texels::Srgb8 { lut, .. } => Texels::Srgb8 {
-                    rgba: cur
-                        .iter()
-                        .map(|v| {
-                            let e =
-                                |c: f32| (linear_to_srgb(c.clamp(0.0, 1.0)) * 255.0).round() as u8;
-                            [
-                                e(v.x),
-                                e(v.y),
-                                e(v.z),
-                                (v.w.clamp(0.0, 1.0) * 255.0).round() as u8,
-                            ]
-                        })
-                        .collect(),
-                    lut: lut.clone(),
-                },
-                Texels::Linear(_) => Texels::Linear(cur.clone()),
-            };
-            self.levels.push(Level {
-                width: nw,
-                height: nh,
-                texels,
-            });
-            (w, h) = (nw, nh);
-        }
-        self
+/// The mip pyramid of a `w × h` image of linear texels `level0`: the level table (level 0
+/// first, offsets counted from level 0's first texel) and the levels' texels (level 0 first,
+/// then each level the box-filtered half of the one above, down to 1 × 1).
+fn mip_pyramid(w: usize, h: usize, level0: Vec<Vec4>) -> (Vec<Level>, Vec<Vec<Vec4>>) {
+    let mut levels = vec![Level {
+        width: w,
+        height: h,
+        offset: 0,
+    }];
+    let mut texels = vec![level0];
+    let (mut w, mut h) = (w, h);
+    let mut offset = w * h;
+    while w > 1 || h > 1 {
+        let (nw, nh) = ((w / 2).max(1), (h / 2).max(1));
+        let next = box_downsample(texels.last().expect("level 0"), w, h, nw, nh);
+        levels.push(Level {
+            width: nw,
+            height: nh,
+            offset,
+        });
+        offset += nw * nh;
+        texels.push(next);
+        (w, h) = (nw, nh);
     }
+    (levels, texels)
+}
+
+/// Linear RGBA of packed sRGB bytes (red in the low byte) through the decoding table.
+#[inline(always)]
+fn decode_srgb8(p: u32, lut: &[f32; 256]) -> Vec4 {
+    let [r, g, b, a] = p.to_le_bytes();
+    Vec4::new(
+        lut[r as usize],
+        lut[g as usize],
+        lut[b as usize],
+        a as f32 * (1.0 / 255.0),
+    )
 }
 
 impl Texels {
@@ -287,15 +314,7 @@ impl Texels {
     #[inline(always)]
     fn get(&self, i: usize) -> Vec4 {
         match self {
-            Texels::Srgb8 { rgba, lut } => {
-                let p = rgba[i];
-                Vec4::new(
-                    lut[p[0] as usize],
-                    lut[p[1] as usize],
-                    lut[p[2] as usize],
-                    p[3] as f32 * (1.0 / 255.0),
-                )
-            }
+            Texels::Srgb8(p) => decode_srgb8(p.texel(i), p.lut()),
             Texels::Linear(t) => t[i],
         }
     }
@@ -321,6 +340,29 @@ fn floor_f32(x: f32) -> f32 {
     } else {
         x
     }
+}
+
+/// Lookups per batch of [`TextureRef::sample_x8`] (one per SIMD lane).
+pub const LANES: usize = 8;
+
+/// One value per lane of a batch.
+pub type Lanes<T> = [T; LANES];
+
+/// The mip level of a footprint lookup covering `area` texels of level 0 in an image of
+/// `levels` levels, with the uniform number `level_u` (see [`TextureRef::sample_footprint`]):
+/// 0 (the point lookup) where `0.55·√area` is at most one texel or NaN.
+#[inline(always)]
+fn footprint_level(levels: usize, area: f32, level_u: f32) -> u32 {
+    let a = 0.3025 * area; // (0.55·w)²
+    let top = (levels - 1) as f32;
+    let lod = (0.5 * log2_approx(a.min(1e30))).min(top);
+    // Where it is used (a > 1), lod ≥ 0: truncation is floor (in i32, which vectorises).
+    let l0 = lod as i32;
+    // Without a branch: the upper level with probability equal to the fraction (at
+    // lod = top the fraction is 0 and the level stays in range).
+    let level = l0 + (level_u < lod - l0 as f32) as i32;
+    // `a > 1` is false for NaN too.
+    if a > 1.0 { level as u32 } else { 0 }
 }
 
 /// The affine UV transform of KHR_texture_transform: `uv' = T·R·S·uv`.
@@ -401,7 +443,7 @@ impl TextureRef {
             let (w, h) = (img.width, img.height);
             return img.texel(self.wrap_s.nearest(uv.x, w), self.wrap_t.nearest(uv.y, h));
         }
-        self.bilinear(img.level(0), uv)
+        self.bilinear(img, 0, uv)
     }
 
     /// Texels of level 0 per unit of UV area: `w·h` times the transform's area scale
@@ -426,26 +468,62 @@ impl TextureRef {
     /// or nearest filtering) this is the point lookup [`Self::sample`], bit for bit.
     #[inline(always)]
     pub fn sample_footprint(&self, img: &Image, uv: Vec2, area: f32, level_u: f32) -> Vec4 {
-        let a = 0.3025 * area; // (0.55·w)²
-        // `!(a > 1)` also sends NaN to the point lookup.
-        if !(a > 1.0) || !self.mipmaps || self.nearest || img.levels.len() < 2 {
+        if !self.mipmaps || self.nearest {
             return self.sample(img, uv);
         }
-        let top = (img.levels.len() - 1) as f32;
-        let lod = (0.5 * log2_approx(a.min(1e30))).min(top);
-        let l0 = lod as usize; // lod ≥ 0: truncation is floor
-        // Without a branch: the upper level with probability equal to the fraction (at
-        // lod = top the fraction is 0 and the level stays in range).
-        let level = l0 + (level_u < lod - l0 as f32) as usize;
-        self.bilinear(img.level(level), self.transform.apply_f32(uv))
+        let level = footprint_level(img.levels.len(), area, level_u) as usize;
+        self.bilinear(img, level, self.transform.apply_f32(uv))
+    }
+
+    /// [`Self::sample_footprint`] of [`LANES`] lookups at once (`area: None`: [`Self::sample`]
+    /// of each), with the same value per lane: for bilinear lookups of 8-bit images on the
+    /// AVX2 path, the levels and coordinates one lookup per SIMD lane, then
+    /// [`Srgb8Pyramid::bilinear_x8`]; otherwise lane by lane. Coordinates are
+    /// `uv[axis][lane]`, the result `out[channel][lane]` (linear RGBA).
+    #[inline(always)]
+    pub fn sample_x8(
+        &self,
+        img: &Image,
+        uv: &[Lanes<f32>; 2],
+        area: Option<&Lanes<f32>>,
+        level_u: &Lanes<f32>,
+    ) -> [Lanes<f32>; 4] {
+        if let (Texels::Srgb8(p), false) = (&img.texels, self.nearest) {
+            let mut level = [0u32; LANES];
+            if let Some(area) = area.filter(|_| self.mipmaps) {
+                for k in 0..LANES {
+                    level[k] = footprint_level(img.levels.len(), area[k], level_u[k]);
+                }
+            }
+            let mut st = [[0.0f32; LANES]; 2];
+            for k in 0..LANES {
+                let p = self.transform.apply_f32(Vec2::new(uv[0][k], uv[1][k]));
+                (st[0][k], st[1][k]) = (p.x, p.y);
+            }
+            if let Some(out) = p.bilinear_x8([self.wrap_s.simd(), self.wrap_t.simd()], &level, &st)
+            {
+                return out;
+            }
+        }
+        let mut out = [[0.0; LANES]; 4];
+        for k in 0..LANES {
+            let uv = Vec2::new(uv[0][k], uv[1][k]);
+            let v = match area {
+                Some(a) => self.sample_footprint(img, uv, a[k], level_u[k]),
+                None => self.sample(img, uv),
+            };
+            (out[0][k], out[1][k], out[2][k], out[3][k]) = (v.x, v.y, v.z, v.w);
+        }
+        out
     }
 
     /// Bilinear lookup of one level at transformed coordinates `uv`.
     #[inline(always)]
-    fn bilinear(&self, l: &Level, uv: Vec2) -> Vec4 {
+    fn bilinear(&self, img: &Image, level: usize, uv: Vec2) -> Vec4 {
+        let l = img.level(level);
         let (xa, xb, fx) = self.wrap_s.bilinear(uv.x, l.width);
         let (ya, yb, fy) = self.wrap_t.bilinear(uv.y, l.height);
-        let t = |x: usize, y: usize| l.texels.get(y * l.width + x);
+        let t = |x: usize, y: usize| img.texels.get(l.offset + y * l.width + x);
         let top = t(xa, ya).lerp(t(xb, ya), fx);
         let bot = t(xa, yb).lerp(t(xb, yb), fx);
         top.lerp(bot, fy)
@@ -623,6 +701,99 @@ mod tests {
                 (-1e-12..=0.5 + 1e-12).contains(&p.x) && (0.5 - 1e-12..=1.0 + 1e-12).contains(&p.y),
                 "{u},{v} → {p}"
             );
+        }
+    }
+
+    #[test]
+    fn lane_lookups_equal_one_by_one_lookups_bit_for_bit() {
+        // The AVX2 kernel (where the CPU has it) and the lane-by-lane path against the scalar
+        // lookups, on odd sizes, every wrap-mode pair, a rotated transform, coordinates far
+        // outside [0, 1] and footprints from point to the whole image.
+        let u = |i: u64, k: u64| (crate::sampler::hash(&[i, k]) >> 8) as f32 / 16_777_216.0;
+        let modes = [Wrap::Repeat, Wrap::Clamp, Wrap::Mirror];
+        let mut checked = 0;
+        for (wi, (w, h)) in [(37, 5), (1, 9), (64, 64), (3, 1)].into_iter().enumerate() {
+            let img = random_srgb8(w, h);
+            let linear = Image::from_srgb16(w, h, &vec![40_000u16; w * h * 4]);
+            for (mi, (&ws, &wt)) in modes
+                .iter()
+                .flat_map(|a| modes.iter().map(move |b| (a, b)))
+                .enumerate()
+            {
+                for rotated in [false, true] {
+                    let mut t = tex(ws);
+                    t.wrap_t = wt;
+                    if rotated {
+                        t.transform = UvTransform {
+                            offset: DVec2::new(0.25, -1.5),
+                            rotation: 0.7,
+                            scale: DVec2::new(3.0, 0.5),
+                        };
+                    }
+                    for batch in 0..40u64 {
+                        let key = ((wi * 100 + mi) as u64) << 8 | batch << 1 | rotated as u64;
+                        let mut uv = [[0.0f32; LANES]; 2];
+                        let (mut area, mut lu) = ([0.0f32; LANES], [0.0f32; LANES]);
+                        for k in 0..LANES {
+                            let j = key * 16 + k as u64;
+                            // Mostly in [−3, 4]; every 8th batch far out (|u| up to 1e6).
+                            let span = if batch % 8 == 7 { 2e6 } else { 7.0 };
+                            uv[0][k] = (u(j, 1) - 0.43) * span;
+                            uv[1][k] = (u(j, 2) - 0.43) * span;
+                            area[k] = (u(j, 3) * 14.0).exp2() - 1.0;
+                            lu[k] = u(j, 4);
+                        }
+                        for im in [&img, &linear] {
+                            for a in [Some(&area), None] {
+                                let lanes = t.sample_x8(im, &uv, a, &lu);
+                                for k in 0..LANES {
+                                    let p = Vec2::new(uv[0][k], uv[1][k]);
+                                    let one = match a {
+                                        Some(a) => t.sample_footprint(im, p, a[k], lu[k]),
+                                        None => t.sample(im, p),
+                                    };
+                                    for c in 0..4 {
+                                        assert_eq!(
+                                            lanes[c][k].to_bits(),
+                                            one[c].to_bits(),
+                                            "{w}×{h} {ws:?}/{wt:?} rotated {rotated} uv {p} area {:?} channel {c}",
+                                            a.map(|a| a[k])
+                                        );
+                                    }
+                                    checked += 1;
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        assert_eq!(checked, 4 * 9 * 2 * 40 * 2 * 2 * LANES);
+        // Non-finite coordinates: no out-of-bounds read, NaN where the scalar lookup is NaN.
+        let t = tex(Wrap::Clamp);
+        let img = random_srgb8(37, 5);
+        let uv = [[
+            f32::NAN,
+            f32::INFINITY,
+            -f32::INFINITY,
+            0.5,
+            f32::NAN,
+            1e30,
+            -1e30,
+            0.0,
+        ]; 2];
+        let lanes = t.sample_x8(&img, &uv, Some(&[1e9; LANES]), &[0.5; LANES]);
+        for k in 0..LANES {
+            let one = t.sample_footprint(&img, Vec2::new(uv[0][k], uv[1][k]), 1e9, 0.5);
+            for c in 0..4 {
+                assert!(
+                    lanes[c][k].to_bits() == one[c].to_bits()
+                        || (lanes[c][k].is_nan() && one[c].is_nan()),
+                    "lane {k} channel {c}: {} vs {}",
+                    lanes[c][k],
+                    one[c]
+                );
+            }
         }
     }
 }

@@ -1,7 +1,8 @@
 //! The AVX2 path of the render loop (`lcdepth_render::simd`) gives the same bytes as the
 //! baseline (SSE2) path: frames (fixed and adaptive sample counts) and the all-in-focus image,
 //! with and without a polariser, whole and partial sample batches,
-//! a textured diffuse card and an unlit one. A test binary of its own: the switch is
+//! a textured diffuse card and an unlit one; and packets of 8 rays are shaded lane-parallel
+//! with the same bits as one ray at a time. A test binary of its own: the switch is
 //! process-wide.
 
 use glam::Vec3;
@@ -10,6 +11,9 @@ use lcdepth_render::camera::{CameraPose, RenderCamera};
 use lcdepth_render::film::{AdaptiveSampling, FrameRenderer, SampleSettings};
 use lcdepth_render::gltf_build::{Card, CardMaterial, SceneBuilder, png_rgb8};
 use lcdepth_render::shading::ShadingSettings;
+
+/// Held by each test while it flips the process-wide AVX2 switch.
+static SWITCH: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn scene() -> lcdepth_render::scene::Scene {
     // A textured card at 12 cm in front of an unlit one at 20 cm, both partly in view.
@@ -41,7 +45,11 @@ fn scene() -> lcdepth_render::scene::Scene {
         ambient_radiance: Some([0.9, 0.9, 0.9]),
         ..Default::default()
     };
-    let dir = std::env::temp_dir().join(format!("lcdepth-render-simd-{}", std::process::id()));
+    // One folder per call: the tests of this binary run in parallel.
+    static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let dir =
+        std::env::temp_dir().join(format!("lcdepth-render-simd-{}-{call}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join("cards.gltf");
     std::fs::write(&p, b.to_gltf_string()).unwrap();
@@ -100,6 +108,7 @@ fn bits(scene: &lcdepth_render::scene::Scene, polarizer: bool, spp: u32) -> Vec<
 #[test]
 fn avx2_and_baseline_render_loops_give_identical_bytes() {
     let s = scene();
+    let _switch = SWITCH.lock().unwrap_or_else(|e| e.into_inner());
     for polarizer in [false, true] {
         // 16: whole batches of 8; 13: a partial batch at the end of each pixel.
         for spp in [16, 13] {
@@ -119,4 +128,74 @@ fn avx2_and_baseline_render_loops_give_identical_bytes() {
             assert!(distinct.len() > 100, "{} distinct values", distinct.len());
         }
     }
+}
+
+#[test]
+fn packet_shading_equals_one_ray_at_a_time() {
+    // Packets whose rays hit one card, both cards (two materials), or partly nothing, with
+    // footprints on and off, on both paths: `shade_hits_x8` against `shade_hit_f32` per lane.
+    use lcdepth_render::shading::{Footprints8, shade_hit_f32, shade_hits_x8};
+    let scene = scene();
+    let cam = RenderCamera {
+        optics: lcdepth_optics::Camera::paper(),
+        pose: CameraPose::default(),
+    };
+    let u = |i: u64, k: u64| (lcdepth_render::sampler::hash(&[i, k]) >> 8) as f32 / 16_777_216.0;
+    let mut kinds = [0usize; 3];
+    let _switch = SWITCH.lock().unwrap_or_else(|e| e.into_inner());
+    for avx2 in [true, false] {
+        lcdepth_render::simd::set_enabled(avx2);
+        for filter in [
+            lcdepth_render::TextureFilter::Footprint,
+            lcdepth_render::TextureFilter::Point,
+        ] {
+            let settings = ShadingSettings {
+                background: Vec3::new(0.1, 0.2, 0.3),
+                texture_filter: filter,
+            };
+            for p in 0..300u64 {
+                // Rays from the origin towards points spread over a square whose size
+                // grows with p (a few mm to 3 cm at 12–20 cm): coherent to scattered.
+                let spread = 0.0005 + 0.03 * (p % 30) as f32 / 30.0;
+                let (cx, cy) = (u(p, 0) * 0.012 - 0.008, u(p, 1) * 0.012 - 0.006);
+                let mut o = [[0.0f32; 8]; 3];
+                let mut d = [[0.0f32; 8]; 3];
+                for k in 0..8 {
+                    let j = p * 8 + k as u64;
+                    o[0][k] = (u(j, 2) - 0.5) * 0.002;
+                    o[1][k] = (u(j, 3) - 0.5) * 0.002;
+                    let v = Vec3::new(
+                        cx + (u(j, 4) - 0.5) * spread - o[0][k],
+                        cy + (u(j, 5) - 0.5) * spread - o[1][k],
+                        -0.15,
+                    )
+                    .normalize();
+                    (d[0][k], d[1][k], d[2][k]) = (v.x, v.y, v.z);
+                }
+                let hits = scene.accel.closest_f32_x8(&o, &d);
+                let fp = Footprints8 {
+                    model: cam.footprint_model(false),
+                    inv_share: 1.0 / 16.0,
+                    p_lc_dpt: std::array::from_fn(|k| u(p * 8 + k as u64, 6) * 10.0 - 4.3),
+                    level_u: std::array::from_fn(|k| u(p * 8 + k as u64, 7)),
+                };
+                let lanes =
+                    lcdepth_render::simd::run(|| shade_hits_x8(&scene, &settings, &hits, &d, &fp));
+                let tris: std::collections::BTreeSet<u32> = hits.triangle.iter().copied().collect();
+                kinds[tris.len().min(3) - 1] += 1;
+                for k in 0..8 {
+                    let dk = glam::Vec3A::new(d[0][k], d[1][k], d[2][k]);
+                    let one = shade_hit_f32(&scene, &settings, hits.lane(k), dk, Some(&fp.lane(k)));
+                    assert_eq!(
+                        lanes[k].to_array().map(f32::to_bits),
+                        one.to_array().map(f32::to_bits),
+                        "packet {p} lane {k} (triangles {tris:?}, AVX2 {avx2}, {filter:?})"
+                    );
+                }
+            }
+        }
+    }
+    lcdepth_render::simd::set_enabled(true);
+    // Every kind of packet occurred: one triangle, two, and more (or misses).
+    assert!(kinds.iter().all(|&n| n > 20), "{kinds:?}");
 }

@@ -14,6 +14,8 @@
 //! in code that runs through [`run`]; the callers' tests check bit identity.
 #![deny(missing_docs)]
 
+pub mod texture;
+
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Whether [`run`] may take the AVX2 path (if the CPU has it).

@@ -1,0 +1,260 @@
+//! The AVX2 form of the renderer's bilinear lookup in an 8-bit sRGB mip pyramid: eight
+//! lookups at once, with the texel fetches and the sRGB decoding done by gathers.
+//!
+//! [`Srgb8Pyramid`] owns the texels of every level in one array, so that one gather serves
+//! lanes that look up different levels, and checks at construction that every level lies
+//! inside it; [`Srgb8Pyramid::bilinear_x8`] clamps every index it forms into its level, so no
+//! input can make it read out of bounds. The scalar reference is the renderer's
+//! `TextureRef` lookup (`lcdepth_render::texture`); its tests check that both give the same
+//! bits, for all wrap modes and for coordinates far outside [0, 1].
+
+/// Lanes of [`Srgb8Pyramid::bilinear_x8`].
+pub const LANES: usize = 8;
+
+/// How a coordinate outside [0, 1] is mapped (the glTF sampler wrap modes).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Wrap {
+    /// REPEAT.
+    Repeat,
+    /// CLAMP_TO_EDGE.
+    Clamp,
+    /// MIRRORED_REPEAT.
+    Mirror,
+}
+
+/// Texels of every level of an 8-bit image, RGBA bytes packed little-endian into `u32` (red
+/// in the low byte), with the 256-entry decoding table of the colour bytes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Srgb8Pyramid {
+    texels: Vec<u32>,
+    lut: Box<[f32; 256]>,
+    /// Per level: width, height, index of texel (0, 0) in `texels`, 0.
+    levels: Vec<[u32; 4]>,
+}
+
+impl Srgb8Pyramid {
+    /// The pyramid of levels `(width, height, offset)` (texel (x, y) of a level at
+    /// `offset + y·width + x`). `None` if there is no level, a level is empty or does not lie
+    /// inside `texels`, or there are 2³¹ texels or more (gathers take 32-bit signed indices).
+    pub fn new(
+        texels: Vec<u32>,
+        lut: Box<[f32; 256]>,
+        levels: &[(usize, usize, usize)],
+    ) -> Option<Self> {
+        if levels.is_empty() || texels.len() > i32::MAX as usize {
+            return None;
+        }
+        let mut table = Vec::with_capacity(levels.len());
+        for &(w, h, off) in levels {
+            let end = w.checked_mul(h)?.checked_add(off)?;
+            if w == 0 || h == 0 || end > texels.len() {
+                return None;
+            }
+            table.push([w as u32, h as u32, off as u32, 0]);
+        }
+        Some(Self {
+            texels,
+            lut,
+            levels: table,
+        })
+    }
+
+    /// Packed RGBA bytes of texel `i` (of the whole array).
+    #[inline(always)]
+    pub fn texel(&self, i: usize) -> u32 {
+        self.texels[i]
+    }
+
+    /// The decoding table of the colour bytes.
+    #[inline(always)]
+    pub fn lut(&self) -> &[f32; 256] {
+        &self.lut
+    }
+
+    /// Bilinear lookups of lane `k` at coordinates `(st[0][k], st[1][k])` (after any texture
+    /// transform) in level `level[k]` (clamped to the last level), as linear RGBA
+    /// `out[channel][lane]`; `None` where the AVX2 path is not [`crate::active`] (the caller
+    /// then makes the lookups one by one).
+    ///
+    /// Per axis of `n` texels: the coordinate is folded into [0, 1] by the wrap mode, scaled
+    /// to `c = u·n − ½`, and interpolated between texels ⌊c⌋ and ⌊c⌋ + 1 (REPEAT wraps them
+    /// around, the other modes clamp `c` to [0, n − 1]). Colour bytes are decoded through the
+    /// table, alpha as `byte / 255`.
+    #[inline]
+    pub fn bilinear_x8(
+        &self,
+        wrap: [Wrap; 2],
+        level: &[u32; LANES],
+        st: &[[f32; LANES]; 2],
+    ) -> Option<[[f32; LANES]; 4]> {
+        #[cfg(target_arch = "x86_64")]
+        if crate::active() {
+            #[allow(unsafe_code)]
+            // SAFETY: `active()` checked at run time that this CPU has AVX2 and FMA; the
+            // kernel's reads stay inside `self`'s arrays (see `avx2::bilinear`).
+            return Some(unsafe { avx2::bilinear(self, wrap, level, st) });
+        }
+        let _ = (wrap, level, st);
+        None
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[allow(unsafe_code)]
+mod avx2 {
+    //! The kernel. Every floating-point operation is the one the scalar lookup performs, in
+    //! the same order (no fused multiply-adds), so the results are the same bits.
+    use super::{LANES, Srgb8Pyramid, Wrap};
+    use std::arch::x86_64::*;
+
+    /// `floor` as the scalar lookup computes it: truncate and step down below 2²³ in
+    /// magnitude; larger values (and NaN) as they are.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    fn floor(x: __m256) -> __m256 {
+        let ax = _mm256_andnot_ps(_mm256_set1_ps(-0.0), x);
+        let small = _mm256_cmp_ps::<_CMP_LT_OQ>(ax, _mm256_set1_ps(8_388_608.0));
+        let t = _mm256_cvtepi32_ps(_mm256_cvttps_epi32(x));
+        let above = _mm256_cmp_ps::<_CMP_GT_OQ>(t, x);
+        let stepped = _mm256_sub_ps(t, _mm256_and_ps(above, _mm256_set1_ps(1.0)));
+        _mm256_blendv_ps(x, stepped, small)
+    }
+
+    /// `x.clamp(lo, hi)` (NaN stays NaN).
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    fn clamp(x: __m256, lo: __m256, hi: __m256) -> __m256 {
+        let x = _mm256_blendv_ps(x, lo, _mm256_cmp_ps::<_CMP_LT_OQ>(x, lo));
+        _mm256_blendv_ps(x, hi, _mm256_cmp_ps::<_CMP_GT_OQ>(x, hi))
+    }
+
+    /// Texel indices `(i0, i1)` along one axis of `n` texels and the weight of `i1`.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    fn axis(wrap: Wrap, u: __m256, n: __m256i) -> (__m256i, __m256i, __m256) {
+        let (zero, one) = (_mm256_setzero_ps(), _mm256_set1_ps(1.0));
+        let nf = _mm256_cvtepi32_ps(n);
+        let last = _mm256_sub_ps(nf, one);
+        let n1 = _mm256_sub_epi32(n, _mm256_set1_epi32(1));
+        let fold = match wrap {
+            // `_mm256_min_ps(x, 1)` gives 1 for NaN x, as `f32::min`.
+            Wrap::Repeat => _mm256_min_ps(_mm256_sub_ps(u, floor(u)), one),
+            Wrap::Clamp => clamp(u, zero, one),
+            Wrap::Mirror => {
+                let two = _mm256_set1_ps(2.0);
+                let m = _mm256_sub_ps(
+                    u,
+                    _mm256_mul_ps(two, floor(_mm256_mul_ps(_mm256_set1_ps(0.5), u))),
+                );
+                let m = _mm256_blendv_ps(
+                    m,
+                    _mm256_sub_ps(two, m),
+                    _mm256_cmp_ps::<_CMP_GT_OQ>(m, one),
+                );
+                clamp(m, zero, one)
+            }
+        };
+        let c = _mm256_sub_ps(_mm256_mul_ps(fold, nf), _mm256_set1_ps(0.5));
+        let (i0, i1, f) = if wrap == Wrap::Repeat {
+            let x0 = floor(c);
+            let below = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_LT_OQ>(x0, zero));
+            let i0 = _mm256_blendv_epi8(_mm256_min_epi32(_mm256_cvttps_epi32(x0), n1), n1, below);
+            let x1 = _mm256_add_ps(x0, one);
+            let past = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_GT_OQ>(x1, last));
+            let i1 = _mm256_andnot_si256(past, _mm256_cvttps_epi32(x1));
+            (i0, i1, _mm256_sub_ps(c, x0))
+        } else {
+            let c = clamp(c, zero, last);
+            let x0 = floor(c);
+            // `as usize` sends NaN to 0.
+            let i0 = _mm256_max_epi32(_mm256_cvttps_epi32(x0), _mm256_setzero_si256());
+            let i1 = _mm256_min_epi32(_mm256_add_epi32(i0, _mm256_set1_epi32(1)), n1);
+            (i0, i1, _mm256_sub_ps(c, x0))
+        };
+        // Bounds, whatever the input: inside [0, n − 1] (a no-op for every finite input).
+        (_mm256_min_epu32(i0, n1), _mm256_min_epu32(i1, n1), f)
+    }
+
+    /// Linear RGBA of four gathered texels' packed bytes.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    fn decode(lut: &[f32; 256], p: __m256i) -> [__m256; 4] {
+        let byte = _mm256_set1_epi32(0xff);
+        // SAFETY: every index is a byte value, inside the 256-entry table.
+        let colour = |shift: __m128i| unsafe {
+            _mm256_i32gather_ps::<4>(
+                lut.as_ptr(),
+                _mm256_and_si256(_mm256_srl_epi32(p, shift), byte),
+            )
+        };
+        [
+            colour(_mm_cvtsi32_si128(0)),
+            colour(_mm_cvtsi32_si128(8)),
+            colour(_mm_cvtsi32_si128(16)),
+            _mm256_mul_ps(
+                _mm256_cvtepi32_ps(_mm256_srli_epi32::<24>(p)),
+                _mm256_set1_ps(1.0 / 255.0),
+            ),
+        ]
+    }
+
+    /// See [`Srgb8Pyramid::bilinear_x8`].
+    ///
+    /// Safety: the CPU must have AVX2. Reads: the level table at the clamped level index;
+    /// texels at `offset + y·width + x` with `x < width`, `y < height` (clamped by [`axis`]),
+    /// inside the array by [`Srgb8Pyramid::new`]'s checks; the decoding table at bytes.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn bilinear(
+        p: &Srgb8Pyramid,
+        wrap: [Wrap; 2],
+        level: &[u32; LANES],
+        st: &[[f32; LANES]; 2],
+    ) -> [[f32; LANES]; 4] {
+        let top = _mm256_set1_epi32(p.levels.len() as i32 - 1);
+        // SAFETY (all loads here): unaligned loads of 8-lane arrays.
+        let lv = unsafe { _mm256_loadu_si256(level.as_ptr().cast()) };
+        let lv4 = _mm256_slli_epi32::<2>(_mm256_min_epu32(lv, top));
+        let table = p.levels.as_ptr().cast::<i32>();
+        // SAFETY: `lv4 + field` (field < 4) indexes the row of a level that exists.
+        let field = |k: i32| unsafe {
+            _mm256_i32gather_epi32::<4>(table, _mm256_add_epi32(lv4, _mm256_set1_epi32(k)))
+        };
+        let (w, h, offset) = (field(0), field(1), field(2));
+        let (s, t) = unsafe {
+            (
+                _mm256_loadu_ps(st[0].as_ptr()),
+                _mm256_loadu_ps(st[1].as_ptr()),
+            )
+        };
+        let (x0, x1, fx) = axis(wrap[0], s, w);
+        let (y0, y1, fy) = axis(wrap[1], t, h);
+        let row0 = _mm256_add_epi32(offset, _mm256_mullo_epi32(y0, w));
+        let row1 = _mm256_add_epi32(offset, _mm256_mullo_epi32(y1, w));
+        let texels = p.texels.as_ptr().cast::<i32>();
+        // SAFETY: x < w and y < h of a level that lies inside the texel array.
+        let fetch = |row: __m256i, x: __m256i| unsafe {
+            decode(
+                &p.lut,
+                _mm256_i32gather_epi32::<4>(texels, _mm256_add_epi32(row, x)),
+            )
+        };
+        let (t00, t10, t01, t11) = (
+            fetch(row0, x0),
+            fetch(row0, x1),
+            fetch(row1, x0),
+            fetch(row1, x1),
+        );
+        let one = _mm256_set1_ps(1.0);
+        let (gx, gy) = (_mm256_sub_ps(one, fx), _mm256_sub_ps(one, fy));
+        let mut out = [[0.0f32; LANES]; 4];
+        for (c, o) in out.iter_mut().enumerate() {
+            // `Vec4::lerp`: a·(1 − s) + b·s, along x, then along y.
+            let top = _mm256_add_ps(_mm256_mul_ps(t00[c], gx), _mm256_mul_ps(t10[c], fx));
+            let bot = _mm256_add_ps(_mm256_mul_ps(t01[c], gx), _mm256_mul_ps(t11[c], fx));
+            let v = _mm256_add_ps(_mm256_mul_ps(top, gy), _mm256_mul_ps(bot, fy));
+            // SAFETY: an unaligned store into an 8-lane array.
+            unsafe { _mm256_storeu_ps(o.as_mut_ptr(), v) };
+        }
+        out
+    }
+}
