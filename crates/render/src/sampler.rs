@@ -243,10 +243,20 @@ impl PixelSampler {
         for (k, x) in idx.iter_mut().enumerate() {
             *x = self.index(first.wrapping_add(k as u32));
         }
+        // [`Self::coord`] in two passes: the generator matrices' table lookups (scalar
+        // loads), then the scrambles of all lanes (integer arithmetic, one sample per SIMD
+        // lane).
+        let mut x = [[0u32; N]; NET_DIMS];
+        for (d, row) in x.iter_mut().enumerate() {
+            let sd = DIM_OF[d];
+            for (v, &i) in row.iter_mut().zip(&idx) {
+                *v = if sd == 0 { i } else { sobol_rev(sd, i) };
+            }
+        }
         let mut out = [[0.0f32; N]; NET_DIMS];
         for (d, row) in out.iter_mut().enumerate() {
-            for (v, &x) in row.iter_mut().zip(&idx) {
-                *v = to_unit(self.coord(x, d));
+            for (v, &xi) in row.iter_mut().zip(&x[d]) {
+                *v = to_unit(laine_karras(xi, self.scramble[d]).reverse_bits());
             }
         }
         out

@@ -461,16 +461,24 @@ fn shade_material_x8(
         let (b1, b2) = (hits.b1[k], hits.b2[k]);
         (b[0][k], b[1][k], b[2][k]) = (1.0 - b1 - b2, b1, b2);
     }
+    // Per-lane reads first, then arithmetic loops without reads (those vectorise).
+    let uniform = tri.iter().all(|&t| t == tri[0]);
+    let geometry = |k: usize| &scene.texel_geometry[if uniform { tri[0] } else { tri[k] }];
     // The sample's share of surface (m²) where footprints are on; `None`: point lookups.
     let mut share = None;
     if settings.texture_filter == TextureFilter::Footprint {
+        let mut n = [[0.0f32; LANES]; 3];
+        for k in 0..LANES {
+            let g = geometry(k).normal;
+            (n[0][k], n[1][k], n[2][k]) = (g.x, g.y, g.z);
+        }
         let mut s = [0.0f32; LANES];
         for k in 0..LANES {
-            let n = scene.texel_geometry[tri[k]].normal.to_array();
             let dk = [d[0][k], d[1][k], d[2][k]];
+            let nk = [n[0][k], n[1][k], n[2][k]];
             s[k] = fp
                 .model
-                .share_m2(hits.t[k], dk, n, fp.p_lc_dpt[k], fp.inv_share);
+                .share_m2(hits.t[k], dk, nk, fp.p_lc_dpt[k], fp.inv_share);
         }
         share = Some(s);
     }
@@ -524,11 +532,16 @@ fn shade_material_x8(
         match share {
             Some(s) => {
                 let per_uv = t.texels_per_uv_area(img);
+                let mut uv_area = [scene.texel_geometry[tri[0]].uv_area_per_m2[set]; LANES];
+                if tri.iter().any(|&t| t != tri[0]) {
+                    for k in 0..LANES {
+                        uv_area[k] = scene.texel_geometry[tri[k]].uv_area_per_m2[set];
+                    }
+                }
                 let mut texels = [0.0f32; LANES];
                 for k in 0..LANES {
-                    let uv_area = scene.texel_geometry[tri[k]].uv_area_per_m2[set];
                     // (share × UV area per m²) × texels per UV area, as `material_at`.
-                    texels[k] = s[k] * uv_area * per_uv;
+                    texels[k] = s[k] * uv_area[k] * per_uv;
                 }
                 t.sample_x8(img, &uv, Some(&texels), level_u)
             }

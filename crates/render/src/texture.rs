@@ -10,7 +10,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use glam::{DVec2, Vec2, Vec4};
-use lcdepth_simd::texture::Srgb8Pyramid;
+use lcdepth_simd::texture::{Footprints, Srgb8Pyramid, UvAffine};
 
 /// How coordinates outside [0, 1] are mapped (glTF sampler wrap modes).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -477,8 +477,8 @@ impl TextureRef {
 
     /// [`Self::sample_footprint`] of [`LANES`] lookups at once (`area: None`: [`Self::sample`]
     /// of each), with the same value per lane: for bilinear lookups of 8-bit images on the
-    /// AVX2 path, the levels and coordinates one lookup per SIMD lane, then
-    /// [`Srgb8Pyramid::bilinear_x8`]; otherwise lane by lane. Coordinates are
+    /// AVX2 path by [`Srgb8Pyramid::bilinear_x8`] (its level choice is [`footprint_level`]'s,
+    /// its transform [`UvTransform::apply_f32`]'s), otherwise lane by lane. Coordinates are
     /// `uv[axis][lane]`, the result `out[channel][lane]` (linear RGBA).
     #[inline(always)]
     pub fn sample_x8(
@@ -489,19 +489,18 @@ impl TextureRef {
         level_u: &Lanes<f32>,
     ) -> [Lanes<f32>; 4] {
         if let (Texels::Srgb8(p), false) = (&img.texels, self.nearest) {
-            let mut level = [0u32; LANES];
-            if let Some(area) = area.filter(|_| self.mipmaps) {
-                for k in 0..LANES {
-                    level[k] = footprint_level(img.levels.len(), area[k], level_u[k]);
-                }
-            }
-            let mut st = [[0.0f32; LANES]; 2];
-            for k in 0..LANES {
-                let p = self.transform.apply_f32(Vec2::new(uv[0][k], uv[1][k]));
-                (st[0][k], st[1][k]) = (p.x, p.y);
-            }
-            if let Some(out) = p.bilinear_x8([self.wrap_s.simd(), self.wrap_t.simd()], &level, &st)
-            {
+            let footprints = area
+                .filter(|_| self.mipmaps)
+                .map(|area| Footprints { area, level_u });
+            let t = &self.transform;
+            let affine = UvAffine {
+                scale: t.scale.as_vec2().to_array(),
+                offset: t.offset.as_vec2().to_array(),
+                // As `UvTransform::apply_f32`.
+                rotation: (t.rotation != 0.0).then(|| (t.rotation as f32).sin_cos()),
+            };
+            let wrap = [self.wrap_s.simd(), self.wrap_t.simd()];
+            if let Some(out) = p.bilinear_x8(wrap, &affine, uv, footprints) {
                 return out;
             }
         }

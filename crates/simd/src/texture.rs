@@ -22,6 +22,28 @@ pub enum Wrap {
     Mirror,
 }
 
+/// The affine texture transform (KHR_texture_transform) in f32: `s = uv·scale`, then
+/// `(cos·s.x + sin·s.y, −sin·s.x + cos·s.y) + offset` with a rotation, `s + offset` without.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UvAffine {
+    /// Scale per axis.
+    pub scale: [f32; 2],
+    /// Offset (UV units).
+    pub offset: [f32; 2],
+    /// Sine and cosine of the rotation; `None` for none.
+    pub rotation: Option<(f32, f32)>,
+}
+
+/// Per-lane footprints of [`Srgb8Pyramid::bilinear_x8`]: the area each lookup covers (texels
+/// of level 0) and its uniform number for the choice between the two levels around it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Footprints<'a> {
+    /// Texels of level 0 covered.
+    pub area: &'a [f32; LANES],
+    /// Uniform numbers in [0, 1).
+    pub level_u: &'a [f32; LANES],
+}
+
 /// Texels of every level of an 8-bit image, RGBA bytes packed little-endian into `u32` (red
 /// in the low byte), with the 256-entry decoding table of the colour bytes.
 #[derive(Debug, Clone, PartialEq)]
@@ -71,10 +93,14 @@ impl Srgb8Pyramid {
         &self.lut
     }
 
-    /// Bilinear lookups of lane `k` at coordinates `(st[0][k], st[1][k])` (after any texture
-    /// transform) in level `level[k]` (clamped to the last level), as linear RGBA
-    /// `out[channel][lane]`; `None` where the AVX2 path is not [`crate::active`] (the caller
-    /// then makes the lookups one by one).
+    /// Bilinear lookups of lane `k` at coordinates `(uv[0][k], uv[1][k])`, transformed by
+    /// `transform`, as linear RGBA `out[channel][lane]`; `None` where the AVX2 path is not
+    /// [`crate::active`] (the caller then makes the lookups one by one).
+    ///
+    /// The level: 0 without footprints; else, with `a = 0.3025·area` (`(0.55·√area)²`), 0 where
+    /// `a ≤ 1` (or NaN), otherwise `⌊lod⌋` or `⌊lod⌋ + 1` for `lod = min(½·log2(min(a, 10³⁰)),
+    /// last level)` (log2 piecewise linear between powers of two, from the float's exponent
+    /// and mantissa), the upper one where `level_u < lod − ⌊lod⌋`.
     ///
     /// Per axis of `n` texels: the coordinate is folded into [0, 1] by the wrap mode, scaled
     /// to `c = u·n − ½`, and interpolated between texels ⌊c⌋ and ⌊c⌋ + 1 (REPEAT wraps them
@@ -84,17 +110,18 @@ impl Srgb8Pyramid {
     pub fn bilinear_x8(
         &self,
         wrap: [Wrap; 2],
-        level: &[u32; LANES],
-        st: &[[f32; LANES]; 2],
+        transform: &UvAffine,
+        uv: &[[f32; LANES]; 2],
+        footprints: Option<Footprints>,
     ) -> Option<[[f32; LANES]; 4]> {
         #[cfg(target_arch = "x86_64")]
         if crate::active() {
             #[allow(unsafe_code)]
             // SAFETY: `active()` checked at run time that this CPU has AVX2 and FMA; the
             // kernel's reads stay inside `self`'s arrays (see `avx2::bilinear`).
-            return Some(unsafe { avx2::bilinear(self, wrap, level, st) });
+            return Some(unsafe { avx2::bilinear(self, wrap, transform, uv, footprints) });
         }
-        let _ = (wrap, level, st);
+        let _ = (wrap, transform, uv, footprints);
         None
     }
 }
@@ -104,7 +131,7 @@ impl Srgb8Pyramid {
 mod avx2 {
     //! The kernel. Every floating-point operation is the one the scalar lookup performs, in
     //! the same order (no fused multiply-adds), so the results are the same bits.
-    use super::{LANES, Srgb8Pyramid, Wrap};
+    use super::{Footprints, LANES, Srgb8Pyramid, UvAffine, Wrap};
     use std::arch::x86_64::*;
 
     /// `floor` as the scalar lookup computes it: truncate and step down below 2²³ in
@@ -175,6 +202,71 @@ mod avx2 {
         (_mm256_min_epu32(i0, n1), _mm256_min_epu32(i1, n1), f)
     }
 
+    /// The mip level of each lane (see [`Srgb8Pyramid::bilinear_x8`]), as `footprint_level`.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    fn level(levels: usize, f: &Footprints) -> __m256i {
+        // SAFETY: unaligned loads of 8-lane arrays.
+        let (area, level_u) = unsafe {
+            (
+                _mm256_loadu_ps(f.area.as_ptr()),
+                _mm256_loadu_ps(f.level_u.as_ptr()),
+            )
+        };
+        let a = _mm256_mul_ps(_mm256_set1_ps(0.3025), area);
+        let top = _mm256_set1_ps((levels - 1) as f32);
+        // log2 of min(a, 1e30): exponent + (mantissa − 1); `_mm256_min_ps` gives 1e30 for NaN.
+        let bits = _mm256_castps_si256(_mm256_min_ps(a, _mm256_set1_ps(1e30)));
+        let e = _mm256_sub_epi32(
+            _mm256_and_si256(_mm256_srli_epi32::<23>(bits), _mm256_set1_epi32(0xff)),
+            _mm256_set1_epi32(127),
+        );
+        let m = _mm256_castsi256_ps(_mm256_or_si256(
+            _mm256_and_si256(bits, _mm256_set1_epi32(0x007f_ffff)),
+            _mm256_set1_epi32(0x3f80_0000),
+        ));
+        let log2 = _mm256_add_ps(_mm256_cvtepi32_ps(e), _mm256_sub_ps(m, _mm256_set1_ps(1.0)));
+        let lod = _mm256_min_ps(_mm256_mul_ps(_mm256_set1_ps(0.5), log2), top);
+        let l0 = _mm256_cvttps_epi32(lod);
+        let up = _mm256_cmp_ps::<_CMP_LT_OQ>(level_u, _mm256_sub_ps(lod, _mm256_cvtepi32_ps(l0)));
+        // The mask is −1 where true: subtracting it adds one.
+        let level = _mm256_sub_epi32(l0, _mm256_castps_si256(up));
+        let above = _mm256_cmp_ps::<_CMP_GT_OQ>(a, _mm256_set1_ps(1.0));
+        _mm256_and_si256(level, _mm256_castps_si256(above))
+    }
+
+    /// The texture transform of both coordinates.
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    fn transform(t: &UvAffine, uv: &[[f32; LANES]; 2]) -> (__m256, __m256) {
+        // SAFETY: unaligned loads of 8-lane arrays.
+        let (u, v) = unsafe {
+            (
+                _mm256_loadu_ps(uv[0].as_ptr()),
+                _mm256_loadu_ps(uv[1].as_ptr()),
+            )
+        };
+        let su = _mm256_mul_ps(u, _mm256_set1_ps(t.scale[0]));
+        let sv = _mm256_mul_ps(v, _mm256_set1_ps(t.scale[1]));
+        let (su, sv) = match t.rotation {
+            None => (su, sv),
+            Some((sin, cos)) => {
+                let (s, c) = (_mm256_set1_ps(sin), _mm256_set1_ps(cos));
+                (
+                    _mm256_add_ps(_mm256_mul_ps(c, su), _mm256_mul_ps(s, sv)),
+                    _mm256_add_ps(
+                        _mm256_mul_ps(_mm256_set1_ps(-sin), su),
+                        _mm256_mul_ps(c, sv),
+                    ),
+                )
+            }
+        };
+        (
+            _mm256_add_ps(su, _mm256_set1_ps(t.offset[0])),
+            _mm256_add_ps(sv, _mm256_set1_ps(t.offset[1])),
+        )
+    }
+
     /// Linear RGBA of four gathered texels' packed bytes.
     #[inline]
     #[target_feature(enable = "avx2,fma")]
@@ -207,12 +299,15 @@ mod avx2 {
     pub(super) unsafe fn bilinear(
         p: &Srgb8Pyramid,
         wrap: [Wrap; 2],
-        level: &[u32; LANES],
-        st: &[[f32; LANES]; 2],
+        affine: &UvAffine,
+        uv: &[[f32; LANES]; 2],
+        footprints: Option<Footprints>,
     ) -> [[f32; LANES]; 4] {
         let top = _mm256_set1_epi32(p.levels.len() as i32 - 1);
-        // SAFETY (all loads here): unaligned loads of 8-lane arrays.
-        let lv = unsafe { _mm256_loadu_si256(level.as_ptr().cast()) };
+        let lv = match footprints {
+            Some(f) => level(p.levels.len(), &f),
+            None => _mm256_setzero_si256(),
+        };
         let lv4 = _mm256_slli_epi32::<2>(_mm256_min_epu32(lv, top));
         let table = p.levels.as_ptr().cast::<i32>();
         // SAFETY: `lv4 + field` (field < 4) indexes the row of a level that exists.
@@ -220,12 +315,7 @@ mod avx2 {
             _mm256_i32gather_epi32::<4>(table, _mm256_add_epi32(lv4, _mm256_set1_epi32(k)))
         };
         let (w, h, offset) = (field(0), field(1), field(2));
-        let (s, t) = unsafe {
-            (
-                _mm256_loadu_ps(st[0].as_ptr()),
-                _mm256_loadu_ps(st[1].as_ptr()),
-            )
-        };
+        let (s, t) = transform(affine, uv);
         let (x0, x1, fx) = axis(wrap[0], s, w);
         let (y0, y1, fy) = axis(wrap[1], t, h);
         let row0 = _mm256_add_epi32(offset, _mm256_mullo_epi32(y0, w));
