@@ -188,7 +188,9 @@ pub fn srgb_to_linear(c: f32) -> f32 {
 }
 
 impl Image {
-    /// Builds a linear image from 8-bit sRGB-encoded RGBA (alpha is linear).
+    /// Builds a linear image from 8-bit sRGB-encoded RGBA (alpha is linear). Panics if the
+    /// image and its mip levels hold 2³¹ texels or more (the glTF loader accepts at most
+    /// 16384² texels).
     pub fn from_srgb8(width: usize, height: usize, rgba: &[u8]) -> Self {
         let mut lut = Box::new([0f32; 256]);
         for (i, v) in lut.iter_mut().enumerate() {
@@ -214,7 +216,8 @@ impl Image {
             .map(|l| (l.width, l.height, l.offset))
             .collect();
         let pyramid = Srgb8Pyramid::new(all, lut, &table)
-            .expect("the levels lie inside the texel array (fewer than 2^31 texels)");
+            // The loader's images (at most 16384² texels) have fewer than 2³¹ in all levels.
+            .expect("an 8-bit image with fewer than 2^31 texels in all its mip levels");
         Self {
             width,
             height,
