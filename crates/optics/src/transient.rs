@@ -258,6 +258,49 @@ impl PowerTable {
         let (a, b) = (self.p_dpt[i], self.p_dpt[i + 1]);
         a + (b - a) * f
     }
+
+    /// [`Self::eval`] of `N` fractions at once, the same value per lane: the table
+    /// coordinates and the interpolation in loops over the lanes that vectorise (the segment
+    /// index in `i32`, which is the same truncation for `x ∈ [0, SEGMENTS]` and NaN), the
+    /// table reads in a loop of their own.
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // lane loops: the form that vectorises
+    pub fn eval_lanes<const N: usize>(&self, u: &[f32; N]) -> [f32; N] {
+        let mut x = [0f32; N];
+        let mut i = [0i32; N];
+        for k in 0..N {
+            x[k] = (self.a + self.b * u[k]).clamp(0.0, 1.0) * Self::SEGMENTS as f32;
+            i[k] = (x[k] as i32).min(Self::SEGMENTS as i32 - 1);
+        }
+        let (mut a, mut b) = ([0f32; N], [0f32; N]);
+        // Eight lanes by register permutes where the CPU has AVX2 (i ∈ 0..16).
+        let permuted = <&[i32; 8]>::try_from(&i[..]).ok().and_then(|i8| {
+            let lo = self.p_dpt.first_chunk::<16>()?;
+            let hi = self.p_dpt.last_chunk::<16>()?;
+            Some((
+                lcdepth_simd::table::lookup16_x8(lo, i8)?,
+                lcdepth_simd::table::lookup16_x8(hi, i8)?,
+            ))
+        });
+        match permuted {
+            Some((pa, pb)) => {
+                a[..8].copy_from_slice(&pa);
+                b[..8].copy_from_slice(&pb);
+            }
+            None => {
+                for k in 0..N {
+                    let j = i[k] as usize;
+                    (a[k], b[k]) = (self.p_dpt[j], self.p_dpt[j + 1]);
+                }
+            }
+        }
+        let mut p = [0f32; N];
+        for k in 0..N {
+            let f = x[k] - i[k] as f32;
+            p[k] = a[k] + (b[k] - a[k]) * f;
+        }
+        p
+    }
 }
 
 /// A fully specified transient.
@@ -414,6 +457,25 @@ mod tests {
             }
             // f32 storage of |P| ≤ 6 m⁻¹ (≈ 5e-7 m⁻¹) dominates.
             assert!(worst < 2e-6, "{model:?}: {worst} m⁻¹");
+            // Eight at a time: the same bits, also just outside [0, 1] and for NaN.
+            let table = tr.power_table(windows[3]);
+            for r in 0..40 {
+                let u: [f32; 8] = std::array::from_fn(|k| (r * 8 + k) as f32 / 300.0 - 0.05);
+                let lanes = table.eval_lanes(&u);
+                for k in 0..8 {
+                    assert_eq!(
+                        lanes[k].to_bits(),
+                        table.eval(u[k]).to_bits(),
+                        "{model:?} u {}",
+                        u[k]
+                    );
+                }
+            }
+            let nan = table.eval_lanes(&[f32::NAN; 8]);
+            assert!(
+                nan.iter()
+                    .all(|p| p.is_nan() == table.eval(f32::NAN).is_nan())
+            );
         }
     }
 

@@ -195,9 +195,10 @@ impl FrameRenderer<'_> {
                     p_lc_dpt: [0.0; BATCH],
                     level_u: [0.0; BATCH],
                 };
-                for (p, (&t, &light)) in fps.p_lc_dpt.iter_mut().zip(u[4].iter().zip(&u[5])) {
+                let p_lc = ctx.table.eval_lanes(&u[4]);
+                for (p, (&p_e, &light)) in fps.p_lc_dpt.iter_mut().zip(p_lc.iter().zip(&u[5])) {
                     let ordinary = !ctx.polarizer && light < 0.5;
-                    *p = if ordinary { 0.0 } else { ctx.table.eval(t) };
+                    *p = if ordinary { 0.0 } else { p_e };
                 }
                 for (l, &light) in fps.level_u.iter_mut().zip(&u[5]) {
                     *l = level_choice(light, ctx.polarizer);

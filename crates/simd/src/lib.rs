@@ -14,6 +14,7 @@
 //! in code that runs through [`run`]; the callers' tests check bit identity.
 #![deny(missing_docs)]
 
+pub mod table;
 pub mod texture;
 
 use std::sync::atomic::{AtomicBool, Ordering};
