@@ -12,6 +12,12 @@
 //! multiply-add and never reassociates floating-point operations, so the wider code performs
 //! exactly the same IEEE operations on every value. No caller uses FMA intrinsics or `mul_add`
 //! in code that runs through [`run`]; the callers' tests check bit identity.
+//!
+//! Where auto-vectorisation falls short (table reads, gathers), the crate has explicit AVX2
+//! kernels behind safe functions that return `None` without AVX2: [`texture`] (the renderer's
+//! bilinear lookups in an 8-bit sRGB mip pyramid) and [`table`] (a 16-entry table read by
+//! register permutes). They perform the scalar code's operations in the same order; the
+//! callers' tests compare them bit for bit.
 #![deny(missing_docs)]
 
 pub mod table;
