@@ -88,6 +88,18 @@ fn level_choice(light: f32, polarizer: bool) -> f32 {
     }
 }
 
+/// The LC power (m⁻¹) a sample sees: `p_lc_dpt` from the row's table, or 0 for the
+/// ordinary polarisation, which the LC lens does not focus (without a polariser, the samples
+/// whose light coordinate is below ½).
+#[inline(always)]
+fn sample_p_lc(p_lc_dpt: f32, light: f32, polarizer: bool) -> f32 {
+    if !polarizer && light < 0.5 {
+        0.0
+    } else {
+        p_lc_dpt
+    }
+}
+
 /// Sampler key used for the all-in-focus image (distinct from every frame index).
 const AIF_FRAME_KEY: u64 = 1 << 40;
 
@@ -197,8 +209,7 @@ impl FrameRenderer<'_> {
                 };
                 let p_lc = ctx.table.eval_lanes(&u[4]);
                 for (p, (&p_e, &light)) in fps.p_lc_dpt.iter_mut().zip(p_lc.iter().zip(&u[5])) {
-                    let ordinary = !ctx.polarizer && light < 0.5;
-                    *p = if ordinary { 0.0 } else { p_e };
+                    *p = sample_p_lc(p_e, light, ctx.polarizer);
                 }
                 for (l, &light) in fps.level_u.iter_mut().zip(&u[5]) {
                     *l = level_choice(light, ctx.polarizer);
@@ -231,14 +242,9 @@ impl FrameRenderer<'_> {
                     let sp = sampler.get(i + k as u32);
                     let p_film = fast.film_point(cx, cy, sp.film);
                     let (dx, dy) = concentric_disk_f32(sp.aperture[0], sp.aperture[1]);
-                    let ordinary = !ctx.polarizer && sp.light < 0.5;
                     let fp = Footprint {
                         model: ctx.footprint,
-                        p_lc_dpt: if ordinary {
-                            0.0
-                        } else {
-                            ctx.table.eval(sp.time)
-                        },
+                        p_lc_dpt: sample_p_lc(ctx.table.eval(sp.time), sp.light, ctx.polarizer),
                         inv_share,
                         level_u: level_choice(sp.light, ctx.polarizer),
                     };
@@ -331,11 +337,13 @@ impl FrameRenderer<'_> {
 
     /// Mean radiance of pixel (col, row) through a pinhole at the centre of the stop (chief
     /// rays only: everything in focus).
-    #[inline(always)]
     pub fn pixel_pinhole(&self, col: usize, row: usize) -> Vec3 {
-        let fast = self.camera.fast();
-        let sampler = PixelSampler::new(self.sampling.seed, AIF_FRAME_KEY, col as u32, row as u32);
-        let (cx, cy) = fast.pixel_origin(col, row);
+        self.pinhole_in(&self.pinhole_context(), col, row)
+    }
+
+    /// What every pixel of the all-in-focus image shares: the f32 camera and the chief rays'
+    /// footprint.
+    fn pinhole_context(&self) -> (FastCamera, Footprint) {
         let fp = Footprint {
             model: self.camera.footprint_model(true),
             p_lc_dpt: 0.0,
@@ -343,12 +351,20 @@ impl FrameRenderer<'_> {
             // Chief rays have no spare coordinate: the nearer mip level.
             level_u: 0.5,
         };
+        (self.camera.fast(), fp)
+    }
+
+    /// [`Self::pixel_pinhole`] with the image's shared values.
+    #[inline(always)]
+    fn pinhole_in(&self, (fast, fp): &(FastCamera, Footprint), col: usize, row: usize) -> Vec3 {
+        let sampler = PixelSampler::new(self.sampling.seed, AIF_FRAME_KEY, col as u32, row as u32);
+        let (cx, cy) = fast.pixel_origin(col, row);
         let mut sum = DVec3::ZERO;
         for i in 0..self.sampling.spp {
             let p_film = fast.film_point(cx, cy, sampler.film(i));
             // The LC lens does not bend a ray through its centre: any power gives the same ray.
             let (o, d) = fast.ray(p_film, glam::Vec2::ZERO, 0.0);
-            sum += radiance_f32(self.scene, &self.shading, o, d, Some(&fp)).as_dvec3();
+            sum += radiance_f32(self.scene, &self.shading, o, d, Some(fp)).as_dvec3();
         }
         (sum / self.sampling.spp as f64).as_vec3()
     }
@@ -400,7 +416,8 @@ impl FrameRenderer<'_> {
 
     /// Renders the all-in-focus image (pinhole through the same sensor).
     pub fn all_in_focus(&self) -> RadianceImage {
-        self.image(|c, r| self.pixel_pinhole(c, r))
+        let ctx = self.pinhole_context();
+        self.image(|c, r| self.pinhole_in(&ctx, c, r))
     }
 
     /// Depth of the first surface on the chief ray through each pixel centre: camera-frame z

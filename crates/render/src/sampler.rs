@@ -151,6 +151,15 @@ pub fn owen_scramble(x: u32, seed: u32) -> u32 {
     laine_karras(x.reverse_bits(), seed).reverse_bits()
 }
 
+/// Coordinate `d` (of [`SamplePoint`]'s order) of Sobol' point `idx` before the scramble,
+/// bit-reversed: its dimension [`DIM_OF`]`[d]` (dimension 0's generator is the identity in
+/// the reversed domain).
+#[inline(always)]
+fn unscrambled_rev(d: usize, idx: u32) -> u32 {
+    let sd = DIM_OF[d];
+    if sd == 0 { idx } else { sobol_rev(sd, idx) }
+}
+
 /// A 32-bit fraction as an f32 in [0, 1) (its top 24 bits, exactly).
 #[inline(always)]
 fn to_unit(x: u32) -> f32 {
@@ -208,9 +217,12 @@ impl PixelSampler {
     /// Coordinate `d` (0..NET_DIMS) of sample `i` as a 32-bit fraction.
     #[inline(always)]
     fn coord(&self, idx: u32, d: usize) -> u32 {
-        let sd = DIM_OF[d];
-        // Dimension 0's generator is the identity in the reversed domain.
-        let x = if sd == 0 { idx } else { sobol_rev(sd, idx) };
+        self.scrambled(unscrambled_rev(d, idx), d)
+    }
+
+    /// Owen scramble of coordinate `d` of its bit-reversed Sobol' value `x`.
+    #[inline(always)]
+    fn scrambled(&self, x: u32, d: usize) -> u32 {
         laine_karras(x, self.scramble[d]).reverse_bits()
     }
 
@@ -248,15 +260,14 @@ impl PixelSampler {
         // lane).
         let mut x = [[0u32; N]; NET_DIMS];
         for (d, row) in x.iter_mut().enumerate() {
-            let sd = DIM_OF[d];
             for (v, &i) in row.iter_mut().zip(&idx) {
-                *v = if sd == 0 { i } else { sobol_rev(sd, i) };
+                *v = unscrambled_rev(d, i);
             }
         }
         let mut out = [[0.0f32; N]; NET_DIMS];
         for (d, row) in out.iter_mut().enumerate() {
             for (v, &xi) in row.iter_mut().zip(&x[d]) {
-                *v = to_unit(laine_karras(xi, self.scramble[d]).reverse_bits());
+                *v = to_unit(self.scrambled(xi, d));
             }
         }
         out

@@ -461,7 +461,8 @@ fn shade_material_x8(
         let (b1, b2) = (hits.b1[k], hits.b2[k]);
         (b[0][k], b[1][k], b[2][k]) = (1.0 - b1 - b2, b1, b2);
     }
-    // Per-lane reads first, then arithmetic loops without reads (those vectorise).
+    // Per-lane reads first, then arithmetic loops without reads (those vectorise). Where
+    // every lane hit one triangle (most packets) its data is read once.
     let uniform = tri.iter().all(|&t| t == tri[0]);
     let geometry = |k: usize| &scene.texel_geometry[if uniform { tri[0] } else { tri[k] }];
     // The sample's share of surface (m²) where footprints are on; `None`: point lookups.
@@ -487,13 +488,13 @@ fn shade_material_x8(
     #[inline(always)]
     fn interpolate<const C: usize>(
         scene: &Scene,
-        tri: &Lanes<usize>,
+        (tri, uniform): (&Lanes<usize>, bool),
         b: &[Lanes<f32>; 3],
         get: impl Fn(&crate::scene::TriangleAttributes) -> [[f32; C]; 3],
     ) -> [Lanes<f32>; C] {
         let mut out = [[0.0; LANES]; C];
-        if tri.iter().all(|&t| t == tri[0]) {
-            // One triangle (most packets): the same values from one read.
+        if uniform {
+            // One triangle: the same values from one read.
             let v = get(&scene.attributes[tri[0]]);
             for (c, o) in out.iter_mut().enumerate() {
                 for k in 0..LANES {
@@ -514,7 +515,7 @@ fn shade_material_x8(
     #[inline(always)]
     fn texture(
         scene: &Scene,
-        tri: &Lanes<usize>,
+        (tri, uniform): (&Lanes<usize>, bool),
         b: &[Lanes<f32>; 3],
         share: &Option<Lanes<f32>>,
         level_u: &Lanes<f32>,
@@ -524,7 +525,7 @@ fn shade_material_x8(
             return [[1.0; LANES]; 4];
         };
         let set = (t.tex_coord != 0) as usize;
-        let uv = interpolate(scene, tri, b, |at| {
+        let uv = interpolate(scene, (tri, uniform), b, |at| {
             let v = if set == 0 { &at.uv0 } else { &at.uv1 };
             [v[0].to_array(), v[1].to_array(), v[2].to_array()]
         });
@@ -533,7 +534,7 @@ fn shade_material_x8(
             Some(s) => {
                 let per_uv = t.texels_per_uv_area(img);
                 let mut uv_area = [scene.texel_geometry[tri[0]].uv_area_per_m2[set]; LANES];
-                if tri.iter().any(|&t| t != tri[0]) {
+                if !uniform {
                     for k in 0..LANES {
                         uv_area[k] = scene.texel_geometry[tri[k]].uv_area_per_m2[set];
                     }
@@ -548,14 +549,15 @@ fn shade_material_x8(
             None => t.sample_x8(img, &uv, None, level_u),
         }
     }
-    let vcol = interpolate(scene, tri, &b, |at| {
+    let lanes = (tri, uniform);
+    let vcol = interpolate(scene, lanes, &b, |at| {
         let c = &at.colors;
         [c[0].to_array(), c[1].to_array(), c[2].to_array()]
     });
-    let tex = texture(scene, tri, &b, &share, &fp.level_u, &m.base_color_texture);
+    let tex = texture(scene, lanes, &b, &share, &fp.level_u, &m.base_color_texture);
     let emissive = m.emissive != Vec3::ZERO;
     let etex = if emissive {
-        texture(scene, tri, &b, &share, &fp.level_u, &m.emissive_texture)
+        texture(scene, lanes, &b, &share, &fp.level_u, &m.emissive_texture)
     } else {
         [[0.0; LANES]; 4]
     };
