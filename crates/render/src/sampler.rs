@@ -91,7 +91,7 @@ const SOBOL_V: [[u32; 32]; NET_DIMS] = {
 /// The generator matrices as byte tables, with the output bit-reversed (the scramble works
 /// on reversed values): entry `b` of table `j` of dimension `d` is the bit reversal of the
 /// XOR of the direction numbers selected by the bits of `b` at index bits 8j … 8j+7.
-static SOBOL_REV_BYTES: [[[u32; 256]; 4]; NET_DIMS] = {
+const fn rev_byte_tables() -> [[[u32; 256]; 4]; NET_DIMS] {
     let mut t = [[[0u32; 256]; 4]; NET_DIMS];
     let mut d = 0;
     while d < NET_DIMS {
@@ -115,7 +115,52 @@ static SOBOL_REV_BYTES: [[[u32; 256]; 4]; NET_DIMS] = {
         d += 1;
     }
     t
+}
+
+/// [`rev_byte_tables`], read one dimension at a time.
+static SOBOL_REV_BYTES: [[[u32; 256]; 4]; NET_DIMS] = rev_byte_tables();
+
+/// The byte tables of dimensions 1–4 in one 128-bit word (dimension d in bits 32(d − 1) …
+/// 32d − 1): one read serves four dimensions (dimension 0 needs no table, 5 has its own).
+static SOBOL_REV_QUADS: [[u128; 256]; 4] = {
+    let one = rev_byte_tables();
+    let mut t = [[0u128; 256]; 4];
+    let mut j = 0;
+    while j < 4 {
+        let mut b = 0;
+        while b < 256 {
+            let mut d = 1;
+            while d <= 4 {
+                t[j][b] |= (one[d][j][b] as u128) << (32 * (d - 1));
+                d += 1;
+            }
+            b += 1;
+        }
+        j += 1;
+    }
+    t
 };
+
+/// Sobol' points `idx` of every dimension, bit-reversed, by dimension (`out[d][k]`): the
+/// values of [`sobol_rev`], with dimensions 1–4 read together from [`SOBOL_REV_QUADS`].
+#[inline(always)]
+fn sobol_rev_all<const N: usize>(idx: &[u32; N]) -> [[u32; N]; NET_DIMS] {
+    let mut out = [[0u32; N]; NET_DIMS];
+    for (k, &i) in idx.iter().enumerate() {
+        let bytes = [i & 0xff, (i >> 8) & 0xff, (i >> 16) & 0xff, i >> 24].map(|b| b as usize);
+        let (mut p, mut q) = (0u128, 0u32);
+        for (j, &b) in bytes.iter().enumerate() {
+            p ^= SOBOL_REV_QUADS[j][b];
+            q ^= SOBOL_REV_BYTES[5][j][b];
+        }
+        out[0][k] = i;
+        for (d, row) in out[1..=4].iter_mut().enumerate() {
+            row[k] = (p >> (32 * d)) as u32;
+        }
+        out[5][k] = q;
+    }
+    out
+}
 
 /// Sobol' point `i` of dimension `d`, bit-reversed.
 #[inline(always)]
@@ -258,11 +303,11 @@ impl PixelSampler {
         // [`Self::coord`] in two passes: the generator matrices' table lookups (scalar
         // loads), then the scrambles of all lanes (integer arithmetic, one sample per SIMD
         // lane).
+        let sobol = sobol_rev_all(&idx);
         let mut x = [[0u32; N]; NET_DIMS];
         for (d, row) in x.iter_mut().enumerate() {
-            for (v, &i) in row.iter_mut().zip(&idx) {
-                *v = unscrambled_rev(d, i);
-            }
+            // As `unscrambled_rev`: coordinate d takes dimension DIM_OF[d].
+            *row = sobol[DIM_OF[d]];
         }
         let mut out = [[0.0f32; N]; NET_DIMS];
         for (d, row) in out.iter_mut().enumerate() {
@@ -451,8 +496,11 @@ mod tests {
     fn batches_equal_single_samples() {
         for (p, first) in [(0u32, 0u32), (3, 8), (17, 1000), (5, u32::MAX - 3)] {
             let s = PixelSampler::new(9, 2, p, 2 * p + 1);
-            let b = s.batch::<8>(first);
-            for k in 0..8u32 {
+            check(&s, first, s.batch::<16>(first));
+            check(&s, first, s.batch::<8>(first));
+        }
+        fn check<const N: usize>(s: &PixelSampler, first: u32, b: [[f32; N]; NET_DIMS]) {
+            for k in 0..N as u32 {
                 let g = s.get(first.wrapping_add(k));
                 let k = k as usize;
                 let got = [b[0][k], b[1][k], b[2][k], b[3][k], b[4][k], b[5][k]];
