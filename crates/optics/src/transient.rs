@@ -273,25 +273,36 @@ impl PowerTable {
             i[k] = (x[k] as i32).min(Self::SEGMENTS as i32 - 1);
         }
         let (mut a, mut b) = ([0f32; N], [0f32; N]);
-        // Eight lanes by register permutes where the CPU has AVX2 (i ∈ 0..16).
-        let permuted = <&[i32; 8]>::try_from(&i[..]).ok().and_then(|i8| {
-            let lo = self.p_dpt.first_chunk::<16>()?;
-            let hi = self.p_dpt.last_chunk::<16>()?;
-            Some((
-                lcdepth_simd::table::lookup16_x8(lo, i8)?,
-                lcdepth_simd::table::lookup16_x8(hi, i8)?,
-            ))
-        });
-        match permuted {
-            Some((pa, pb)) => {
-                a[..8].copy_from_slice(&pa);
-                b[..8].copy_from_slice(&pb);
-            }
-            None => {
-                for k in 0..N {
-                    let j = i[k] as usize;
-                    (a[k], b[k]) = (self.p_dpt[j], self.p_dpt[j + 1]);
+        // Eight lanes at a time by register permutes where the CPU has AVX2 (i ∈ 0..16).
+        const K: usize = lcdepth_simd::table::LANES;
+        let (lo, hi) = (
+            self.p_dpt.first_chunk::<16>().expect("17 entries"),
+            self.p_dpt.last_chunk::<16>().expect("17 entries"),
+        );
+        let mut permuted = N % K == 0;
+        for h in 0..N / K {
+            let Some(ih) = i[h * K..].first_chunk::<K>() else {
+                permuted = false;
+                break;
+            };
+            match (
+                lcdepth_simd::table::lookup16_x8(lo, ih),
+                lcdepth_simd::table::lookup16_x8(hi, ih),
+            ) {
+                (Some(pa), Some(pb)) => {
+                    a[h * K..(h + 1) * K].copy_from_slice(&pa);
+                    b[h * K..(h + 1) * K].copy_from_slice(&pb);
                 }
+                _ => {
+                    permuted = false;
+                    break;
+                }
+            }
+        }
+        if !permuted {
+            for k in 0..N {
+                let j = i[k] as usize;
+                (a[k], b[k]) = (self.p_dpt[j], self.p_dpt[j + 1]);
             }
         }
         let mut p = [0f32; N];
@@ -457,20 +468,27 @@ mod tests {
             }
             // f32 storage of |P| ≤ 6 m⁻¹ (≈ 5e-7 m⁻¹) dominates.
             assert!(worst < 2e-6, "{model:?}: {worst} m⁻¹");
-            // Eight at a time: the same bits, also just outside [0, 1] and for NaN.
+            // 16, 8 (the permute paths) and 5 (lane by lane) at a time: the same bits, also
+            // just outside [0, 1] and for NaN.
             let table = tr.power_table(windows[3]);
-            for r in 0..40 {
-                let u: [f32; 8] = std::array::from_fn(|k| (r * 8 + k) as f32 / 300.0 - 0.05);
-                let lanes = table.eval_lanes(&u);
-                for k in 0..8 {
-                    assert_eq!(
-                        lanes[k].to_bits(),
-                        table.eval(u[k]).to_bits(),
-                        "{model:?} u {}",
-                        u[k]
-                    );
+            fn check<const N: usize>(table: &PowerTable, model: &TransientModel) {
+                for r in 0..40 {
+                    let u: [f32; N] =
+                        std::array::from_fn(|k| (r * N + k) as f32 / (7.5 * N as f32) - 0.05);
+                    let lanes = table.eval_lanes(&u);
+                    for k in 0..N {
+                        assert_eq!(
+                            lanes[k].to_bits(),
+                            table.eval(u[k]).to_bits(),
+                            "{model:?} u {} ({N} lanes)",
+                            u[k]
+                        );
+                    }
                 }
             }
+            check::<16>(&table, &model);
+            check::<8>(&table, &model);
+            check::<5>(&table, &model);
             let nan = table.eval_lanes(&[f32::NAN; 8]);
             assert!(
                 nan.iter()

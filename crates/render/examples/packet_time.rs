@@ -1,6 +1,6 @@
 //! Primary-ray traversal speed: `Accel::closest_f32` one ray at a time against
-//! `Accel::closest_f32_x8` (8-ray packets), on the camera rays of one 640×480 frame with
-//! 8 samples per pixel (the renderer's rays: Sobol' film and stop samples of the paper
+//! `Accel::closest_f32_packet` (16-ray packets), on the camera rays of one 640×480 frame with
+//! 16 samples per pixel (the renderer's rays: Sobol' film and stop samples of the paper
 //! camera, LC lens at 0 m⁻¹ as in the peer benchmark), single thread, both inside the AVX2
 //! dispatch, timed row by row with the row's rays in the cache. Prints the median of several
 //! repetitions of each and their ratio.
@@ -104,7 +104,7 @@ fn main() {
     let cam = camera();
     let fast = cam.fast();
     let (w, h) = (cam.optics.width_px, cam.optics.height_px);
-    // The renderer's first batch of 8 samples of every pixel (film.rs `samples_in`).
+    // The renderer's first batch of samples of every pixel (film.rs `samples_in`).
     let mut packets: Vec<Packet> = Vec::with_capacity(w * h);
     for row in 0..h {
         for col in 0..w {
@@ -142,7 +142,7 @@ fn main() {
     let packet = |rows: &[Packet], acc: &mut Sums| {
         lcdepth_render::simd::run(|| {
             for (o, d) in rows {
-                let h = accel.closest_f32_x8(o, d);
+                let h = accel.closest_f32_packet(o, d);
                 for k in 0..LANES {
                     let hit = h.triangle[k] != u32::MAX;
                     acc.0[k] += u32::from(hit);
@@ -155,7 +155,7 @@ fn main() {
     // Agreement of the two on this frame (per lane: same triangle and same t bits).
     let mut differ = 0usize;
     for (o, d) in &packets {
-        let h = accel.closest_f32_x8(o, d);
+        let h = accel.closest_f32_packet(o, d);
         for k in 0..LANES {
             let ro = Vec3A::new(o[0][k], o[1][k], o[2][k]);
             let rd = Vec3A::new(d[0][k], d[1][k], d[2][k]);
@@ -216,13 +216,13 @@ fn main() {
         ms / n_rays * 1e9
     );
     println!(
-        "closest_f32_x8 (8 rays): {:.3} s, {:.2} Mrays/s, {:.1} ns/ray",
+        "closest_f32_packet ({LANES} rays): {:.3} s, {:.2} Mrays/s, {:.1} ns/ray",
         mp,
         n_rays / mp / 1e6,
         mp / n_rays * 1e9
     );
     println!(
-        "ratio (closest_f32 time / closest_f32_x8 time): {:.2}×; lanes that differ: {differ}; \
+        "ratio (closest_f32 time / closest_f32_packet time): {:.2}×; lanes that differ: {differ}; \
          hits {} vs {}, Σt {:.6} vs {:.6}",
         ms / mp,
         rs.0,

@@ -56,7 +56,7 @@ pub struct Accel {
     tris64: Vec<[DVec3; 3]>,
     /// BVH-order triangles for the f32 path.
     tris32: Vec<Tri32>,
-    /// The 4-wide BVH of the 8-ray packet path ([`Accel::closest_f32_x8`]).
+    /// The 4-wide BVH of the packet path ([`Accel::closest_f32_packet`]).
     packet: PacketBvh,
     /// Axis-aligned bounds of all triangles (min, max; +∞/−∞ without triangles).
     bounds: (Vec3, Vec3),

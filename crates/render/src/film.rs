@@ -11,7 +11,7 @@ use crate::io::DepthMap;
 use crate::sampler::{PixelSampler, concentric_disk_f32};
 use crate::scene::Scene;
 use crate::shading::{
-    Footprint, FootprintModel, Footprints8, ShadingSettings, radiance_f32, shade_hits_x8,
+    Footprint, FootprintModel, PacketFootprints, ShadingSettings, radiance_f32, shade_packet,
 };
 use glam::{DVec2, DVec3, Vec3};
 use lcdepth_optics::Diopters;
@@ -190,9 +190,11 @@ impl FrameRenderer<'_> {
         };
         while i < end {
             let n = ((end - i) as usize).min(BATCH);
-            if n == BATCH {
-                // A whole batch: samples, film and disk points and rays one per SIMD lane
-                // (the same values as the loop below).
+            if n >= BATCH / 2 {
+                // A whole batch, or one at least half full (with fewer or adaptive samples):
+                // samples, film and disk points and rays one per SIMD lane (the same values
+                // as the loop below); the lanes past the `n` samples wanted are computed and
+                // dropped (every lane's value depends on its own sample only).
                 let u = sampler.batch::<BATCH>(i);
                 let mut film = [[0.0f32; BATCH]; 2];
                 let mut disk = [[0.0f32; BATCH]; 2];
@@ -201,7 +203,7 @@ impl FrameRenderer<'_> {
                     (film[0][k], film[1][k]) = (p.x, p.y);
                     (disk[0][k], disk[1][k]) = concentric_disk_f32(u[2][k], u[3][k]);
                 }
-                let mut fps = Footprints8 {
+                let mut fps = PacketFootprints {
                     model: ctx.footprint,
                     inv_share,
                     p_lc_dpt: [0.0; BATCH],
@@ -214,19 +216,20 @@ impl FrameRenderer<'_> {
                 for (l, &light) in fps.level_u.iter_mut().zip(&u[5]) {
                     *l = level_choice(light, ctx.polarizer);
                 }
-                let (o8, d8) = fast.rays(&film[0], &film[1], &disk[0], &disk[1], &fps.p_lc_dpt);
+                let (ro, rd) = fast.rays(&film[0], &film[1], &disk[0], &disk[1], &fps.p_lc_dpt);
                 if self.scene.lights.is_empty() {
                     // Without punctual lights the batch is traced as one packet (the same
-                    // hit per ray as one at a time, see `Accel::closest_f32_x8`) and shaded
+                    // hit per ray as one at a time, see `Accel::closest_f32_packet`) and shaded
                     // lane-parallel (the same radiance as `radiance_f32`).
-                    let hits = self.scene.accel.closest_f32_x8(&o8, &d8);
-                    for l in shade_hits_x8(self.scene, &self.shading, &hits, &d8, &fps) {
-                        add(l);
+                    let hits = self.scene.accel.closest_f32_packet(&ro, &rd);
+                    let [r, g, b] = shade_packet(self.scene, &self.shading, &hits, &rd, &fps);
+                    for ((&r, &g), &b) in r.iter().zip(&g).zip(&b).take(n) {
+                        add(Vec3::new(r, g, b));
                     }
                 } else {
-                    for k in 0..BATCH {
-                        let o = glam::Vec3A::new(o8[0][k], o8[1][k], o8[2][k]);
-                        let d = glam::Vec3A::new(d8[0][k], d8[1][k], d8[2][k]);
+                    for k in 0..n {
+                        let o = glam::Vec3A::new(ro[0][k], ro[1][k], ro[2][k]);
+                        let d = glam::Vec3A::new(rd[0][k], rd[1][k], rd[2][k]);
                         add(radiance_f32(
                             self.scene,
                             &self.shading,
@@ -237,7 +240,7 @@ impl FrameRenderer<'_> {
                     }
                 }
             } else {
-                // A partial batch (only with fewer or adaptive samples).
+                // The last few samples (only with fewer or adaptive samples).
                 for k in 0..n {
                     let sp = sampler.get(i + k as u32);
                     let p_film = fast.film_point(cx, cy, sp.film);

@@ -1,14 +1,15 @@
-//! Packet traversal of camera rays: 8 rays at once through a 4-wide BVH.
+//! Packet traversal of camera rays: [`LANES`] (16) rays at once through a 4-wide BVH.
 //!
-//! The renderer traces the samples of one pixel 8 at a time; they leave the same pixel through
+//! The renderer traces the samples of one pixel 16 at a time (at the default 16 spp, all of
+//! them in one packet); they leave the same pixel through
 //! different points of the 2 mm stop and converge at the focus plane, so they visit almost the
 //! same nodes. [`PacketBvh`] is a 4-wide BVH (child boxes stored per axis, leaves referencing a
 //! leaf-ordered triangle array), collapsed from an obvhs binary BVH built once with the scene.
-//! [`Accel::closest_f32_x8`] tests each node's children against all 8 rays at once and descends
+//! [`Accel::closest_f32_packet`] tests each node's children against all rays at once and descends
 //! where any ray hits, nearest child first; each ray keeps its own closest distance.
 //!
 //! Every per-ray loop runs over exactly [`LANES`] lanes with selects instead of branches, so
-//! LLVM turns it into 256-bit operations when it is compiled inside
+//! LLVM turns it into 256-bit operations (two per 16 lanes) when it is compiled inside
 //! [`lcdepth_simd::run`]'s AVX2 function (everything here is `#[inline(always)]`). The
 //! arithmetic is the same on both paths (no fused multiply-adds), so both give the same bits.
 //!
@@ -30,7 +31,7 @@ use obvhs::{
 use std::time::Duration;
 
 /// Rays per packet.
-pub const LANES: usize = 8;
+pub const LANES: usize = 16;
 
 /// Most triangles per leaf (at most 4: the count is stored in 2 bits).
 const LEAF_MAX: u32 = 4;
@@ -47,9 +48,9 @@ const STACK: usize = 64;
 /// (Ize 2013, "Robust BVH ray traversal"). 1 + 4ε is slightly larger than 1 + 2γ₃.
 const BOX_SLACK: f32 = 1.0 + 4.0 * f32::EPSILON;
 
-/// The closest hits of a packet of [`LANES`] rays ([`Accel::closest_f32_x8`]), one per lane.
+/// The closest hits of a packet of [`LANES`] rays ([`Accel::closest_f32_packet`]), one per lane.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Hits8 {
+pub struct PacketHits {
     /// Index of the hit triangle in the scene's order; `u32::MAX` where the ray hits nothing.
     pub triangle: [u32; LANES],
     /// Ray parameter of the hit (distance along the unit direction, m); +∞ on a miss.
@@ -60,7 +61,7 @@ pub struct Hits8 {
     pub b2: [f32; LANES],
 }
 
-impl Hits8 {
+impl PacketHits {
     /// Every lane a miss.
     pub const MISS: Self = Self {
         triangle: [u32::MAX; LANES],
@@ -102,7 +103,7 @@ impl Node4 {
     };
 }
 
-/// The 4-wide BVH of [`Accel::closest_f32_x8`], built once per scene from the same triangles
+/// The 4-wide BVH of [`Accel::closest_f32_packet`], built once per scene from the same triangles
 /// as the [`Accel`]'s CWBVH.
 #[derive(Debug, Clone, Default)]
 pub struct PacketBvh {
@@ -307,23 +308,23 @@ impl PacketBvh {
         self.tris.is_empty()
     }
 
-    /// Closest hits of 8 rays, `o` and `d` by component (`o[axis][lane]`), `d` unit length;
-    /// see [`Accel::closest_f32_x8`].
+    /// Closest hits of [`LANES`] rays, `o` and `d` by component (`o[axis][lane]`), `d` unit length;
+    /// see [`Accel::closest_f32_packet`].
     #[inline(always)]
-    pub fn closest_x8(&self, o: &[[f32; LANES]; 3], d: &[[f32; LANES]; 3]) -> Hits8 {
+    pub fn closest_packet(&self, o: &[[f32; LANES]; 3], d: &[[f32; LANES]; 3]) -> PacketHits {
         if self.nodes.is_empty() {
-            return Hits8::MISS;
+            return PacketHits::MISS;
         }
-        let o = [F8(o[0]), F8(o[1]), F8(o[2])];
-        let d = [F8(d[0]), F8(d[1]), F8(d[2])];
+        let o = [Vf(o[0]), Vf(o[1]), Vf(o[2])];
+        let d = [Vf(d[0]), Vf(d[1]), Vf(d[2])];
         // Inverse directions: ±∞ for a zero component. The slab test never forms min/max of
         // its two distances (it picks the near and far planes by the sign of the inverse), so
         // the NaN of 0·∞ (origin exactly on a slab plane, direction parallel to it) only
         // appears as a distance that the comparisons ignore: that slab then does not constrain
         // the ray, which is right for a ray inside the closed slab.
-        let one = F8::splat(1.0);
+        let one = Vf::splat(1.0);
         let inv = [one / d[0], one / d[1], one / d[2]];
-        let zero = F8::splat(0.0);
+        let zero = Vf::splat(0.0);
         let negative = [
             inv[0].lt(zero).bits(),
             inv[1].lt(zero).bits(),
@@ -351,12 +352,12 @@ impl PacketBvh {
 
     /// The traversal; `MIXED`: some axis has directions of both signs.
     #[inline(always)]
-    fn traverse<const MIXED: bool>(&self, rays: &Rays, stack: &mut [Entry]) -> Hits8 {
+    fn traverse<const MIXED: bool>(&self, rays: &Rays, stack: &mut [Entry]) -> PacketHits {
         let mut best = Best {
-            t: F8::splat(f32::INFINITY),
-            index: I8([i32::MAX; LANES]),
-            b1: F8::splat(0.0),
-            b2: F8::splat(0.0),
+            t: Vf::splat(f32::INFINITY),
+            index: Vi([i32::MAX; LANES]),
+            b1: Vf::splat(0.0),
+            b2: Vf::splat(0.0),
         };
         let mut tmax_any = f32::INFINITY;
         stack[0] = Entry::ZERO;
@@ -388,7 +389,7 @@ impl PacketBvh {
                 let mut nh = 0;
                 for c in 0..node.len as usize {
                     if hits & (1 << c) != 0 {
-                        let key = F8(near[c]).min_lane();
+                        let key = Vf(near[c]).min_lane();
                         let mut j = nh;
                         while j > 0 && hit[j - 1].key < key {
                             hit[j] = hit[j - 1];
@@ -423,7 +424,7 @@ impl PacketBvh {
             let i = if miss { 0 } else { best.index.0[k] as usize };
             triangle[k] = if miss { u32::MAX } else { self.order[i] };
         }
-        Hits8 {
+        PacketHits {
             triangle,
             t: best.t.0,
             b1: best.b1.0,
@@ -432,25 +433,26 @@ impl PacketBvh {
     }
 }
 
-/// All lanes' bits of [`M8::bits`].
+/// All lanes' bits of [`Vm::bits`].
 const ALL: u32 = (1 << LANES) - 1;
 
-/// 8 f32 lanes; every operation is a loop over the lanes (one 256-bit operation with AVX2).
+/// [`LANES`] f32 lanes; every operation is a loop over the lanes (two 256-bit operations with
+/// AVX2).
 #[derive(Debug, Clone, Copy)]
 #[repr(C, align(32))]
-struct F8([f32; LANES]);
+struct Vf([f32; LANES]);
 
-/// 8 i32 lanes.
+/// [`LANES`] i32 lanes.
 #[derive(Debug, Clone, Copy)]
 #[repr(C, align(32))]
-struct I8([i32; LANES]);
+struct Vi([i32; LANES]);
 
-/// 8 lane masks: −1 (all bits set) for true, 0 for false.
+/// [`LANES`] lane masks: −1 (all bits set) for true, 0 for false.
 #[derive(Debug, Clone, Copy)]
 #[repr(C, align(32))]
-struct M8([i32; LANES]);
+struct Vm([i32; LANES]);
 
-impl F8 {
+impl Vf {
     #[inline(always)]
     fn splat(x: f32) -> Self {
         Self([x; LANES])
@@ -466,16 +468,16 @@ impl F8 {
     }
 
     #[inline(always)]
-    fn cmp(self, b: Self, f: impl Fn(f32, f32) -> bool) -> M8 {
+    fn cmp(self, b: Self, f: impl Fn(f32, f32) -> bool) -> Vm {
         let mut r = [0i32; LANES];
         for k in 0..LANES {
             r[k] = -i32::from(f(self.0[k], b.0[k]));
         }
-        M8(r)
+        Vm(r)
     }
 
     #[inline(always)]
-    fn lt(self, b: Self) -> M8 {
+    fn lt(self, b: Self) -> Vm {
         self.cmp(b, |x, y| x < y)
     }
 
@@ -501,31 +503,47 @@ impl F8 {
         Self(r)
     }
 
+    /// Lanes swapped with the lane `step` away (`k ^ step`, `step` a power of two).
+    #[inline(always)]
+    fn butterfly(self, step: usize) -> Self {
+        let mut perm = [0usize; LANES];
+        for k in 0..LANES {
+            perm[k] = k ^ step;
+        }
+        self.permute(perm)
+    }
+
     /// Smallest lane (no NaN lanes).
     #[inline(always)]
     fn min_lane(self) -> f32 {
-        let m = self.min_or(self.permute([4, 5, 6, 7, 0, 1, 2, 3]));
-        let m = m.min_or(m.permute([2, 3, 0, 1, 6, 7, 4, 5]));
-        let m = m.min_or(m.permute([1, 0, 3, 2, 5, 4, 7, 6]));
+        let mut m = self;
+        let mut step = LANES / 2;
+        while step > 0 {
+            m = m.min_or(m.butterfly(step));
+            step /= 2;
+        }
         m.0[0]
     }
 
     /// Largest lane (no NaN lanes).
     #[inline(always)]
     fn max_lane(self) -> f32 {
-        let m = self.max_or(self.permute([4, 5, 6, 7, 0, 1, 2, 3]));
-        let m = m.max_or(m.permute([2, 3, 0, 1, 6, 7, 4, 5]));
-        let m = m.max_or(m.permute([1, 0, 3, 2, 5, 4, 7, 6]));
+        let mut m = self;
+        let mut step = LANES / 2;
+        while step > 0 {
+            m = m.max_or(m.butterfly(step));
+            step /= 2;
+        }
         m.0[0]
     }
 }
 
 macro_rules! f8_op {
     ($tr:ident, $f:ident, $op:tt) => {
-        impl std::ops::$tr for F8 {
-            type Output = F8;
+        impl std::ops::$tr for Vf {
+            type Output = Vf;
             #[inline(always)]
-            fn $f(self, b: F8) -> F8 {
+            fn $f(self, b: Vf) -> Vf {
                 self.zip(b, |x, y| x $op y)
             }
         }
@@ -536,7 +554,7 @@ f8_op!(Sub, sub, -);
 f8_op!(Mul, mul, *);
 f8_op!(Div, div, /);
 
-impl M8 {
+impl Vm {
     #[inline(always)]
     fn and(self, b: Self) -> Self {
         let mut r = [0i32; LANES];
@@ -567,40 +585,40 @@ impl M8 {
 
     /// `a` where true, else `b`.
     #[inline(always)]
-    fn select(self, a: F8, b: F8) -> F8 {
+    fn select(self, a: Vf, b: Vf) -> Vf {
         let mut r = [0.0f32; LANES];
         for k in 0..LANES {
             r[k] = if self.0[k] < 0 { a.0[k] } else { b.0[k] };
         }
-        F8(r)
+        Vf(r)
     }
 
     /// `a` where true, else `b`.
     #[inline(always)]
-    fn select_i(self, a: I8, b: I8) -> I8 {
+    fn select_i(self, a: Vi, b: Vi) -> Vi {
         let mut r = [0i32; LANES];
         for k in 0..LANES {
             r[k] = if self.0[k] < 0 { a.0[k] } else { b.0[k] };
         }
-        I8(r)
+        Vi(r)
     }
 }
 
 /// A packet: origins, directions and inverse directions by axis, and for a packet whose
 /// lanes agree in direction sign per axis, whether that sign is negative.
 struct Rays {
-    o: [F8; 3],
-    d: [F8; 3],
-    inv: [F8; 3],
+    o: [Vf; 3],
+    d: [Vf; 3],
+    inv: [Vf; 3],
     neg: [bool; 3],
 }
 
 /// Each lane's closest hit so far: t (+∞: none), leaf-order index, barycentrics.
 struct Best {
-    t: F8,
-    index: I8,
-    b1: F8,
-    b2: F8,
+    t: Vf,
+    index: Vi,
+    b1: Vf,
+    b2: Vf,
 }
 
 /// Slab test of box `lo..hi` against the packet with per-lane `tmax`: per lane the entry
@@ -608,15 +626,15 @@ struct Best {
 /// low one for a positive inverse direction, else the high one: chosen per lane if `MIXED`,
 /// else once for all lanes (`rays.neg`). Both give the same distances.
 #[inline(always)]
-fn slab_test<const MIXED: bool>(lo: &[f32; 3], hi: &[f32; 3], rays: &Rays, tmax: F8) -> (F8, bool) {
-    let mut tn = F8::splat(0.0);
+fn slab_test<const MIXED: bool>(lo: &[f32; 3], hi: &[f32; 3], rays: &Rays, tmax: Vf) -> (Vf, bool) {
+    let mut tn = Vf::splat(0.0);
     let mut tf = tmax;
     for a in 0..3 {
         let (o, inv) = (rays.o[a], rays.inv[a]);
         let (t0, t1) = if MIXED {
-            let tl = (F8::splat(lo[a]) - o) * inv;
-            let th = (F8::splat(hi[a]) - o) * inv;
-            let n = inv.lt(F8::splat(0.0));
+            let tl = (Vf::splat(lo[a]) - o) * inv;
+            let th = (Vf::splat(hi[a]) - o) * inv;
+            let n = inv.lt(Vf::splat(0.0));
             (n.select(th, tl), n.select(tl, th))
         } else {
             let (near, far) = if rays.neg[a] {
@@ -624,15 +642,15 @@ fn slab_test<const MIXED: bool>(lo: &[f32; 3], hi: &[f32; 3], rays: &Rays, tmax:
             } else {
                 (lo[a], hi[a])
             };
-            ((F8::splat(near) - o) * inv, (F8::splat(far) - o) * inv)
+            ((Vf::splat(near) - o) * inv, (Vf::splat(far) - o) * inv)
         };
-        // A NaN distance (see `closest_x8`) leaves tn and tf as they are.
+        // A NaN distance (see `closest_packet`) leaves tn and tf as they are.
         tn = t0.max_or(tn);
         tf = t1.min_or(tf);
     }
-    let slack = tf * F8::splat(BOX_SLACK);
+    let slack = tf * Vf::splat(BOX_SLACK);
     let hit = tn.cmp(slack, |n, f| n <= f);
-    (hit.select(tn, F8::splat(f32::INFINITY)), hit.bits() != 0)
+    (hit.select(tn, Vf::splat(f32::INFINITY)), hit.bits() != 0)
 }
 
 /// Möller–Trumbore of leaf-order triangle `idx` against the packet, in the operation order of
@@ -640,7 +658,7 @@ fn slab_test<const MIXED: bool>(lo: &[f32; 3], hi: &[f32; 3], rays: &Rays, tmax:
 /// one is nearer, or equally near with a lower index.
 #[inline(always)]
 fn intersect_x8(tri: &[f32; 9], idx: i32, rays: &Rays, best: &mut Best) {
-    let c = |i: usize| F8::splat(tri[i]);
+    let c = |i: usize| Vf::splat(tri[i]);
     let (v0x, v0y, v0z) = (c(0), c(1), c(2));
     let (e1x, e1y, e1z) = (c(3), c(4), c(5));
     let (e2x, e2y, e2z) = (c(6), c(7), c(8));
@@ -651,7 +669,7 @@ fn intersect_x8(tri: &[f32; 9], idx: i32, rays: &Rays, best: &mut Best) {
     let pvy = dz * e2x - dx * e2z;
     let pvz = dx * e2y - dy * e2x;
     let det = (e1x * pvx + e1y * pvy) + e1z * pvz;
-    let inv = F8::splat(1.0) / det;
+    let inv = Vf::splat(1.0) / det;
     let (sx, sy, sz) = (ox - v0x, oy - v0y, oz - v0z);
     let b1 = ((sx * pvx + sy * pvy) + sz * pvz) * inv;
     // q = s × e1
@@ -660,27 +678,27 @@ fn intersect_x8(tri: &[f32; 9], idx: i32, rays: &Rays, best: &mut Best) {
     let qz = sx * e1y - sy * e1x;
     let b2 = ((dx * qx + dy * qy) + dz * qz) * inv;
     let t = ((e2x * qx + e2y * qy) + e2z * qz) * inv;
-    let zero = F8::splat(0.0);
+    let zero = Vf::splat(0.0);
     let mut lower = [0i32; LANES];
     for k in 0..LANES {
         lower[k] = -i32::from(idx < best.index.0[k]);
     }
-    let nearer = t.lt(best.t).or(t.cmp(best.t, |x, y| x == y).and(M8(lower)));
+    let nearer = t.lt(best.t).or(t.cmp(best.t, |x, y| x == y).and(Vm(lower)));
     let ok = det
         .cmp(zero, |x, y| x != y)
         .and(b1.cmp(zero, |x, y| x >= y))
         .and(b2.cmp(zero, |x, y| x >= y))
-        .and((b1 + b2).cmp(F8::splat(1.0), |x, y| x <= y))
+        .and((b1 + b2).cmp(Vf::splat(1.0), |x, y| x <= y))
         .and(t.cmp(zero, |x, y| x > y))
         .and(nearer);
     best.t = ok.select(t, best.t);
-    best.index = ok.select_i(I8([idx; LANES]), best.index);
+    best.index = ok.select_i(Vi([idx; LANES]), best.index);
     best.b1 = ok.select(b1, best.b1);
     best.b2 = ok.select(b2, best.b2);
 }
 
 impl Accel {
-    /// Closest hits with `0 < t` of 8 rays at once, origins `o` and unit directions `d` by
+    /// Closest hits with `0 < t` of [`LANES`] rays at once, origins `o` and unit directions `d` by
     /// component (`o[axis][lane]`): per lane the hit [`Accel::closest_f32`] returns for that
     /// ray (same triangle, bit-identical t and barycentrics), except that where two triangles
     /// give exactly the same t the one first in leaf order wins, and that rays with direction
@@ -688,8 +706,8 @@ impl Accel {
     /// the tests). Fastest for coherent rays (the samples of one pixel); any rays are allowed.
     /// No heap allocation (except for degenerate trees needing more than 60 stack entries).
     #[inline(always)]
-    pub fn closest_f32_x8(&self, o: &[[f32; LANES]; 3], d: &[[f32; LANES]; 3]) -> Hits8 {
-        self.packet().closest_x8(o, d)
+    pub fn closest_f32_packet(&self, o: &[[f32; LANES]; 3], d: &[[f32; LANES]; 3]) -> PacketHits {
+        self.packet().closest_packet(o, d)
     }
 }
 
@@ -731,8 +749,8 @@ mod tests {
                     Vec3::new(0.4 * (i * 0.11).sin(), 0.4 * (i * 0.17).cos(), 1.0).normalize();
                 (d[0][k], d[1][k], d[2][k]) = (dir.x, dir.y, dir.z);
             }
-            let a = bvh.closest_x8(&o, &d);
-            let b = deep.closest_x8(&o, &d);
+            let a = bvh.closest_packet(&o, &d);
+            let b = deep.closest_packet(&o, &d);
             assert_eq!(a.triangle, b.triangle);
             assert_eq!(a.t.map(f32::to_bits), b.t.map(f32::to_bits));
             assert_eq!(a.b1.map(f32::to_bits), b.b1.map(f32::to_bits));

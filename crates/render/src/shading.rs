@@ -9,7 +9,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::bvh::Hit;
-use crate::packet::Hits8;
+use crate::packet::PacketHits;
 use crate::scene::{LightKind, Scene};
 use crate::texture::{LANES, Lanes};
 use glam::{DVec3, Vec3, Vec3A, Vec4};
@@ -71,7 +71,7 @@ impl FootprintModel {
 
 /// The footprints of the [`LANES`] samples of a packet ([`Footprint`] per lane).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Footprints8 {
+pub struct PacketFootprints {
     /// Camera constants.
     pub model: FootprintModel,
     /// `1/n`: each sample's share of the domain.
@@ -82,7 +82,7 @@ pub struct Footprints8 {
     pub level_u: Lanes<f32>,
 }
 
-impl Footprints8 {
+impl PacketFootprints {
     /// Lane `k` as one footprint.
     #[inline(always)]
     pub fn lane(&self, k: usize) -> Footprint {
@@ -403,17 +403,18 @@ pub fn shade_hit_f32(
 /// [`shade_hit_f32`] of the [`LANES`] rays of a packet (directions `d[axis][lane]`, closest
 /// hits `hits`, footprints `fp`), with the same value per lane. The shading runs in stages
 /// over the lanes (one sample per SIMD lane, the texture lookups through
-/// [`crate::texture::TextureRef::sample_x8`]), once per material among the hits: once for
+/// [`crate::texture::TextureRef::sample_lanes`]), once per material among the hits: once for
 /// most packets, which are the samples of one pixel.
 #[inline(always)]
-pub fn shade_hits_x8(
+pub fn shade_packet(
     scene: &Scene,
     settings: &ShadingSettings,
-    hits: &Hits8,
+    hits: &PacketHits,
     d: &[Lanes<f32>; 3],
-    fp: &Footprints8,
-) -> Lanes<Vec3> {
-    let mut out = [settings.background; LANES];
+    fp: &PacketFootprints,
+) -> [Lanes<f32>; 3] {
+    let bg = settings.background.to_array();
+    let mut out = [[bg[0]; LANES], [bg[1]; LANES], [bg[2]; LANES]];
     // Misses keep the background.
     let mut todo = [false; LANES];
     for k in 0..LANES {
@@ -433,28 +434,31 @@ pub fn shade_hits_x8(
                 (tri[k], mine[k]) = (t as usize, true);
             }
         }
-        let l = shade_material_x8(scene, settings, material as usize, &tri, hits, d, fp);
-        for k in 0..LANES {
-            if mine[k] {
-                (out[k], todo[k]) = (l[k], false);
+        let l = shade_material_packet(scene, settings, material as usize, &tri, hits, d, fp);
+        for c in 0..3 {
+            for k in 0..LANES {
+                out[c][k] = if mine[k] { l[c][k] } else { out[c][k] };
             }
+        }
+        for k in 0..LANES {
+            todo[k] &= !mine[k];
         }
     }
     out
 }
 
-/// The lanes of [`shade_hits_x8`] as if each hit triangle `tri[lane]`, all of material
+/// The lanes of [`shade_packet`] as if each hit triangle `tri[lane]`, all of material
 /// `material`.
 #[inline(always)]
-fn shade_material_x8(
+fn shade_material_packet(
     scene: &Scene,
     settings: &ShadingSettings,
     material: usize,
     tri: &Lanes<usize>,
-    hits: &Hits8,
+    hits: &PacketHits,
     d: &[Lanes<f32>; 3],
-    fp: &Footprints8,
-) -> Lanes<Vec3> {
+    fp: &PacketFootprints,
+) -> [Lanes<f32>; 3] {
     let m = &scene.materials[material];
     let mut b = [[0.0f32; LANES]; 3];
     for k in 0..LANES {
@@ -544,9 +548,9 @@ fn shade_material_x8(
                     // (share × UV area per m²) × texels per UV area, as `material_at`.
                     texels[k] = s[k] * uv_area[k] * per_uv;
                 }
-                t.sample_x8(img, &uv, Some(&texels), level_u)
+                t.sample_lanes(img, &uv, Some(&texels), level_u)
             }
-            None => t.sample_x8(img, &uv, None, level_u),
+            None => t.sample_lanes(img, &uv, None, level_u),
         }
     }
     let lanes = (tri, uniform);
@@ -580,9 +584,5 @@ fn shade_material_x8(
             };
         }
     }
-    let mut l = [Vec3::ZERO; LANES];
-    for (k, l) in l.iter_mut().enumerate() {
-        *l = Vec3::new(out[0][k], out[1][k], out[2][k]);
-    }
-    l
+    out
 }

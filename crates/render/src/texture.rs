@@ -345,8 +345,8 @@ fn floor_f32(x: f32) -> f32 {
     }
 }
 
-/// Lookups per batch of [`TextureRef::sample_x8`] (one per SIMD lane).
-pub const LANES: usize = 8;
+/// Lookups per batch of [`TextureRef::sample_lanes`] (one per SIMD lane).
+pub const LANES: usize = crate::packet::LANES;
 
 /// One value per lane of a batch.
 pub type Lanes<T> = [T; LANES];
@@ -480,11 +480,11 @@ impl TextureRef {
 
     /// [`Self::sample_footprint`] of [`LANES`] lookups at once (`area: None`: [`Self::sample`]
     /// of each), with the same value per lane: for bilinear lookups of 8-bit images on the
-    /// AVX2 path by [`Srgb8Pyramid::bilinear_x8`] (its level choice is [`footprint_level`]'s,
-    /// its transform [`UvTransform::apply_f32`]'s), otherwise lane by lane. Coordinates are
-    /// `uv[axis][lane]`, the result `out[channel][lane]` (linear RGBA).
+    /// AVX2 path by [`Srgb8Pyramid::bilinear_x8`], 8 lanes per call (its level choice is
+    /// [`footprint_level`]'s, its transform [`UvTransform::apply_f32`]'s), otherwise lane by
+    /// lane. Coordinates are `uv[axis][lane]`, the result `out[channel][lane]` (linear RGBA).
     #[inline(always)]
-    pub fn sample_x8(
+    pub fn sample_lanes(
         &self,
         img: &Image,
         uv: &[Lanes<f32>; 2],
@@ -492,9 +492,7 @@ impl TextureRef {
         level_u: &Lanes<f32>,
     ) -> [Lanes<f32>; 4] {
         if let (Texels::Srgb8(p), false) = (&img.texels, self.nearest) {
-            let footprints = area
-                .filter(|_| self.mipmaps)
-                .map(|area| Footprints { area, level_u });
+            let footprints = area.filter(|_| self.mipmaps);
             let t = &self.transform;
             let affine = UvAffine {
                 scale: t.scale.as_vec2().to_array(),
@@ -503,7 +501,29 @@ impl TextureRef {
                 rotation: (t.rotation != 0.0).then(|| (t.rotation as f32).sin_cos()),
             };
             let wrap = [self.wrap_s.simd(), self.wrap_t.simd()];
-            if let Some(out) = p.bilinear_x8(wrap, &affine, uv, footprints) {
+            // The kernel's lanes at a time.
+            const K: usize = lcdepth_simd::texture::LANES;
+            let mut out = [[0.0; LANES]; 4];
+            let mut done = true;
+            for h in 0..LANES / K {
+                let part = |a: &Lanes<f32>| -> [f32; K] {
+                    let mut r = [0.0; K];
+                    r.copy_from_slice(&a[h * K..(h + 1) * K]);
+                    r
+                };
+                let uvh = [part(&uv[0]), part(&uv[1])];
+                let (lh, fh) = (part(level_u), footprints.map(part));
+                let fp = fh.as_ref().map(|area| Footprints { area, level_u: &lh });
+                match p.bilinear_x8(wrap, &affine, &uvh, fp) {
+                    Some(o) => {
+                        for c in 0..4 {
+                            out[c][h * K..(h + 1) * K].copy_from_slice(&o[c]);
+                        }
+                    }
+                    None => done = false,
+                }
+            }
+            if done {
                 return out;
             }
         }
@@ -747,7 +767,7 @@ mod tests {
                         }
                         for im in [&img, &linear] {
                             for a in [Some(&area), None] {
-                                let lanes = t.sample_x8(im, &uv, a, &lu);
+                                let lanes = t.sample_lanes(im, &uv, a, &lu);
                                 for k in 0..LANES {
                                     let p = Vec2::new(uv[0][k], uv[1][k]);
                                     let one = match a {
@@ -774,17 +794,21 @@ mod tests {
         // Non-finite coordinates: no out-of-bounds read, NaN where the scalar lookup is NaN.
         let t = tex(Wrap::Clamp);
         let img = random_srgb8(37, 5);
-        let uv = [[
+        let special = [
             f32::NAN,
             f32::INFINITY,
             -f32::INFINITY,
             0.5,
-            f32::NAN,
             1e30,
             -1e30,
             0.0,
-        ]; 2];
-        let lanes = t.sample_x8(&img, &uv, Some(&[1e9; LANES]), &[0.5; LANES]);
+        ];
+        let mut uv = [[0.0f32; LANES]; 2];
+        for k in 0..LANES {
+            // Every pair of special values, in both kernel halves.
+            (uv[0][k], uv[1][k]) = (special[k % 7], special[(k * 3 + 1) % 7]);
+        }
+        let lanes = t.sample_lanes(&img, &uv, Some(&[1e9; LANES]), &[0.5; LANES]);
         for k in 0..LANES {
             let one = t.sample_footprint(&img, Vec2::new(uv[0][k], uv[1][k]), 1e9, 0.5);
             for c in 0..4 {

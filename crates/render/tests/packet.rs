@@ -1,4 +1,4 @@
-//! The 8-ray packet traversal (`Accel::closest_f32_x8`) against the brute-force f64 closest
+//! The packet traversal (`Accel::closest_f32_packet`) against the brute-force f64 closest
 //! hit and the per-ray f32 path (`Accel::closest_f32`): random triangle soup with incoherent
 //! rays, camera-like coherent packets on a renderer-like scene, the AVX2 path against the
 //! baseline path, and edge cases (empty scene, one triangle, axis-parallel rays, misses).
@@ -6,7 +6,7 @@
 
 use glam::{Vec3, Vec3A};
 use lcdepth_render::bvh::{Accel, Hit32};
-use lcdepth_render::packet::{Hits8, LANES};
+use lcdepth_render::packet::{LANES, PacketHits};
 use lcdepth_render::sampler::hash;
 use lcdepth_render::scene::Triangle;
 use lcdepth_render::simd;
@@ -94,7 +94,7 @@ fn camera_scene() -> Vec<Triangle> {
     tris
 }
 
-/// Camera-like packets: for each pixel of a `w`×`h` grid of slopes over ±0.5, 8 rays from points
+/// Camera-like packets: for each pixel of a `w`×`h` grid of slopes over ±0.5, a packet of rays from points
 /// of a 2 mm stop at z = 0 through the pixel's point on the 16.4 cm focus plane.
 fn camera_packets(w: u32, h: u32) -> Vec<Packet> {
     let mut out = Vec::new();
@@ -105,7 +105,7 @@ fn camera_packets(w: u32, h: u32) -> Vec<Packet> {
             let focus = Vec3A::new(sx * 0.164, sy * 0.164, 0.164);
             let rays: Vec<(Vec3A, Vec3A)> = (0..LANES as u64)
                 .map(|k| {
-                    let i = (row * w + col) as u64 * 8 + k;
+                    let i = (row * w + col) as u64 * LANES as u64 + k;
                     let r = 0.001 * unit(i, 40).sqrt() as f32;
                     let phi = std::f32::consts::TAU * unit(i, 41) as f32;
                     let o = Vec3A::new(r * phi.cos(), r * phi.sin(), 0.0);
@@ -124,7 +124,7 @@ fn random_packets(count: u64) -> Vec<Packet> {
         .map(|p| {
             let rays: Vec<(Vec3A, Vec3A)> = (0..LANES as u64)
                 .map(|k| {
-                    let r = p * 8 + k;
+                    let r = p * LANES as u64 + k;
                     let o = Vec3A::new(
                         unit(r, 20) as f32 * 2.0 - 0.5,
                         unit(r, 21) as f32 * 2.0 - 0.5,
@@ -179,7 +179,7 @@ struct Tally {
 fn check(accel: &Accel, packets: &[Packet]) -> Tally {
     let mut tally = Tally::default();
     for (n, p) in packets.iter().enumerate() {
-        let hits = accel.closest_f32_x8(&p.0, &p.1);
+        let hits = accel.closest_f32_packet(&p.0, &p.1);
         for k in 0..LANES {
             tally.lanes += 1;
             let (o, d) = lane_ray(p, k);
@@ -257,7 +257,7 @@ fn coherent_camera_packets_match_brute_force_and_closest_f32() {
     assert!(t.brute_tri + t.f32_tri <= t.lanes / 100, "{t:?}");
 }
 
-fn bits(h: &Hits8) -> Vec<u32> {
+fn bits(h: &PacketHits) -> Vec<u32> {
     h.triangle
         .iter()
         .copied()
@@ -277,10 +277,10 @@ fn avx2_and_baseline_paths_give_the_same_bits() {
         simd::run(|| {
             let mut out = Vec::new();
             for p in &soup_packets {
-                out.extend(bits(&soup.closest_f32_x8(&p.0, &p.1)));
+                out.extend(bits(&soup.closest_f32_packet(&p.0, &p.1)));
             }
             for p in &cam_packets {
-                out.extend(bits(&cam.closest_f32_x8(&p.0, &p.1)));
+                out.extend(bits(&cam.closest_f32_packet(&p.0, &p.1)));
             }
             out
         })
@@ -305,7 +305,7 @@ fn avx2_and_baseline_paths_give_the_same_bits() {
 fn empty_scene_misses_everything() {
     let accel = Accel::build(&[]);
     let p = &random_packets(1)[0];
-    assert_eq!(accel.closest_f32_x8(&p.0, &p.1), Hits8::MISS);
+    assert_eq!(accel.closest_f32_packet(&p.0, &p.1), PacketHits::MISS);
 }
 
 #[test]
@@ -326,7 +326,7 @@ fn single_triangle_scene() {
         })
         .collect();
     let p = packet(&rays);
-    let h = accel.closest_f32_x8(&p.0, &p.1);
+    let h = accel.closest_f32_packet(&p.0, &p.1);
     for (k, &(o, d)) in rays.iter().enumerate() {
         let b = accel.closest_brute_force(o.as_dvec3(), d.as_dvec3(), 0.0, f64::INFINITY);
         // Inside the triangle at y = 0 exactly where |x| < 0.5.
@@ -410,7 +410,7 @@ fn axis_parallel_rays_and_origins_on_box_planes() {
     // between the faces meeting at an edge is arbitrary.
     assert_eq!(t.brute_t, 0, "{t:?}");
     for p in &packets {
-        let h = accel.closest_f32_x8(&p.0, &p.1);
+        let h = accel.closest_f32_packet(&p.0, &p.1);
         for k in 0..LANES {
             assert!(h.t[k] > 0.0 && !h.t[k].is_nan());
         }
@@ -428,7 +428,7 @@ fn packet_that_misses_everything() {
         })
         .collect();
     let p = packet(&rays);
-    assert_eq!(accel.closest_f32_x8(&p.0, &p.1), Hits8::MISS);
+    assert_eq!(accel.closest_f32_packet(&p.0, &p.1), PacketHits::MISS);
     for (o, d) in rays {
         assert!(accel.closest_f32(o, d).is_none());
         assert!(
@@ -445,7 +445,7 @@ fn packet_that_misses_everything() {
         })
         .collect();
     let q = packet(&back);
-    let h = accel.closest_f32_x8(&q.0, &q.1);
+    let h = accel.closest_f32_packet(&q.0, &q.1);
     assert!(h.triangle.iter().filter(|&&t| t != u32::MAX).count() >= 4);
 }
 
@@ -471,10 +471,10 @@ fn a_lane_hit_does_not_depend_on_the_other_lanes() {
         }
         let mut hits = 0;
         for (p, (o, d)) in packets.iter().enumerate() {
-            let h = accel.closest_f32_x8(o, d);
+            let h = accel.closest_f32_packet(o, d);
             for k in 0..LANES {
                 let (q, j) = ((p + 3 * k) % n, LANES - 1 - k);
-                let g = accel.closest_f32_x8(&moved[q].0, &moved[q].1);
+                let g = accel.closest_f32_packet(&moved[q].0, &moved[q].1);
                 assert_eq!(h.triangle[k], g.triangle[j], "packet {p} lane {k}");
                 assert_eq!(h.t[k].to_bits(), g.t[j].to_bits(), "packet {p} lane {k}");
                 assert_eq!(h.b1[k].to_bits(), g.b1[j].to_bits(), "packet {p} lane {k}");
@@ -513,7 +513,7 @@ fn shared_edges_resolve_ties_by_a_rule_of_the_ray_alone() {
     let back: Vec<Packet> = reversed.chunks_exact(LANES).map(packet).collect();
     let tri = |ps: &[Packet]| -> Vec<u32> {
         ps.iter()
-            .flat_map(|p| accel.closest_f32_x8(&p.0, &p.1).triangle)
+            .flat_map(|p| accel.closest_f32_packet(&p.0, &p.1).triangle)
             .collect()
     };
     let mut b = tri(&back);

@@ -1,7 +1,7 @@
 //! The AVX2 path of the render loop (`lcdepth_render::simd`) gives the same bytes as the
 //! baseline (SSE2) path: frames (fixed and adaptive sample counts) and the all-in-focus image,
 //! with and without a polariser, whole and partial sample batches,
-//! a textured diffuse card and an unlit one; and packets of 8 rays are shaded lane-parallel
+//! a textured diffuse card and an unlit one; and packets of rays are shaded lane-parallel
 //! with the same bits as one ray at a time. A test binary of its own: the switch is
 //! process-wide.
 
@@ -110,8 +110,9 @@ fn avx2_and_baseline_render_loops_give_identical_bytes() {
     let s = scene();
     let _switch = SWITCH.lock().unwrap_or_else(|e| e.into_inner());
     for polarizer in [false, true] {
-        // 16: whole batches of 8; 13: a partial batch at the end of each pixel.
-        for spp in [16, 13] {
+        // 16: one whole batch per pixel; 13: one batch partly filled; 20: a whole batch and
+        // four single samples.
+        for spp in [16, 13, 20] {
             lcdepth_render::simd::set_enabled(true);
             let fast = bits(&s, polarizer, spp);
             lcdepth_render::simd::set_enabled(false);
@@ -133,8 +134,9 @@ fn avx2_and_baseline_render_loops_give_identical_bytes() {
 #[test]
 fn packet_shading_equals_one_ray_at_a_time() {
     // Packets whose rays hit one card, both cards (two materials), or partly nothing, with
-    // footprints on and off, on both paths: `shade_hits_x8` against `shade_hit_f32` per lane.
-    use lcdepth_render::shading::{Footprints8, shade_hit_f32, shade_hits_x8};
+    // footprints on and off, on both paths: `shade_packet` against `shade_hit_f32` per lane.
+    use lcdepth_render::packet::LANES;
+    use lcdepth_render::shading::{PacketFootprints, shade_hit_f32, shade_packet};
     let scene = scene();
     let cam = RenderCamera {
         optics: lcdepth_optics::Camera::paper(),
@@ -158,10 +160,10 @@ fn packet_shading_equals_one_ray_at_a_time() {
                 // grows with p (a few mm to 3 cm at 12–20 cm): coherent to scattered.
                 let spread = 0.0005 + 0.03 * (p % 30) as f32 / 30.0;
                 let (cx, cy) = (u(p, 0) * 0.012 - 0.008, u(p, 1) * 0.012 - 0.006);
-                let mut o = [[0.0f32; 8]; 3];
-                let mut d = [[0.0f32; 8]; 3];
-                for k in 0..8 {
-                    let j = p * 8 + k as u64;
+                let mut o = [[0.0f32; LANES]; 3];
+                let mut d = [[0.0f32; LANES]; 3];
+                for k in 0..LANES {
+                    let j = p * LANES as u64 + k as u64;
                     o[0][k] = (u(j, 2) - 0.5) * 0.002;
                     o[1][k] = (u(j, 3) - 0.5) * 0.002;
                     let v = Vec3::new(
@@ -172,22 +174,24 @@ fn packet_shading_equals_one_ray_at_a_time() {
                     .normalize();
                     (d[0][k], d[1][k], d[2][k]) = (v.x, v.y, v.z);
                 }
-                let hits = scene.accel.closest_f32_x8(&o, &d);
-                let fp = Footprints8 {
+                let hits = scene.accel.closest_f32_packet(&o, &d);
+                let fp = PacketFootprints {
                     model: cam.footprint_model(false),
                     inv_share: 1.0 / 16.0,
-                    p_lc_dpt: std::array::from_fn(|k| u(p * 8 + k as u64, 6) * 10.0 - 4.3),
-                    level_u: std::array::from_fn(|k| u(p * 8 + k as u64, 7)),
+                    p_lc_dpt: std::array::from_fn(|k| {
+                        u(p * LANES as u64 + k as u64, 6) * 10.0 - 4.3
+                    }),
+                    level_u: std::array::from_fn(|k| u(p * LANES as u64 + k as u64, 7)),
                 };
                 let lanes =
-                    lcdepth_render::simd::run(|| shade_hits_x8(&scene, &settings, &hits, &d, &fp));
+                    lcdepth_render::simd::run(|| shade_packet(&scene, &settings, &hits, &d, &fp));
                 let tris: std::collections::BTreeSet<u32> = hits.triangle.iter().copied().collect();
                 kinds[tris.len().min(3) - 1] += 1;
-                for k in 0..8 {
+                for k in 0..LANES {
                     let dk = glam::Vec3A::new(d[0][k], d[1][k], d[2][k]);
                     let one = shade_hit_f32(&scene, &settings, hits.lane(k), dk, Some(&fp.lane(k)));
                     assert_eq!(
-                        lanes[k].to_array().map(f32::to_bits),
+                        [lanes[0][k], lanes[1][k], lanes[2][k]].map(f32::to_bits),
                         one.to_array().map(f32::to_bits),
                         "packet {p} lane {k} (triangles {tris:?}, AVX2 {avx2}, {filter:?})"
                     );
@@ -198,4 +202,50 @@ fn packet_shading_equals_one_ray_at_a_time() {
     lcdepth_render::simd::set_enabled(true);
     // Every kind of packet occurred: one triangle, two, and more (or misses).
     assert!(kinds.iter().all(|&n| n > 20), "{kinds:?}");
+}
+
+#[test]
+fn batched_samples_equal_single_samples() {
+    // A pixel's samples traced as packets (whole, partly filled) give the same sums, bit for
+    // bit, as each sample traced alone (the single-sample path). Point lookups: a sample's
+    // value then does not depend on how many samples share the pixel.
+    let scene = scene();
+    for polarizer in [false, true] {
+        let mut c = CameraConfig::default();
+        c.sensor.width_px = 40;
+        c.sensor.height_px = 30;
+        c.lens.polarizer = polarizer;
+        let cam = RenderCamera {
+            optics: c.build(std::path::Path::new(".")).unwrap(),
+            pose: CameraPose::default(),
+        };
+        let r = FrameRenderer {
+            scene: &scene,
+            camera: &cam,
+            sampling: SampleSettings { spp: 16, seed: 5 },
+            shading: ShadingSettings {
+                background: Vec3::new(0.1, 0.2, 0.3),
+                texture_filter: lcdepth_render::TextureFilter::Point,
+            },
+        };
+        let mut distinct = std::collections::BTreeSet::new();
+        for (col, row) in [(3, 4), (20, 15), (22, 14), (35, 25), (11, 17)] {
+            for (start, end) in [(0, 16), (0, 13), (3, 12), (0, 20), (8, 40)] {
+                let (sum, sq) = r.pixel_samples(0, col, row, start, end);
+                let (mut one, mut one_sq) = (glam::DVec3::ZERO, 0.0);
+                for i in start..end {
+                    let (s, q) = r.pixel_samples(0, col, row, i, i + 1);
+                    one += s;
+                    one_sq += q;
+                }
+                assert_eq!(
+                    (sum.to_array().map(f64::to_bits), sq.to_bits()),
+                    (one.to_array().map(f64::to_bits), one_sq.to_bits()),
+                    "pixel ({col}, {row}), samples {start}..{end}, polarizer {polarizer}"
+                );
+                distinct.insert(sum.x.to_bits());
+            }
+        }
+        assert!(distinct.len() > 15, "{} distinct sums", distinct.len());
+    }
 }
