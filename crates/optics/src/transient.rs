@@ -272,39 +272,23 @@ impl PowerTable {
             x[k] = (self.a + self.b * u[k]).clamp(0.0, 1.0) * Self::SEGMENTS as f32;
             i[k] = (x[k] as i32).min(Self::SEGMENTS as i32 - 1);
         }
-        let (mut a, mut b) = ([0f32; N], [0f32; N]);
         // Eight lanes at a time by register permutes where the CPU has AVX2 (i ∈ 0..16).
-        const K: usize = lcdepth_simd::table::LANES;
-        let (lo, hi) = (
-            self.p_dpt.first_chunk::<16>().expect("17 entries"),
-            self.p_dpt.last_chunk::<16>().expect("17 entries"),
-        );
-        let mut permuted = N % K == 0;
-        for h in 0..N / K {
-            let Some(ih) = i[h * K..].first_chunk::<K>() else {
-                permuted = false;
-                break;
-            };
-            match (
-                lcdepth_simd::table::lookup16_x8(lo, ih),
-                lcdepth_simd::table::lookup16_x8(hi, ih),
-            ) {
-                (Some(pa), Some(pb)) => {
-                    a[h * K..(h + 1) * K].copy_from_slice(&pa);
-                    b[h * K..(h + 1) * K].copy_from_slice(&pb);
+        let lo = self.p_dpt.first_chunk::<16>().expect("17 entries");
+        let hi = self.p_dpt.last_chunk::<16>().expect("17 entries");
+        let (a, b) = match (
+            lcdepth_simd::table::lookup16_lanes(lo, &i),
+            lcdepth_simd::table::lookup16_lanes(hi, &i),
+        ) {
+            (Some(a), Some(b)) => (a, b),
+            _ => {
+                let (mut a, mut b) = ([0f32; N], [0f32; N]);
+                for k in 0..N {
+                    let j = i[k] as usize;
+                    (a[k], b[k]) = (self.p_dpt[j], self.p_dpt[j + 1]);
                 }
-                _ => {
-                    permuted = false;
-                    break;
-                }
+                (a, b)
             }
-        }
-        if !permuted {
-            for k in 0..N {
-                let j = i[k] as usize;
-                (a[k], b[k]) = (self.p_dpt[j], self.p_dpt[j + 1]);
-            }
-        }
+        };
         let mut p = [0f32; N];
         for k in 0..N {
             let f = x[k] - i[k] as f32;

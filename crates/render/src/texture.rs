@@ -70,7 +70,7 @@ impl Wrap {
         }
     }
 
-    /// The same mode for [`Srgb8Pyramid::bilinear_x8`].
+    /// The same mode for [`Srgb8Pyramid::bilinear_lanes`].
     #[inline(always)]
     fn simd(self) -> lcdepth_simd::texture::Wrap {
         match self {
@@ -99,7 +99,7 @@ impl Wrap {
 #[derive(Debug, Clone, PartialEq)]
 enum Texels {
     /// sRGB-encoded RGB and linear alpha bytes, with the decoding table of the colour bytes
-    /// (and the AVX2 lookup, [`Srgb8Pyramid::bilinear_x8`]).
+    /// (and the AVX2 lookup, [`Srgb8Pyramid::bilinear_lanes`]).
     Srgb8(Srgb8Pyramid),
     /// Linear RGBA.
     Linear(Vec<Vec4>),
@@ -480,7 +480,7 @@ impl TextureRef {
 
     /// [`Self::sample_footprint`] of [`LANES`] lookups at once (`area: None`: [`Self::sample`]
     /// of each), with the same value per lane: for bilinear lookups of 8-bit images on the
-    /// AVX2 path by [`Srgb8Pyramid::bilinear_x8`], 8 lanes per call (its level choice is
+    /// AVX2 path by [`Srgb8Pyramid::bilinear_lanes`] (its level choice is
     /// [`footprint_level`]'s, its transform [`UvTransform::apply_f32`]'s), otherwise lane by
     /// lane. Coordinates are `uv[axis][lane]`, the result `out[channel][lane]` (linear RGBA).
     #[inline(always)]
@@ -492,7 +492,9 @@ impl TextureRef {
         level_u: &Lanes<f32>,
     ) -> [Lanes<f32>; 4] {
         if let (Texels::Srgb8(p), false) = (&img.texels, self.nearest) {
-            let footprints = area.filter(|_| self.mipmaps);
+            let footprints = area
+                .filter(|_| self.mipmaps)
+                .map(|area| Footprints { area, level_u });
             let t = &self.transform;
             let affine = UvAffine {
                 scale: t.scale.as_vec2().to_array(),
@@ -501,29 +503,7 @@ impl TextureRef {
                 rotation: (t.rotation != 0.0).then(|| (t.rotation as f32).sin_cos()),
             };
             let wrap = [self.wrap_s.simd(), self.wrap_t.simd()];
-            // The kernel's lanes at a time.
-            const K: usize = lcdepth_simd::texture::LANES;
-            let mut out = [[0.0; LANES]; 4];
-            let mut done = true;
-            for h in 0..LANES / K {
-                let part = |a: &Lanes<f32>| -> [f32; K] {
-                    let mut r = [0.0; K];
-                    r.copy_from_slice(&a[h * K..(h + 1) * K]);
-                    r
-                };
-                let uvh = [part(&uv[0]), part(&uv[1])];
-                let (lh, fh) = (part(level_u), footprints.map(part));
-                let fp = fh.as_ref().map(|area| Footprints { area, level_u: &lh });
-                match p.bilinear_x8(wrap, &affine, &uvh, fp) {
-                    Some(o) => {
-                        for c in 0..4 {
-                            out[c][h * K..(h + 1) * K].copy_from_slice(&o[c]);
-                        }
-                    }
-                    None => done = false,
-                }
-            }
-            if done {
+            if let Some(out) = p.bilinear_lanes(wrap, &affine, uv, footprints) {
                 return out;
             }
         }

@@ -1,20 +1,25 @@
-//! Lookups in a 16-entry table for eight lanes at once by AVX2 permutes (registers only, no
+//! Lookups in a 16-entry table for eight lanes at a time by AVX2 permutes (registers only, no
 //! memory access per lane).
 
-/// Lanes of [`lookup16_x8`].
+/// Lanes of one 256-bit register of [`lookup16_lanes`] (calls take multiples of it).
 pub const LANES: usize = 8;
 
-/// `table[i[k]]` for each lane `k` (indices in 0..16; other indices give some entry of the
-/// table), or `None` where the AVX2 path is not [`crate::active`] (the caller then reads the
-/// table lane by lane).
+/// `table[i[k]]` for each of the `N` lanes `k` (indices in 0..16; other indices give some
+/// entry of the table), or `None` where the AVX2 path is not [`crate::active`] or `N` is not a
+/// multiple of eight (the caller then reads the table lane by lane).
 #[inline]
-pub fn lookup16_x8(table: &[f32; 16], i: &[i32; LANES]) -> Option<[f32; LANES]> {
+pub fn lookup16_lanes<const N: usize>(table: &[f32; 16], i: &[i32; N]) -> Option<[f32; N]> {
     #[cfg(target_arch = "x86_64")]
-    if crate::active() {
-        #[allow(unsafe_code)]
-        // SAFETY: `active()` checked at run time that this CPU has AVX2; the kernel reads only
-        // the two arrays it is given.
-        return Some(unsafe { avx2::lookup16(table, i) });
+    if N.is_multiple_of(LANES) && crate::active() {
+        let mut out = [0.0f32; N];
+        for (o, i) in out.chunks_exact_mut(LANES).zip(i.chunks_exact(LANES)) {
+            let i = i.first_chunk().expect("a chunk of eight");
+            #[allow(unsafe_code)]
+            // SAFETY: `active()` checked at run time that this CPU has AVX2; the kernel reads
+            // only the two arrays it is given.
+            o.copy_from_slice(&unsafe { avx2::lookup16(table, i) });
+        }
+        return Some(out);
     }
     let _ = (table, i);
     None
@@ -26,7 +31,8 @@ mod avx2 {
     use super::LANES;
     use std::arch::x86_64::*;
 
-    /// See [`super::lookup16_x8`]. Safety: the CPU must have AVX2.
+    /// Eight lanes of [`super::lookup16_lanes`]. Safety: the CPU must have AVX2.
+    #[inline]
     #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn lookup16(table: &[f32; 16], i: &[i32; LANES]) -> [f32; LANES] {
         // SAFETY: unaligned loads of 8-entry halves and of the 8 indices, and a store into an
@@ -56,19 +62,27 @@ mod tests {
     #[test]
     fn permutes_read_the_table() {
         let table: [f32; 16] = std::array::from_fn(|k| (k as f32 + 0.5).sqrt() * -3.0);
-        for r in 0..16 {
-            let i: [i32; LANES] = std::array::from_fn(|k| ((r * 5 + k * 3) % 16) as i32);
-            let Some(got) = lookup16_x8(&table, &i) else {
-                return; // no AVX2 on this machine: nothing to compare
-            };
-            for k in 0..LANES {
-                assert_eq!(
-                    got[k].to_bits(),
-                    table[i[k] as usize].to_bits(),
-                    "index {}",
-                    i[k]
-                );
+        fn check<const N: usize>(table: &[f32; 16]) {
+            for r in 0..16 {
+                let i: [i32; N] = std::array::from_fn(|k| ((r * 5 + k * 3) % 16) as i32);
+                let Some(got) = lookup16_lanes(table, &i) else {
+                    assert!(!crate::active(), "AVX2 present: a result is expected");
+                    return;
+                };
+                for k in 0..N {
+                    assert_eq!(
+                        got[k].to_bits(),
+                        table[i[k] as usize].to_bits(),
+                        "index {} of {N} lanes",
+                        i[k]
+                    );
+                }
             }
         }
+        check::<8>(&table);
+        check::<16>(&table);
+        check::<32>(&table);
+        // Not a multiple of eight: the caller reads the table itself.
+        assert!(lookup16_lanes(&table, &[0i32; 12]).is_none());
     }
 }

@@ -1,14 +1,16 @@
 //! The AVX2 form of the renderer's bilinear lookup in an 8-bit sRGB mip pyramid: eight
-//! lookups at once, with the texel fetches and the sRGB decoding done by gathers.
+//! lookups per 256-bit register (any multiple of eight per call), with the texel fetches and
+//! the sRGB decoding done by gathers.
 //!
 //! [`Srgb8Pyramid`] owns the texels of every level in one array, so that one gather serves
 //! lanes that look up different levels, and checks at construction that every level lies
-//! inside it; [`Srgb8Pyramid::bilinear_x8`] clamps every index it forms into its level, so no
+//! inside it; [`Srgb8Pyramid::bilinear_lanes`] clamps every index it forms into its level, so no
 //! input can make it read out of bounds. The scalar reference is the renderer's
 //! `TextureRef` lookup (`lcdepth_render::texture`); its tests check that both give the same
 //! bits, for all wrap modes and for coordinates far outside [0, 1].
 
-/// Lanes of [`Srgb8Pyramid::bilinear_x8`].
+/// Lanes of one 256-bit register of [`Srgb8Pyramid::bilinear_lanes`] (calls take multiples of
+/// it).
 pub const LANES: usize = 8;
 
 /// How a coordinate outside [0, 1] is mapped (the glTF sampler wrap modes).
@@ -34,14 +36,15 @@ pub struct UvAffine {
     pub rotation: Option<(f32, f32)>,
 }
 
-/// Per-lane footprints of [`Srgb8Pyramid::bilinear_x8`]: the area each lookup covers (texels
-/// of level 0) and its uniform number for the choice between the two levels around it.
+/// Per-lane footprints of [`Srgb8Pyramid::bilinear_lanes`] (`N` lanes): the area each lookup
+/// covers (texels of level 0) and its uniform number for the choice between the two levels
+/// around it.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Footprints<'a> {
+pub struct Footprints<'a, const N: usize = LANES> {
     /// Texels of level 0 covered.
-    pub area: &'a [f32; LANES],
+    pub area: &'a [f32; N],
     /// Uniform numbers in [0, 1).
-    pub level_u: &'a [f32; LANES],
+    pub level_u: &'a [f32; N],
 }
 
 /// Texels of every level of an 8-bit image, RGBA bytes packed little-endian into `u32` (red
@@ -94,8 +97,10 @@ impl Srgb8Pyramid {
     }
 
     /// Bilinear lookups of lane `k` at coordinates `(uv[0][k], uv[1][k])`, transformed by
-    /// `transform`, as linear RGBA `out[channel][lane]`; `None` where the AVX2 path is not
-    /// [`crate::active`] (the caller then makes the lookups one by one).
+    /// `transform`, as linear RGBA `out[channel][lane]`, for `N` lanes (a multiple of
+    /// [`LANES`], one register of eight at a time); `None` where the AVX2 path is not
+    /// [`crate::active`] or `N` is not a multiple of eight (the caller then makes the lookups
+    /// one by one).
     ///
     /// The level: 0 without footprints; else, with `a = 0.3025·area` (`(0.55·√area)²`), 0 where
     /// `a ≤ 1` (or NaN), otherwise `⌊lod⌋` or `⌊lod⌋ + 1` for `lod = min(½·log2(min(a, 10³⁰)),
@@ -107,15 +112,15 @@ impl Srgb8Pyramid {
     /// around, the other modes clamp `c` to [0, n − 1]). Colour bytes are decoded through the
     /// table, alpha as `byte / 255`.
     #[inline]
-    pub fn bilinear_x8(
+    pub fn bilinear_lanes<const N: usize>(
         &self,
         wrap: [Wrap; 2],
         transform: &UvAffine,
-        uv: &[[f32; LANES]; 2],
-        footprints: Option<Footprints>,
-    ) -> Option<[[f32; LANES]; 4]> {
+        uv: &[[f32; N]; 2],
+        footprints: Option<Footprints<N>>,
+    ) -> Option<[[f32; N]; 4]> {
         #[cfg(target_arch = "x86_64")]
-        if crate::active() {
+        if N.is_multiple_of(LANES) && crate::active() {
             #[allow(unsafe_code)]
             // SAFETY: `active()` checked at run time that this CPU has AVX2 and FMA; the
             // kernel's reads stay inside `self`'s arrays (see `avx2::bilinear`).
@@ -202,15 +207,16 @@ mod avx2 {
         (_mm256_min_epu32(i0, n1), _mm256_min_epu32(i1, n1), f)
     }
 
-    /// The mip level of each lane (see [`Srgb8Pyramid::bilinear_x8`]), as `footprint_level`.
+    /// The mip level of each lane (see [`Srgb8Pyramid::bilinear_lanes`]), as
+    /// `footprint_level`, from the footprints' `area` and `level_u`.
     #[inline]
     #[target_feature(enable = "avx2,fma")]
-    fn level(levels: usize, f: &Footprints) -> __m256i {
+    fn level(levels: usize, area: &[f32; LANES], level_u: &[f32; LANES]) -> __m256i {
         // SAFETY: unaligned loads of 8-lane arrays.
         let (area, level_u) = unsafe {
             (
-                _mm256_loadu_ps(f.area.as_ptr()),
-                _mm256_loadu_ps(f.level_u.as_ptr()),
+                _mm256_loadu_ps(area.as_ptr()),
+                _mm256_loadu_ps(level_u.as_ptr()),
             )
         };
         let a = _mm256_mul_ps(_mm256_set1_ps(0.3025), area);
@@ -238,14 +244,9 @@ mod avx2 {
     /// The texture transform of both coordinates.
     #[inline]
     #[target_feature(enable = "avx2,fma")]
-    fn transform(t: &UvAffine, uv: &[[f32; LANES]; 2]) -> (__m256, __m256) {
+    fn transform(t: &UvAffine, u: &[f32; LANES], v: &[f32; LANES]) -> (__m256, __m256) {
         // SAFETY: unaligned loads of 8-lane arrays.
-        let (u, v) = unsafe {
-            (
-                _mm256_loadu_ps(uv[0].as_ptr()),
-                _mm256_loadu_ps(uv[1].as_ptr()),
-            )
-        };
+        let (u, v) = unsafe { (_mm256_loadu_ps(u.as_ptr()), _mm256_loadu_ps(v.as_ptr())) };
         let su = _mm256_mul_ps(u, _mm256_set1_ps(t.scale[0]));
         let sv = _mm256_mul_ps(v, _mm256_set1_ps(t.scale[1]));
         let (su, sv) = match t.rotation {
@@ -290,22 +291,62 @@ mod avx2 {
         ]
     }
 
-    /// See [`Srgb8Pyramid::bilinear_x8`].
+    /// See [`Srgb8Pyramid::bilinear_lanes`]: the lanes eight at a time ([`bilinear8`]); `N`
+    /// must be a multiple of eight.
+    ///
+    /// Safety: the CPU must have AVX2.
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn bilinear<const N: usize>(
+        p: &Srgb8Pyramid,
+        wrap: [Wrap; 2],
+        affine: &UvAffine,
+        uv: &[[f32; N]; 2],
+        footprints: Option<Footprints<N>>,
+    ) -> [[f32; N]; 4] {
+        let mut out = [[0.0f32; N]; 4];
+        // Lanes `first..first + 8` of an `N`-lane array.
+        #[inline(always)]
+        fn part<const N: usize>(a: &[f32; N], first: usize) -> &[f32; LANES] {
+            a[first..].first_chunk().expect("N is a multiple of 8")
+        }
+        for first in (0..N).step_by(LANES) {
+            let fp = footprints.map(|f| (part(f.area, first), part(f.level_u, first)));
+            // SAFETY: the CPU has AVX2 (the caller's contract).
+            let v = unsafe {
+                bilinear8(
+                    p,
+                    wrap,
+                    affine,
+                    part(&uv[0], first),
+                    part(&uv[1], first),
+                    fp,
+                )
+            };
+            for (o, v) in out.iter_mut().zip(&v) {
+                o[first..first + LANES].copy_from_slice(v);
+            }
+        }
+        out
+    }
+
+    /// Eight lookups of [`bilinear`]: coordinates `(u, v)`, footprints `(area, level_u)`.
     ///
     /// Safety: the CPU must have AVX2. Reads: the level table at the clamped level index;
     /// texels at `offset + y·width + x` with `x < width`, `y < height` (clamped by [`axis`]),
     /// inside the array by [`Srgb8Pyramid::new`]'s checks; the decoding table at bytes.
+    #[inline]
     #[target_feature(enable = "avx2,fma")]
-    pub(super) unsafe fn bilinear(
+    unsafe fn bilinear8(
         p: &Srgb8Pyramid,
         wrap: [Wrap; 2],
         affine: &UvAffine,
-        uv: &[[f32; LANES]; 2],
-        footprints: Option<Footprints>,
+        u: &[f32; LANES],
+        v: &[f32; LANES],
+        footprints: Option<(&[f32; LANES], &[f32; LANES])>,
     ) -> [[f32; LANES]; 4] {
         let top = _mm256_set1_epi32(p.levels.len() as i32 - 1);
         let lv = match footprints {
-            Some(f) => level(p.levels.len(), &f),
+            Some((area, level_u)) => level(p.levels.len(), area, level_u),
             None => _mm256_setzero_si256(),
         };
         let lv4 = _mm256_slli_epi32::<2>(_mm256_min_epu32(lv, top));
@@ -315,7 +356,7 @@ mod avx2 {
             _mm256_i32gather_epi32::<4>(table, _mm256_add_epi32(lv4, _mm256_set1_epi32(k)))
         };
         let (w, h, offset) = (field(0), field(1), field(2));
-        let (s, t) = transform(affine, uv);
+        let (s, t) = transform(affine, u, v);
         let (x0, x1, fx) = axis(wrap[0], s, w);
         let (y0, y1, fy) = axis(wrap[1], t, h);
         let row0 = _mm256_add_epi32(offset, _mm256_mullo_epi32(y0, w));
