@@ -411,7 +411,7 @@ impl PacketBvh {
                 let first = ((e.child & !LEAF) >> 2) as usize;
                 let count = (e.child & 3) as usize + 1;
                 for (i, tri) in self.tris[first..first + count].iter().enumerate() {
-                    intersect_x8(tri, (first + i) as i32, rays, &mut best);
+                    intersect(tri, (first + i) as i32, rays, &mut best);
                 }
                 tmax_any = best.t.max_lane();
             }
@@ -657,7 +657,7 @@ fn slab_test<const MIXED: bool>(lo: &[f32; 3], hi: &[f32; 3], rays: &Rays, tmax:
 /// `Accel::closest_f32` (glam's `cross` and `dot`): updates each lane's closest hit where this
 /// one is nearer, or equally near with a lower index.
 #[inline(always)]
-fn intersect_x8(tri: &[f32; 9], idx: i32, rays: &Rays, best: &mut Best) {
+fn intersect(tri: &[f32; 9], idx: i32, rays: &Rays, best: &mut Best) {
     let c = |i: usize| Vf::splat(tri[i]);
     let (v0x, v0y, v0z) = (c(0), c(1), c(2));
     let (e1x, e1y, e1z) = (c(3), c(4), c(5));
@@ -672,13 +672,24 @@ fn intersect_x8(tri: &[f32; 9], idx: i32, rays: &Rays, best: &mut Best) {
     let inv = Vf::splat(1.0) / det;
     let (sx, sy, sz) = (ox - v0x, oy - v0y, oz - v0z);
     let b1 = ((sx * pvx + sy * pvy) + sz * pvz) * inv;
+    let zero = Vf::splat(0.0);
+    // Where no lane has 0 ≤ b1 ≤ 1, no lane can hit the triangle (`ok` below needs b1 ≥ 0,
+    // b2 ≥ 0 and b1 + b2 ≤ 1, hence b1 ≤ 1: rounding is monotone) and the rest is not
+    // computed: many packets that pass a leaf's box miss one of its triangles.
+    if b1
+        .cmp(zero, |x, y| x >= y)
+        .and(b1.cmp(Vf::splat(1.0), |x, y| x <= y))
+        .bits()
+        == 0
+    {
+        return;
+    }
     // q = s × e1
     let qx = sy * e1z - sz * e1y;
     let qy = sz * e1x - sx * e1z;
     let qz = sx * e1y - sy * e1x;
     let b2 = ((dx * qx + dy * qy) + dz * qz) * inv;
     let t = ((e2x * qx + e2y * qy) + e2z * qz) * inv;
-    let zero = Vf::splat(0.0);
     let mut lower = [0i32; LANES];
     for k in 0..LANES {
         lower[k] = -i32::from(idx < best.index.0[k]);
