@@ -68,15 +68,56 @@ fn mitsuba(run: &Path, peer: &Path, python: &Path, args: &[&str]) -> Option<Vec<
     Some(text.get(before..)?.lines().map(str::to_owned).collect())
 }
 
-/// `"key": number` from a JSON line (the records are flat).
-fn json_num(line: &str, key: &str) -> Option<f64> {
+/// `"key": [numbers]` from a JSON line.
+fn json_nums(line: &str, key: &str) -> Option<Vec<f64>> {
     let v: serde_json::Value = serde_json::from_str(line).ok()?;
-    v.get(key)?.as_f64()
+    v.get(key)?.as_array()?.iter().map(|x| x.as_f64()).collect()
+}
+
+fn min(v: &[f64]) -> f64 {
+    v.iter().copied().fold(f64::INFINITY, f64::min)
+}
+
+/// Mitsuba's per-repetition render times (s) at each of `spps` with `integrator`, from one
+/// run of the peer script (`None` where it failed or printed no record).
+fn mitsuba_times(
+    (run, peer, python): (&Path, &Path, &Path),
+    integrator: &str,
+    spps: &[u32],
+    reps: usize,
+) -> Option<Vec<Vec<f64>>> {
+    let reps_s = reps.to_string();
+    let spp_s: Vec<String> = spps.iter().map(|s| s.to_string()).collect();
+    let mut args = vec![
+        "--variant",
+        "llvm_ad_rgb",
+        "--integrator",
+        integrator,
+        "--spp",
+    ];
+    args.extend(spp_s.iter().map(String::as_str));
+    args.extend(["--reps", reps_s.as_str(), "--tag", "_lcdepth_bench"]);
+    let lines = mitsuba(run, peer, python, &args)?;
+    let frames: Vec<&String> = lines.iter().filter(|l| l.contains("\"frame\"")).collect();
+    (0..spps.len())
+        .map(|k| json_nums(frames.get(k)?, "times_s"))
+        .collect()
 }
 
 fn main() {
     let quick = std::env::var_os("LCDEPTH_BENCH_QUICK").is_some();
-    let reps = if quick { 1 } else { 3 };
+    let reps = std::env::var("LCDEPTH_BENCH_REPS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(if quick { 1 } else { 3 })
+        .max(1);
+    // Rounds of (ours, Mitsuba path) one after the other, so that both see the same changes
+    // of the machine's load.
+    let rounds: usize = std::env::var("LCDEPTH_BENCH_ROUNDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1)
+        .max(1);
     let run = env_path("LCDEPTH_PEER_RUN", "/work/peer/run");
     let peer = env_path("LCDEPTH_PEER_DIR", "/work/shared/bench/peer-render");
     let python = env_path("LCDEPTH_PEER_PYTHON", "/work/peer/venv-mi/bin/python");
@@ -133,23 +174,75 @@ fn main() {
             t0.elapsed().as_secs_f64()
         );
     }
-    println!("== primary-ray throughput, {w}×{h}, {threads} threads, median of {reps}");
+    println!(
+        "== primary-ray throughput, {w}×{h}, {threads} threads, {rounds} round(s) of {reps} repetitions each (median; best in brackets)"
+    );
     let spps = [16u32, 64];
-    let mut ours = Vec::new();
-    for &spp in &spps {
-        let mut times = Vec::new();
-        for _ in 0..reps {
-            let t0 = Instant::now();
-            let img: RadianceImage = r(spp).frame(0);
-            times.push(t0.elapsed().as_secs_f64());
-            std::hint::black_box(img);
-        }
-        let med = median(times);
-        let mrays = (w * h) as f64 * spp as f64 / med / 1e6;
-        println!("lcdepth            spp {spp:4}: {med:7.3} s  {mrays:6.2} Mrays/s");
-        ours.push(mrays);
+    let rays = |spp: u32, t: f64| (w * h) as f64 * spp as f64 / t / 1e6;
+    let peers = (run.as_path(), peer.as_path(), python.as_path());
+    if !python.exists() {
+        println!(
+            "mitsuba: skipped ({} not found; see docs/performance.md for the venv)",
+            python.display()
+        );
     }
-    // The same with point texture lookups (no footprint filter), for the cost of the filter.
+    // All repetitions of all rounds, per spp: ours, Mitsuba path.
+    let mut all = vec![(Vec::new(), Vec::new()); spps.len()];
+    for round in 0..rounds {
+        let mut ours = Vec::new();
+        for (k, &spp) in spps.iter().enumerate() {
+            let mut times = Vec::new();
+            for _ in 0..reps {
+                let t0 = Instant::now();
+                let img: RadianceImage = r(spp).frame(0);
+                times.push(t0.elapsed().as_secs_f64());
+                std::hint::black_box(img);
+            }
+            let med = median(times.clone());
+            println!(
+                "lcdepth            spp {spp:4}: {med:7.3} s  {:6.2} Mrays/s  [{:6.2}]  (round {})",
+                rays(spp, med),
+                rays(spp, min(&times)),
+                round + 1
+            );
+            all[k].0.extend(&times);
+            ours.push(times);
+        }
+        if !python.exists() {
+            continue;
+        }
+        let Some(theirs) = mitsuba_times(peers, "path", &spps, reps) else {
+            continue;
+        };
+        for (k, (&spp, t)) in spps.iter().zip(&theirs).enumerate() {
+            let (m, mb) = (rays(spp, median(t.clone())), rays(spp, min(t)));
+            let (o, ob) = (rays(spp, median(ours[k].clone())), rays(spp, min(&ours[k])));
+            println!(
+                "mitsuba llvm path  spp {spp:4}: {m:6.2} Mrays/s  [{mb:6.2}]   lcdepth / mitsuba = {:.2}  [{:.2}]  (round {})",
+                o / m,
+                ob / mb,
+                round + 1
+            );
+            all[k].1.extend(t);
+        }
+    }
+    if rounds > 1 {
+        for (&spp, (o, m)) in spps.iter().zip(&all) {
+            if m.is_empty() {
+                continue;
+            }
+            let (om, mm) = (rays(spp, median(o.clone())), rays(spp, median(m.clone())));
+            let (ob, mb) = (rays(spp, min(o)), rays(spp, min(m)));
+            println!(
+                "all rounds, spp {spp:4}: lcdepth {om:6.2} [{ob:6.2}], mitsuba path {mm:6.2} [{mb:6.2}] Mrays/s: lcdepth / mitsuba = {:.2} (medians), {:.2} (best times)",
+                om / mm,
+                ob / mb
+            );
+        }
+    }
+    // The same with point texture lookups (no footprint filter), for the cost of the filter,
+    // and Mitsuba's unlit integrator (no lighting at all), once.
+    let mut point = Vec::new();
     for &spp in &spps {
         let mut rr = r(spp);
         rr.shading.texture_filter = lcdepth_render::TextureFilter::Point;
@@ -160,36 +253,26 @@ fn main() {
             times.push(t0.elapsed().as_secs_f64());
         }
         let med = median(times);
-        let mrays = (w * h) as f64 * spp as f64 / med / 1e6;
-        println!("lcdepth (point lookups) spp {spp:4}: {med:7.3} s  {mrays:6.2} Mrays/s");
-    }
-    if python.exists() {
-        for integrator in ["path", "unlit"] {
-            let reps_s = reps.to_string();
-            let mut args = vec!["--variant", "llvm_ad_rgb", "--integrator", integrator];
-            args.push("--spp");
-            let spp_s: Vec<String> = spps.iter().map(|s| s.to_string()).collect();
-            args.extend(spp_s.iter().map(String::as_str));
-            args.extend(["--reps", reps_s.as_str(), "--tag", "_lcdepth_bench"]);
-            let Some(lines) = mitsuba(&run, &peer, &python, &args) else {
-                continue;
-            };
-            let frames: Vec<&String> = lines.iter().filter(|l| l.contains("\"frame\"")).collect();
-            for (k, &spp) in spps.iter().enumerate() {
-                let Some(m) = frames.get(k).and_then(|l| json_num(l, "mrays_per_s")) else {
-                    continue;
-                };
-                println!(
-                    "mitsuba llvm {integrator:5} spp {spp:4}: {m:6.2} Mrays/s   lcdepth / mitsuba = {:.2}",
-                    ours[k] / m
-                );
-            }
-        }
-    } else {
         println!(
-            "mitsuba: skipped ({} not found; see docs/performance.md for the venv)",
-            python.display()
+            "lcdepth (point lookups) spp {spp:4}: {med:7.3} s  {:6.2} Mrays/s",
+            rays(spp, med)
         );
+        point.push(rays(spp, med));
+    }
+    if let Some(theirs) = python
+        .exists()
+        .then(|| mitsuba_times(peers, "unlit", &spps, reps))
+        .flatten()
+    {
+        for (k, (&spp, t)) in spps.iter().zip(&theirs).enumerate() {
+            let m = rays(spp, median(t.clone()));
+            let ours = rays(spp, median(all[k].0.clone()));
+            println!(
+                "mitsuba llvm unlit spp {spp:4}: {m:6.2} Mrays/s   lcdepth / mitsuba = {:.2} (point lookups: {:.2})",
+                ours / m,
+                point[k] / m
+            );
+        }
     }
     println!("(quoted from the bench README, not measured here: Blender Cycles ≈ 3.6 Mrays/s)");
 
