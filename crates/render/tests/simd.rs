@@ -58,16 +58,21 @@ fn scene() -> lcdepth_render::scene::Scene {
     s
 }
 
-fn bits(scene: &lcdepth_render::scene::Scene, polarizer: bool, spp: u32) -> Vec<u32> {
+/// The paper camera at 40×30 pixels, 3 frames, with or without the polariser.
+fn camera(polarizer: bool) -> RenderCamera {
     let mut c = CameraConfig::default();
     c.sensor.width_px = 40;
     c.sensor.height_px = 30;
     c.capture.frame_count = 3;
     c.lens.polarizer = polarizer;
-    let cam = RenderCamera {
+    RenderCamera {
         optics: c.build(std::path::Path::new(".")).unwrap(),
         pose: CameraPose::default(),
-    };
+    }
+}
+
+fn bits(scene: &lcdepth_render::scene::Scene, polarizer: bool, spp: u32) -> Vec<u32> {
+    let cam = camera(polarizer);
     let r = FrameRenderer {
         scene,
         camera: &cam,
@@ -211,14 +216,7 @@ fn batched_samples_equal_single_samples() {
     // value then does not depend on how many samples share the pixel.
     let scene = scene();
     for polarizer in [false, true] {
-        let mut c = CameraConfig::default();
-        c.sensor.width_px = 40;
-        c.sensor.height_px = 30;
-        c.lens.polarizer = polarizer;
-        let cam = RenderCamera {
-            optics: c.build(std::path::Path::new(".")).unwrap(),
-            pose: CameraPose::default(),
-        };
+        let cam = camera(polarizer);
         let r = FrameRenderer {
             scene: &scene,
             camera: &cam,
