@@ -413,6 +413,13 @@ pub fn shade_packet(
     d: &[Lanes<f32>; 3],
     fp: &PacketFootprints,
 ) -> [Lanes<f32>; 3] {
+    // Every lane on one triangle (most packets): one material pass, no per-lane reads.
+    let first = hits.triangle[0];
+    if first != u32::MAX && hits.triangle.iter().all(|&t| t == first) {
+        let material = scene.attributes[first as usize].material as usize;
+        let tri = [first as usize; LANES];
+        return shade_material_packet(scene, settings, material, &tri, hits, d, fp);
+    }
     let bg = settings.background.to_array();
     let mut out = [[bg[0]; LANES], [bg[1]; LANES], [bg[2]; LANES]];
     // Misses keep the background.
