@@ -74,6 +74,26 @@ fn json_nums(line: &str, key: &str) -> Option<Vec<f64>> {
     v.get(key)?.as_array()?.iter().map(|x| x.as_f64()).collect()
 }
 
+/// Wall times (s) of `reps` calls of `f`.
+fn times(reps: usize, mut f: impl FnMut()) -> Vec<f64> {
+    (0..reps)
+        .map(|_| {
+            let t0 = Instant::now();
+            f();
+            t0.elapsed().as_secs_f64()
+        })
+        .collect()
+}
+
+/// A positive count from the environment variable `key`, else `default`.
+fn env_count(key: &str, default: usize) -> usize {
+    std::env::var(key)
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(default)
+        .max(1)
+}
+
 fn min(v: &[f64]) -> f64 {
     v.iter().copied().fold(f64::INFINITY, f64::min)
 }
@@ -106,18 +126,10 @@ fn mitsuba_times(
 
 fn main() {
     let quick = std::env::var_os("LCDEPTH_BENCH_QUICK").is_some();
-    let reps = std::env::var("LCDEPTH_BENCH_REPS")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(if quick { 1 } else { 3 })
-        .max(1);
+    let reps = env_count("LCDEPTH_BENCH_REPS", if quick { 1 } else { 3 });
     // Rounds of (ours, Mitsuba path) one after the other, so that both see the same changes
     // of the machine's load.
-    let rounds: usize = std::env::var("LCDEPTH_BENCH_ROUNDS")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(1)
-        .max(1);
+    let rounds = env_count("LCDEPTH_BENCH_ROUNDS", 1);
     let run = env_path("LCDEPTH_PEER_RUN", "/work/peer/run");
     let peer = env_path("LCDEPTH_PEER_DIR", "/work/shared/bench/peer-render");
     let python = env_path("LCDEPTH_PEER_PYTHON", "/work/peer/venv-mi/bin/python");
@@ -158,19 +170,14 @@ fn main() {
         let t0 = Instant::now();
         bank.apply(&mut img.clone(), t).expect("psf");
         let first = t0.elapsed().as_secs_f64();
-        let mut times = Vec::new();
-        for _ in 0..reps {
-            let t0 = Instant::now();
-            bank.apply(&mut img, t).expect("psf");
-            times.push(t0.elapsed().as_secs_f64());
-        }
+        let psf = times(reps, || bank.apply(&mut img, t).expect("psf"));
         let sensor =
             lcdepth_render::formation::SensorPipeline::new(&cam.optics, 0.8, 0).expect("sensor");
         let t0 = Instant::now();
         std::hint::black_box(sensor.expose(&img, 0, true));
         println!(
             "== image formation per {w}×{h} frame: PSF (3 channels, FFT) {:.3} s (first, with kernels: {first:.3} s), sensor {:.3} s",
-            median(times),
+            median(psf),
             t0.elapsed().as_secs_f64()
         );
     }
@@ -191,22 +198,18 @@ fn main() {
     for round in 0..rounds {
         let mut ours = Vec::new();
         for (k, &spp) in spps.iter().enumerate() {
-            let mut times = Vec::new();
-            for _ in 0..reps {
-                let t0 = Instant::now();
-                let img: RadianceImage = r(spp).frame(0);
-                times.push(t0.elapsed().as_secs_f64());
-                std::hint::black_box(img);
-            }
-            let med = median(times.clone());
+            let frame_t = times(reps, || {
+                std::hint::black_box::<RadianceImage>(r(spp).frame(0));
+            });
+            let med = median(frame_t.clone());
             println!(
                 "lcdepth            spp {spp:4}: {med:7.3} s  {:6.2} Mrays/s  [{:6.2}]  (round {})",
                 rays(spp, med),
-                rays(spp, min(&times)),
+                rays(spp, min(&frame_t)),
                 round + 1
             );
-            all[k].0.extend(&times);
-            ours.push(times);
+            all[k].0.extend(&frame_t);
+            ours.push(frame_t);
         }
         if !python.exists() {
             continue;
@@ -246,13 +249,9 @@ fn main() {
     for &spp in &spps {
         let mut rr = r(spp);
         rr.shading.texture_filter = lcdepth_render::TextureFilter::Point;
-        let mut times = Vec::new();
-        for _ in 0..reps {
-            let t0 = Instant::now();
+        let med = median(times(reps, || {
             std::hint::black_box(rr.frame(0));
-            times.push(t0.elapsed().as_secs_f64());
-        }
-        let med = median(times);
+        }));
         println!(
             "lcdepth (point lookups) spp {spp:4}: {med:7.3} s  {:6.2} Mrays/s",
             rays(spp, med)

@@ -177,7 +177,7 @@ impl FrameRenderer<'_> {
         // overlaps), then their radiance. The light coordinate also picks the mip level of
         // footprint lookups: as it is (polariser: no light choice) or its half not used by
         // the choice, both stratified.
-        const BATCH: usize = crate::texture::LANES;
+        const BATCH: usize = crate::packet::LANES;
         // Samples 0..end of a pixel form a net of `end` points: each stands for 1/end of the
         // pixel × stop domain (the adaptive rounds end at such counts too).
         let inv_share = 1.0 / end as f32;

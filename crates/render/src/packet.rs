@@ -513,32 +513,32 @@ impl Vf {
         self.permute(perm)
     }
 
-    /// Smallest lane (no NaN lanes).
+    /// All lanes combined by `f` (a butterfly: each step combines lanes `step` apart).
     #[inline(always)]
-    fn min_lane(self) -> f32 {
+    fn reduce(self, f: impl Fn(Self, Self) -> Self) -> f32 {
         let mut m = self;
         let mut step = LANES / 2;
         while step > 0 {
-            m = m.min_or(m.butterfly(step));
+            m = f(m, m.butterfly(step));
             step /= 2;
         }
         m.0[0]
+    }
+
+    /// Smallest lane (no NaN lanes).
+    #[inline(always)]
+    fn min_lane(self) -> f32 {
+        self.reduce(Self::min_or)
     }
 
     /// Largest lane (no NaN lanes).
     #[inline(always)]
     fn max_lane(self) -> f32 {
-        let mut m = self;
-        let mut step = LANES / 2;
-        while step > 0 {
-            m = m.max_or(m.butterfly(step));
-            step /= 2;
-        }
-        m.0[0]
+        self.reduce(Self::max_or)
     }
 }
 
-macro_rules! f8_op {
+macro_rules! lane_op {
     ($tr:ident, $f:ident, $op:tt) => {
         impl std::ops::$tr for Vf {
             type Output = Vf;
@@ -549,10 +549,10 @@ macro_rules! f8_op {
         }
     };
 }
-f8_op!(Add, add, +);
-f8_op!(Sub, sub, -);
-f8_op!(Mul, mul, *);
-f8_op!(Div, div, /);
+lane_op!(Add, add, +);
+lane_op!(Sub, sub, -);
+lane_op!(Mul, mul, *);
+lane_op!(Div, div, /);
 
 impl Vm {
     #[inline(always)]
@@ -676,12 +676,10 @@ fn intersect(tri: &[f32; 9], idx: i32, rays: &Rays, best: &mut Best) {
     // Where no lane has 0 ≤ b1 ≤ 1, no lane can hit the triangle (`ok` below needs b1 ≥ 0,
     // b2 ≥ 0 and b1 + b2 ≤ 1, hence b1 ≤ 1: rounding is monotone) and the rest is not
     // computed: many packets that pass a leaf's box miss one of its triangles.
-    if b1
+    let b1_in = b1
         .cmp(zero, |x, y| x >= y)
-        .and(b1.cmp(Vf::splat(1.0), |x, y| x <= y))
-        .bits()
-        == 0
-    {
+        .and(b1.cmp(Vf::splat(1.0), |x, y| x <= y));
+    if b1_in.bits() == 0 {
         return;
     }
     // q = s × e1
@@ -695,9 +693,10 @@ fn intersect(tri: &[f32; 9], idx: i32, rays: &Rays, best: &mut Best) {
         lower[k] = -i32::from(idx < best.index.0[k]);
     }
     let nearer = t.lt(best.t).or(t.cmp(best.t, |x, y| x == y).and(Vm(lower)));
+    // (b1 ≤ 1 in `b1_in` removes no hit, see above.)
     let ok = det
         .cmp(zero, |x, y| x != y)
-        .and(b1.cmp(zero, |x, y| x >= y))
+        .and(b1_in)
         .and(b2.cmp(zero, |x, y| x >= y))
         .and((b1 + b2).cmp(Vf::splat(1.0), |x, y| x <= y))
         .and(t.cmp(zero, |x, y| x > y))

@@ -304,14 +304,10 @@ impl PixelSampler {
         // loads), then the scrambles of all lanes (integer arithmetic, one sample per SIMD
         // lane).
         let sobol = sobol_rev_all(&idx);
-        let mut x = [[0u32; N]; NET_DIMS];
-        for (d, row) in x.iter_mut().enumerate() {
-            // As `unscrambled_rev`: coordinate d takes dimension DIM_OF[d].
-            *row = sobol[DIM_OF[d]];
-        }
         let mut out = [[0.0f32; N]; NET_DIMS];
         for (d, row) in out.iter_mut().enumerate() {
-            for (v, &xi) in row.iter_mut().zip(&x[d]) {
+            // As `unscrambled_rev`: coordinate d takes dimension DIM_OF[d].
+            for (v, &xi) in row.iter_mut().zip(&sobol[DIM_OF[d]]) {
                 *v = to_unit(self.scrambled(xi, d));
             }
         }

@@ -418,7 +418,7 @@ pub fn shade_packet(
     if first != u32::MAX && hits.triangle.iter().all(|&t| t == first) {
         let material = scene.attributes[first as usize].material as usize;
         let tri = [first as usize; LANES];
-        return shade_material_packet(scene, settings, material, &tri, hits, d, fp);
+        return shade_material_packet(scene, settings, material, (&tri, true), hits, d, fp);
     }
     let bg = settings.background.to_array();
     let mut out = [[bg[0]; LANES], [bg[1]; LANES], [bg[2]; LANES]];
@@ -441,7 +441,9 @@ pub fn shade_packet(
                 (tri[k], mine[k]) = (t as usize, true);
             }
         }
-        let l = shade_material_packet(scene, settings, material as usize, &tri, hits, d, fp);
+        let uniform = tri.iter().all(|&t| t == tri[0]);
+        let lanes = (&tri, uniform);
+        let l = shade_material_packet(scene, settings, material as usize, lanes, hits, d, fp);
         for c in 0..3 {
             for k in 0..LANES {
                 out[c][k] = if mine[k] { l[c][k] } else { out[c][k] };
@@ -455,13 +457,13 @@ pub fn shade_packet(
 }
 
 /// The lanes of [`shade_packet`] as if each hit triangle `tri[lane]`, all of material
-/// `material`.
+/// `material`; `uniform`: all `tri` are the same.
 #[inline(always)]
 fn shade_material_packet(
     scene: &Scene,
     settings: &ShadingSettings,
     material: usize,
-    tri: &Lanes<usize>,
+    (tri, uniform): (&Lanes<usize>, bool),
     hits: &PacketHits,
     d: &[Lanes<f32>; 3],
     fp: &PacketFootprints,
@@ -474,7 +476,6 @@ fn shade_material_packet(
     }
     // Per-lane reads first, then arithmetic loops without reads (those vectorise). Where
     // every lane hit one triangle (most packets) its data is read once.
-    let uniform = tri.iter().all(|&t| t == tri[0]);
     let geometry = |k: usize| &scene.texel_geometry[if uniform { tri[0] } else { tri[k] }];
     // The sample's share of surface (m²) where footprints are on; `None`: point lookups.
     let mut share = None;

@@ -68,6 +68,18 @@ fn with_avx2<R>(f: impl FnOnce() -> R) -> R {
     f()
 }
 
+/// f32 (or i32) lanes of one 256-bit register: the unit of the AVX2 kernels, whose calls take
+/// multiples of it.
+pub const LANES: usize = 8;
+
+/// Whether a kernel call of `n` lanes runs on the AVX2 path: `n` a multiple of [`LANES`] and
+/// the path [`active`].
+#[inline]
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+fn kernel_takes(n: usize) -> bool {
+    n.is_multiple_of(LANES) && active()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

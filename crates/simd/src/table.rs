@@ -1,8 +1,7 @@
 //! Lookups in a 16-entry table for eight lanes at a time by AVX2 permutes (registers only, no
 //! memory access per lane).
 
-/// Lanes of one 256-bit register of [`lookup16_lanes`] (calls take multiples of it).
-pub const LANES: usize = 8;
+pub use crate::LANES;
 
 /// `table[i[k]]` for each of the `N` lanes `k` (indices in 0..16; other indices give some
 /// entry of the table), or `None` where the AVX2 path is not [`crate::active`] or `N` is not a
@@ -10,13 +9,13 @@ pub const LANES: usize = 8;
 #[inline]
 pub fn lookup16_lanes<const N: usize>(table: &[f32; 16], i: &[i32; N]) -> Option<[f32; N]> {
     #[cfg(target_arch = "x86_64")]
-    if N.is_multiple_of(LANES) && crate::active() {
+    if crate::kernel_takes(N) {
         let mut out = [0.0f32; N];
         for (o, i) in out.chunks_exact_mut(LANES).zip(i.chunks_exact(LANES)) {
             let i = i.first_chunk().expect("a chunk of eight");
             #[allow(unsafe_code)]
-            // SAFETY: `active()` checked at run time that this CPU has AVX2; the kernel reads
-            // only the two arrays it is given.
+            // SAFETY: `kernel_takes` checked at run time (`active()`) that this CPU has AVX2;
+            // the kernel reads only the two arrays it is given.
             o.copy_from_slice(&unsafe { avx2::lookup16(table, i) });
         }
         return Some(out);

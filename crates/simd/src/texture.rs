@@ -9,9 +9,7 @@
 //! `TextureRef` lookup (`lcdepth_render::texture`); its tests check that both give the same
 //! bits, for all wrap modes and for coordinates far outside [0, 1].
 
-/// Lanes of one 256-bit register of [`Srgb8Pyramid::bilinear_lanes`] (calls take multiples of
-/// it).
-pub const LANES: usize = 8;
+pub use crate::LANES;
 
 /// How a coordinate outside [0, 1] is mapped (the glTF sampler wrap modes).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -120,10 +118,11 @@ impl Srgb8Pyramid {
         footprints: Option<Footprints<N>>,
     ) -> Option<[[f32; N]; 4]> {
         #[cfg(target_arch = "x86_64")]
-        if N.is_multiple_of(LANES) && crate::active() {
+        if crate::kernel_takes(N) {
             #[allow(unsafe_code)]
-            // SAFETY: `active()` checked at run time that this CPU has AVX2 and FMA; the
-            // kernel's reads stay inside `self`'s arrays (see `avx2::bilinear`).
+            // SAFETY: `kernel_takes` checked at run time (`active()`) that this CPU has AVX2
+            // and FMA, and that N is a multiple of 8; the kernel's reads stay inside `self`'s
+            // arrays (see `avx2::bilinear`).
             return Some(unsafe { avx2::bilinear(self, wrap, transform, uv, footprints) });
         }
         let _ = (wrap, transform, uv, footprints);
