@@ -1,1 +1,135 @@
-//! Cross-crate checks.
+//! Test support shared by every test suite of the workspace: scratch folders, cameras and scene
+//! files. The cross-crate checks live in `tests/tests/`.
+//!
+//! Only test code depends on this crate (as a dev-dependency), so it may panic on failure:
+//! a failed set-up is a failed test.
+
+#![allow(clippy::unwrap_used, clippy::missing_panics_doc)]
+
+use lcdepth_optics::config::TransientModel;
+use lcdepth_optics::{Camera, CameraConfig};
+use lcdepth_render::camera::{CameraPose, RenderCamera};
+use lcdepth_render::gltf_build::SceneBuilder;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// A scratch folder under the system temp dir, unique to the process and the call, created
+/// empty and removed again on drop (kept when `LCDEPTH_KEEP_TEST_DIRS` is set, to look at).
+#[derive(Debug)]
+pub struct TempDir {
+    path: PathBuf,
+}
+
+impl TempDir {
+    /// Creates `<tmp>/lcdepth-<tag>-<pid>-<n>`, empty.
+    pub fn new(tag: &str) -> Self {
+        static NEXT: AtomicUsize = AtomicUsize::new(0);
+        let n = NEXT.fetch_add(1, Ordering::Relaxed);
+        let path =
+            std::env::temp_dir().join(format!("lcdepth-{tag}-{}-{n}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&path);
+        std::fs::create_dir_all(&path).unwrap();
+        Self { path }
+    }
+
+    /// The folder.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// `self.path().join(rel)`.
+    pub fn join(&self, rel: impl AsRef<Path>) -> PathBuf {
+        self.path.join(rel)
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        if std::env::var_os("LCDEPTH_KEEP_TEST_DIRS").is_none() {
+            let _ = std::fs::remove_dir_all(&self.path);
+        }
+    }
+}
+
+impl AsRef<Path> for TempDir {
+    fn as_ref(&self) -> &Path {
+        &self.path
+    }
+}
+
+/// The workspace root (the folder of the top-level Cargo.toml).
+pub fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap()
+        .to_owned()
+}
+
+/// The paper's camera configuration with a `width` × `height` px sensor (the paper's 2.2 µm
+/// pixels) and `frames` frames spread over the same switch.
+pub fn camera_config(width: usize, height: usize, frames: usize) -> CameraConfig {
+    let mut cfg = CameraConfig::default();
+    cfg.sensor.width_px = width;
+    cfg.sensor.height_px = height;
+    cfg.capture.frame_count = frames;
+    cfg
+}
+
+/// [`camera_config`] with the LC lens held at `p_lc_dpt` (m⁻¹) for its single frame.
+pub fn fixed_power_config(width: usize, height: usize, p_lc_dpt: f64) -> CameraConfig {
+    let mut cfg = camera_config(width, height, 1);
+    cfg.transient.model = TransientModel::PowerLinear;
+    cfg.transient.p_from_dpt = Some(p_lc_dpt);
+    cfg.transient.p_to_dpt = Some(p_lc_dpt - 1e-9);
+    cfg
+}
+
+/// The camera a configuration builds (relative paths resolve against the current folder),
+/// at the default pose (at the origin, looking down −Z).
+pub fn build_camera(cfg: &CameraConfig) -> Camera {
+    cfg.build(Path::new(".")).unwrap()
+}
+
+/// A render camera for `cfg` at the default pose.
+pub fn render_camera(cfg: &CameraConfig) -> RenderCamera {
+    RenderCamera {
+        optics: build_camera(cfg),
+        pose: CameraPose::default(),
+    }
+}
+
+/// Writes `scene` as `dir/name` (a self-contained `.gltf`) and returns the path.
+pub fn write_scene(dir: &Path, name: &str, scene: &SceneBuilder) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, scene.to_gltf_string()).unwrap();
+    p
+}
+
+/// Writes `scene` into `dir` and loads it with the renderer's glTF loader.
+pub fn load_scene(dir: &Path, scene: &SceneBuilder) -> lcdepth_render::Scene {
+    let p = write_scene(dir, "scene.gltf", scene);
+    lcdepth_render::load_gltf(&p).unwrap()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn temp_dirs_are_distinct_and_removed() {
+        let a = TempDir::new("kit");
+        let b = TempDir::new("kit");
+        assert_ne!(a.path(), b.path());
+        std::fs::write(a.join("f"), b"x").unwrap();
+        let p = a.path().to_owned();
+        drop(a);
+        assert_eq!(p.exists(), std::env::var_os("LCDEPTH_KEEP_TEST_DIRS").is_some());
+    }
+
+    #[test]
+    fn the_camera_has_the_requested_sensor() {
+        let c = build_camera(&camera_config(24, 16, 3));
+        assert_eq!((c.width_px, c.height_px), (24, 16));
+        assert!(workspace_root().join("Cargo.toml").exists());
+    }
+}
