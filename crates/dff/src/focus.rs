@@ -49,26 +49,32 @@ pub enum FocusMeasure {
 
 impl FocusMeasure {
     /// The paper's measure: MLAP with T1 = 20, T2 = 230 and a 3×3 mean (Xiao et al. §4).
+    pub const PAPER: FocusMeasure = FocusMeasure::Mlap {
+        t1: 20.0,
+        t2: 230.0,
+        window_radius: 1,
+    };
+
+    /// The paper's measure ([`FocusMeasure::PAPER`]).
     pub fn paper() -> Self {
-        Self::Mlap {
-            t1: 20.0,
-            t2: 230.0,
-            window_radius: 1,
-        }
+        Self::PAPER
     }
 
-    /// A measure by its short name (`mlap`, `rdf`, `teng`, `glva`, `lapv`) with default
-    /// parameters: the paper's for MLAP, r = 0 for RDF (as in Jeon's code), r = 1 otherwise (the
-    /// same 3×3 window as the paper, so sweeps compare operators at equal support).
+    /// Every measure with its default parameters, in [`FocusMeasure::by_name`] order: the
+    /// paper's for MLAP, r = 0 for RDF (as in Jeon's code), r = 1 otherwise (the same 3×3
+    /// window as the paper, so sweeps compare operators at equal support).
+    pub const DEFAULTS: [FocusMeasure; 5] = [
+        Self::PAPER,
+        Self::Rdf { window_radius: 0 },
+        Self::Teng { window_radius: 1 },
+        Self::Glva { window_radius: 1 },
+        Self::Lapv { window_radius: 1 },
+    ];
+
+    /// A measure by its short name (`mlap`, `rdf`, `teng`, `glva`, `lapv`) with its default
+    /// parameters ([`FocusMeasure::DEFAULTS`]).
     pub fn by_name(name: &str) -> Option<Self> {
-        Some(match name {
-            "mlap" => Self::paper(),
-            "rdf" => Self::Rdf { window_radius: 0 },
-            "teng" => Self::Teng { window_radius: 1 },
-            "glva" => Self::Glva { window_radius: 1 },
-            "lapv" => Self::Lapv { window_radius: 1 },
-            _ => return None,
-        })
+        Self::DEFAULTS.into_iter().find(|m| m.name() == name)
     }
 
     /// Short name.
@@ -79,6 +85,19 @@ impl FocusMeasure {
             Self::Teng { .. } => "teng",
             Self::Glva { .. } => "glva",
             Self::Lapv { .. } => "lapv",
+        }
+    }
+
+    /// One line on what the measure is (the command-line help of its name).
+    pub fn summary(&self) -> &'static str {
+        match self {
+            Self::Mlap { .. } => {
+                "Modified Laplacian with thresholds 20/230 and a 3×3 mean (the paper's)"
+            }
+            Self::Rdf { .. } => "Ring difference filter (Jeon et al. 2019)",
+            Self::Teng { .. } => "Tenengrad",
+            Self::Glva { .. } => "Gray-level variance",
+            Self::Lapv { .. } => "Variance of Laplacian",
         }
     }
 
@@ -298,6 +317,18 @@ impl Default for FocusMeasure {
     }
 }
 
+/// Command-line values: a measure by its short name, with its default parameters.
+#[cfg(feature = "clap")]
+impl clap::ValueEnum for FocusMeasure {
+    fn value_variants<'a>() -> &'a [Self] {
+        &Self::DEFAULTS
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        Some(clap::builder::PossibleValue::new(self.name()).help(self.summary()))
+    }
+}
+
 /// Reusable temporaries for [`FocusMeasure::compute`] and [`FocusMeasure::compute_u8_sums`].
 #[derive(Debug, Default)]
 pub struct FocusScratch {
@@ -492,5 +523,24 @@ mod tests {
             let (ss, sb): (f32, f32) = (fs.iter().sum(), fb.iter().sum());
             assert!(ss > sb, "{name}: sharp {ss} vs blurred {sb}");
         }
+    }
+
+    #[test]
+    fn names_give_the_default_parameters() {
+        for m in FocusMeasure::DEFAULTS {
+            assert_eq!(FocusMeasure::by_name(m.name()), Some(m));
+        }
+        assert_eq!(FocusMeasure::by_name("mlap"), Some(FocusMeasure::paper()));
+        assert_eq!(FocusMeasure::by_name("sml"), None);
+    }
+
+    #[cfg(feature = "clap")]
+    #[test]
+    fn command_line_values_are_the_short_names() {
+        use clap::ValueEnum;
+        for m in FocusMeasure::DEFAULTS {
+            assert_eq!(FocusMeasure::from_str(m.name(), false), Ok(m));
+        }
+        assert!(FocusMeasure::from_str("sml", false).is_err());
     }
 }

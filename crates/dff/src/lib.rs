@@ -39,6 +39,7 @@ pub mod frame;
 pub mod guided;
 pub mod input;
 pub mod npy;
+pub mod preset;
 /// The AVX2 dispatch of the hot loops (switch it off for comparisons: `simd::set_enabled(false)`).
 pub use lcdepth_simd as simd;
 pub mod solve;
@@ -49,5 +50,6 @@ pub use error::DffError;
 pub use focus::FocusMeasure;
 pub use frame::{Channels, FocusCalibration, Frame, FrameSource, MemoryStack};
 pub use guided::{GuideKind, GuidedFilter, GuidedFilterParams};
+pub use preset::Pipeline;
 pub use solve::{DepthResult, DffParams, SolveEvent, Timing, solve};
 pub use tseng::{RefineParams, RefineStats};
