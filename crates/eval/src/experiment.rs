@@ -16,7 +16,7 @@ use crate::metrics::DepthView;
 use crate::regions::EvalRegions;
 use crate::report::PipelineResults;
 use lcdepth_dff::input::{StackInput, open_stack_json};
-use lcdepth_dff::{DepthResult, DffParams, FocusCalibration, SolveEvent};
+use lcdepth_dff::{DepthResult, FocusCalibration, SolveEvent};
 use lcdepth_optics::CameraConfig;
 use lcdepth_render::io::{DepthMap, read_depth_exr};
 use lcdepth_render::stack::{
@@ -121,40 +121,11 @@ pub struct RunRecord {
     pub total_s: f64,
 }
 
-/// The DFF pipelines compared.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Pipeline {
-    /// The paper's (Xiao et al. 2023 §4): [`DffParams::paper`].
-    Paper,
-    /// The paper's with sub-frame Gaussian interpolation and the confidence-weighted
-    /// refinement: [`DffParams::refined`].
-    Refined,
-}
-
-impl Pipeline {
-    /// Both, in report order.
-    pub const ALL: [Pipeline; 2] = [Pipeline::Paper, Pipeline::Refined];
-
-    /// The solver parameters.
-    pub fn params(self) -> DffParams {
-        match self {
-            Pipeline::Paper => DffParams::paper(),
-            Pipeline::Refined => DffParams::refined(),
-        }
-    }
-
-    /// Folder / key name.
-    pub fn name(self) -> &'static str {
-        match self {
-            Pipeline::Paper => "paper",
-            Pipeline::Refined => "refined",
-        }
-    }
-}
+/// The DFF pipelines compared: the solver's presets.
+pub use lcdepth_dff::Pipeline;
 
 /// Which frame → focus-distance calibration the solver is given.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Calibration {
     /// The exact in-focus depth of each frame (`focus_distance_m` in stack.json): what the
@@ -165,8 +136,23 @@ pub enum Calibration {
     PaperEq12,
 }
 
-/// The evaluation scenes, by name.
+impl Calibration {
+    /// Both, in report order.
+    pub const ALL: [Calibration; 2] = [Calibration::Exact, Calibration::PaperEq12];
+
+    /// What the calibration adds to the name of a result (its `results.json` key and its
+    /// folder): nothing for the exact one, `_eq12_calibration` for eq. 1–2.
+    pub fn suffix(self) -> &'static str {
+        match self {
+            Calibration::Exact => "",
+            Calibration::PaperEq12 => "_eq12_calibration",
+        }
+    }
+}
+
+/// The evaluation scenes, by name (with the `clap` feature a [`clap::ValueEnum`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 pub enum SceneName {
     /// Five cards at 10–30 cm (Table 2).
@@ -185,6 +171,11 @@ impl SceneName {
             SceneName::Card => "card",
             SceneName::Wallpaper => "wallpaper",
         }
+    }
+
+    /// The scene of a name ([`SceneName::name`]).
+    pub fn by_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|s| s.name() == name)
     }
 
     /// Writes the generated scene (glTF, buffer, textures, regions) into `dir` and returns the

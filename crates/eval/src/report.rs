@@ -6,6 +6,7 @@
 //! pipeline; either may be absent. Relative errors are fractions (0.043 = 4.3 %), depths in m.
 
 use crate::error::{EvalError, Result};
+use crate::experiment::{Calibration, Pipeline, RunRecord};
 use crate::metrics::{DepthMetrics, DepthView, depth_metrics};
 use crate::published::{PAPER_SOURCE, PAPER_TABLE2, PAPER_TABLE3};
 use crate::regions::EvalRegions;
@@ -53,29 +54,120 @@ impl PipelineResults {
     }
 }
 
-/// The contents of `results.json`.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+/// Which results: a pipeline preset solved under a frame calibration.
+pub type ResultKey = (Pipeline, Calibration);
+
+/// Every [`ResultKey`] in report order (the order of `results.json` and of the tables): the
+/// exact calibration first, each calibration's pipelines in [`Pipeline::ALL`] order.
+pub const RESULT_KEYS: [ResultKey; 4] = [
+    (Pipeline::Paper, Calibration::Exact),
+    (Pipeline::Refined, Calibration::Exact),
+    (Pipeline::Paper, Calibration::PaperEq12),
+    (Pipeline::Refined, Calibration::PaperEq12),
+];
+
+/// The name of a result (`paper`, `refined_eq12_calibration`, …): its `results.json` key and
+/// the folder of its solution.
+pub fn result_name((pipeline, calibration): ResultKey) -> String {
+    format!("{}{}", pipeline.name(), calibration.suffix())
+}
+
+/// The contents of `results.json`: the results of each (pipeline, calibration) that was
+/// evaluated, and how the run was made.
+///
+/// In the file each result is a member named by [`result_name`], in [`RESULT_KEYS`] order:
+/// `paper` (our run of the paper's pipeline), `refined` (our improved pipeline), and the
+/// ablations `paper_eq12_calibration`, `refined_eq12_calibration` (the same pipelines on the
+/// same frames, given the paper's eq. 1–2 calibration of each frame's focus distance instead
+/// of the exact one); then `run`.
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct Results {
-    /// Our run of the paper's pipeline.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub paper: Option<PipelineResults>,
-    /// Our refined pipeline.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub refined: Option<PipelineResults>,
-    /// Ablation: the paper's pipeline on the same frames, given the paper's eq. 1–2
-    /// calibration of each frame's focus distance instead of the exact one.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub paper_eq12_calibration: Option<PipelineResults>,
-    /// Ablation: the refined pipeline with the eq. 1–2 calibration.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub refined_eq12_calibration: Option<PipelineResults>,
+    /// The results per (pipeline, calibration).
+    pub pipelines: BTreeMap<ResultKey, PipelineResults>,
     /// How the results were made (command, camera, timings), if recorded.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub run: Option<crate::experiment::RunRecord>,
+    pub run: Option<RunRecord>,
+}
+
+/// The layout of `results.json`: one optional member per [`RESULT_KEYS`] entry, in that
+/// order, then `run`. `P` and `R` are the result and run record types, borrowed for writing.
+/// (Missing members read as `None`.)
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ResultsFile<P, R> {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    paper: Option<P>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    refined: Option<P>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    paper_eq12_calibration: Option<P>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    refined_eq12_calibration: Option<P>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    run: Option<R>,
+}
+
+impl Serialize for Results {
+    fn serialize<S: serde::Serializer>(
+        &self,
+        serializer: S,
+    ) -> std::result::Result<S::Ok, S::Error> {
+        let [
+            paper,
+            refined,
+            paper_eq12_calibration,
+            refined_eq12_calibration,
+        ] = RESULT_KEYS.map(|k| self.pipelines.get(&k));
+        ResultsFile {
+            paper,
+            refined,
+            paper_eq12_calibration,
+            refined_eq12_calibration,
+            run: self.run.as_ref(),
+        }
+        .serialize(serializer)
+    }
+}
+
+impl<'de> Deserialize<'de> for Results {
+    fn deserialize<D: serde::Deserializer<'de>>(
+        deserializer: D,
+    ) -> std::result::Result<Self, D::Error> {
+        let f = ResultsFile::<PipelineResults, RunRecord>::deserialize(deserializer)?;
+        let values = [
+            f.paper,
+            f.refined,
+            f.paper_eq12_calibration,
+            f.refined_eq12_calibration,
+        ];
+        Ok(Results {
+            pipelines: RESULT_KEYS
+                .into_iter()
+                .zip(values)
+                .filter_map(|(k, v)| Some((k, v?)))
+                .collect(),
+            run: f.run,
+        })
+    }
 }
 
 impl Results {
+    /// The results of `pipeline` under `calibration`, if evaluated.
+    pub fn get(&self, pipeline: Pipeline, calibration: Calibration) -> Option<&PipelineResults> {
+        self.pipelines.get(&(pipeline, calibration))
+    }
+
+    /// The results of `pipeline` under `calibration`, empty ones if not evaluated yet.
+    pub fn entry(&mut self, pipeline: Pipeline, calibration: Calibration) -> &mut PipelineResults {
+        self.pipelines.entry((pipeline, calibration)).or_default()
+    }
+
+    /// The evaluated results in report order ([`RESULT_KEYS`]).
+    pub fn in_report_order(&self) -> impl Iterator<Item = (ResultKey, &PipelineResults)> {
+        RESULT_KEYS
+            .into_iter()
+            .filter_map(|k| self.pipelines.get(&k).map(|p| (k, p)))
+    }
+
     /// Pretty JSON text ending in a newline.
     pub fn to_json_string(&self) -> String {
         let mut s = serde_json::to_string_pretty(self).expect("result types always serialise");
@@ -95,21 +187,22 @@ impl Results {
     }
 }
 
-fn pipelines(r: &Results) -> Vec<(&'static str, &PipelineResults)> {
-    let mut v = Vec::new();
-    if let Some(p) = &r.paper {
-        v.push(("paper pipeline", p));
+/// The name of a result in the tables' headers.
+fn table_label((pipeline, calibration): ResultKey) -> String {
+    let name = match pipeline {
+        Pipeline::Paper => "paper pipeline",
+        Pipeline::Refined => "refined",
+    };
+    match calibration {
+        Calibration::Exact => name.to_string(),
+        Calibration::PaperEq12 => format!("{name}, eq. 1–2 calibration"),
     }
-    if let Some(p) = &r.refined {
-        v.push(("refined", p));
-    }
-    if let Some(p) = &r.paper_eq12_calibration {
-        v.push(("paper pipeline, eq. 1–2 calibration", p));
-    }
-    if let Some(p) = &r.refined_eq12_calibration {
-        v.push(("refined, eq. 1–2 calibration", p));
-    }
-    v
+}
+
+fn pipelines(r: &Results) -> Vec<(String, &PipelineResults)> {
+    r.in_report_order()
+        .map(|(k, p)| (table_label(k), p))
+        .collect()
 }
 
 /// A markdown report: Table 2 and Table 3 with the published numbers beside ours, and the
@@ -310,7 +403,7 @@ mod tests {
             metrics: BTreeMap::from([("card".to_string(), metrics)]),
         };
         let r = Results {
-            paper: Some(paper),
+            pipelines: BTreeMap::from([((Pipeline::Paper, Calibration::Exact), paper)]),
             ..Results::default()
         };
         let text = r.to_json_string();
@@ -327,5 +420,27 @@ mod tests {
         assert!(md.contains("| maximum (%) | 4.1 | 5.0 |"), "{md}");
         assert!(md.contains("| mean (%) | 2.1 | 2.5 |"), "{md}");
         assert!(md.contains("| card | paper pipeline | 100 | 2.00 | 0.0123 | 0.0500 | 0.0100 | 99.5 | 100.0 | 100.0 | 0.250 |"), "{md}");
+    }
+
+    #[test]
+    fn results_json_names_each_result_in_report_order() {
+        let mut r = Results::default();
+        for (k, (p, c)) in RESULT_KEYS.into_iter().rev().enumerate() {
+            r.entry(p, c).card = vec![card(0.1, 0.1 + 0.001 * k as f64)];
+        }
+        let text = r.to_json_string();
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let expected: Vec<String> = RESULT_KEYS.into_iter().map(result_name).collect();
+        assert_eq!(v.as_object().unwrap().len(), expected.len());
+        let mut at = 0;
+        for name in &expected {
+            let p = text.find(&format!("\n  \"{name}\": {{")).unwrap();
+            assert!(p >= at, "{name} out of order");
+            at = p;
+        }
+        assert_eq!(serde_json::from_str::<Results>(&text).unwrap(), r);
+        assert!(serde_json::from_str::<Results>(r#"{"fast": {}}"#).is_err());
+        let order: Vec<ResultKey> = r.in_report_order().map(|(k, _)| k).collect();
+        assert_eq!(order, RESULT_KEYS);
     }
 }
