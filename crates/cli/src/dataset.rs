@@ -3,41 +3,34 @@
 //! scenes with index ≡ I (mod N), byte for byte as an unsharded run; `--merge` joins the shard
 //! manifests; `--verify` checks every file against the manifest.
 
+use crate::args::{ConfigArgs, FramesArgs, OutArgs, SamplingArgs, ThreadArgs};
 use crate::progress::Progress;
 use anyhow::{Context, Result, bail};
 use lcdepth_eval::dataset::{DatasetEvent, DatasetSpec, Manifest, Shard, generate, merge_shards};
-use lcdepth_optics::CameraConfig;
-use std::path::PathBuf;
-
-/// Default samples per pixel of dataset renders.
-pub const DEFAULT_SPP: u32 = 16;
+use lcdepth_render::stack::DEFAULT_SPP;
+use std::path::{Path, PathBuf};
 
 /// Arguments of `lcdepth dataset`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Dataset folder (scenes/, manifest.json); existing complete scenes with the same record
-    /// are kept, so an interrupted run resumes.
-    #[arg(long, value_name = "DIR")]
-    pub out: PathBuf,
+    // The dataset folder (scenes/, manifest.json); existing complete scenes with the same
+    // record are kept, so an interrupted run resumes.
+    #[command(flatten)]
+    pub out: OutArgs,
     /// Number of scenes of the whole dataset.
     #[arg(long, value_name = "N", required_unless_present_any = ["merge", "verify"])]
     pub count: Option<usize>,
-    /// Dataset seed: scene i depends only on (seed, i).
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Frames per stack (overrides capture.frame_count of the config).
-    #[arg(long, value_name = "K")]
-    pub frames: Option<usize>,
+    // The dataset seed (scene i depends only on (seed, i)) and the samples per pixel.
+    #[command(flatten)]
+    pub sampling: SamplingArgs,
+    #[command(flatten)]
+    pub frames: FramesArgs,
     /// Make only shard I of N (0 ≤ I < N): the scenes with index ≡ I (mod N); writes
     /// manifest-shard-I-of-N.json.
     #[arg(long, value_name = "I/N")]
     pub shard: Option<String>,
-    /// Camera configuration (TOML); default: the paper's camera.
-    #[arg(long, value_name = "FILE")]
-    pub config: Option<PathBuf>,
-    /// Samples per pixel.
-    #[arg(long, value_name = "N", default_value_t = DEFAULT_SPP)]
-    pub spp: u32,
+    #[command(flatten)]
+    pub config: ConfigArgs,
     /// Folder of glTF models (.gltf/.glb, searched recursively) to place in the scenes.
     #[arg(long, value_name = "DIR")]
     pub models: Option<PathBuf>,
@@ -50,9 +43,8 @@ pub struct Args {
     /// Most foreground objects (cards, models) per scene.
     #[arg(long, value_name = "N", default_value_t = 3)]
     pub max_objects: usize,
-    /// Worker threads (default: all cores); the output does not depend on it.
-    #[arg(long, value_name = "N")]
-    pub threads: Option<usize>,
+    #[command(flatten)]
+    pub threads: ThreadArgs,
     /// Join the shard manifests of --out into manifest.json and check that every scene is there.
     #[arg(long, conflicts_with_all = ["count", "shard", "verify"])]
     pub merge: bool,
@@ -63,10 +55,11 @@ pub struct Args {
 
 /// Runs `lcdepth dataset`.
 pub fn run(a: Args) -> Result<()> {
+    let out = a.out.required()?;
     if a.merge {
-        let p = merge_shards(&a.out)?;
+        let p = merge_shards(out)?;
         let m = Manifest::from_file(&p)?;
-        let n = m.verify(&a.out)?;
+        let n = m.verify(out)?;
         println!(
             "merged {} scenes into {} ({n} files verified)",
             m.scenes.len(),
@@ -75,9 +68,9 @@ pub fn run(a: Args) -> Result<()> {
         return Ok(());
     }
     if a.verify {
-        let p = a.out.join("manifest.json");
+        let p = out.join("manifest.json");
         let m = Manifest::from_file(&p)?;
-        let n = m.verify(&a.out)?;
+        let n = m.verify(out)?;
         println!(
             "{}: {} scenes, {n} files match",
             p.display(),
@@ -85,27 +78,32 @@ pub fn run(a: Args) -> Result<()> {
         );
         return Ok(());
     }
+    generate_dataset(&a, out)
+}
+
+/// Renders the scenes of the dataset (or of its shard) into `out`, with a progress bar.
+fn generate_dataset(a: &Args, out: &Path) -> Result<()> {
     let count = a.count.context("--count is required")?;
     let shard = a.shard.as_deref().map(Shard::parse).transpose()?;
-    let (mut camera, config_dir) = CameraConfig::load(a.config.as_deref())?;
-    if let Some(k) = a.frames {
-        if k < 2 {
-            bail!("--frames {k}: a stack needs at least 2 frames");
-        }
-        camera.capture.frame_count = k;
+    let (mut camera, config_dir) = a.config.load()?;
+    if let Some(k) = a.frames.frames
+        && k < 2
+    {
+        bail!("--frames {k}: a stack needs at least 2 frames");
     }
+    a.frames.apply(&mut camera);
     let spec = DatasetSpec {
         count,
-        seed: a.seed,
+        seed: a.sampling.seed,
         camera,
         config_dir,
-        spp: a.spp,
+        spp: a.sampling.spp_or(DEFAULT_SPP),
         models_dir: a.models.clone(),
         textures_dir: a.textures.clone(),
         texture_px: a.texture_px,
         max_objects: a.max_objects,
     };
-    let pool = crate::pool::thread_pool(a.threads)?;
+    let pool = a.threads.pool()?;
     let mine = (0..count)
         .filter(|&i| shard.is_none_or(|s| s.contains(i)))
         .count();
@@ -113,7 +111,7 @@ pub fn run(a: Args) -> Result<()> {
     let mut kept = 0usize;
     let mut current = None;
     let path = pool.install(|| {
-        generate(&spec, shard, &a.out, &mut |ev| match ev {
+        generate(&spec, shard, out, &mut |ev| match ev {
             DatasetEvent::Scene { index, done, .. } => {
                 if done > 0
                     && let Some(i) = current

@@ -1,55 +1,18 @@
 //! Figures of `lcdepth reproduce`: depth maps beside the all-in-focus image with a colour bar
 //! (the paper's Fig. 9/10), the card error against distance, and the wallpaper profile.
 
-use crate::plot::{Chart, PALETTE, Series, init_font, write_chart};
-use anyhow::{Context, Result, anyhow};
+use crate::files::{Image8, write_png};
+use crate::viz::chart::{Chart, PALETTE, Series, write_chart};
+use crate::viz::{Canvas, Label, depth_color, ramp, tick_label, ticks};
+use anyhow::{Result, anyhow};
 use lcdepth_dff::{Channels, Frame};
 use lcdepth_eval::EvalRegions;
+use lcdepth_eval::experiment::Calibration;
 use lcdepth_eval::published::PAPER_TABLE2;
 use lcdepth_eval::report::{PipelineResults, Results};
-use lcdepth_render::io::{DepthMap, write_file_atomic};
+use lcdepth_render::io::DepthMap;
 use plotters::prelude::*;
 use std::path::Path;
-
-/// An RGB canvas.
-struct Canvas {
-    w: usize,
-    h: usize,
-    rgb: Vec<u8>,
-}
-
-impl Canvas {
-    fn new(w: usize, h: usize) -> Self {
-        Self {
-            w,
-            h,
-            rgb: vec![255; w * h * 3],
-        }
-    }
-    fn put(&mut self, x: usize, y: usize, c: [u8; 3]) {
-        if x < self.w && y < self.h {
-            let i = (y * self.w + x) * 3;
-            self.rgb[i..i + 3].copy_from_slice(&c);
-        }
-    }
-    fn rect(&mut self, x0: usize, y0: usize, x1: usize, y1: usize, c: [u8; 3], t: usize) {
-        for y in y0..y1 {
-            for x in x0..x1 {
-                if x < x0 + t || x + t >= x1 || y < y0 + t || y + t >= y1 {
-                    self.put(x, y, c);
-                }
-            }
-        }
-    }
-}
-
-/// Colour of depth `z` on the scale `[lo, hi]` (near = dark).
-fn depth_color(z: f32, lo: f64, hi: f64) -> [u8; 3] {
-    if !z.is_finite() {
-        return [0, 0, 0];
-    }
-    crate::solve::ramp(((z as f64 - lo) / (hi - lo)) as f32)
-}
 
 /// The depth scale of a scene: the ground truth's finite range, clipped to the range the
 /// frames focus (every estimate lies inside it).
@@ -70,14 +33,146 @@ fn depth_range(truth: &[f32], focus_m: &[f64]) -> (f64, f64) {
     (lo, hi)
 }
 
-/// "Nice" tick step (1, 2, 5 × 10ⁿ) for about five ticks over `range`.
-fn tick_step(range: f64) -> f64 {
-    let p = 10f64.powf((range / 5.0).log10().floor());
-    [1.0, 2.0, 5.0, 10.0]
-        .into_iter()
-        .map(|m| m * p)
-        .find(|s| range / s <= 7.0)
-        .unwrap_or(10.0 * p)
+/// The layout of a depth figure: panels of `w × h` in `cols` columns, each under a title
+/// line, the colour bar right of the top row.
+struct Layout {
+    w: usize,
+    h: usize,
+    cols: usize,
+    rows: usize,
+    /// Font size (px), also the gap between panels.
+    font: usize,
+    /// Height of a panel's title line (px).
+    title: usize,
+    /// Width of the colour bar (px).
+    bar_w: usize,
+}
+
+impl Layout {
+    fn new(w: usize, h: usize, panels: usize) -> Self {
+        let font = if w >= 600 { 22 } else { 13 };
+        let cols = 2;
+        Self {
+            w,
+            h,
+            cols,
+            rows: panels.div_ceil(cols),
+            font,
+            title: 2 * font,
+            bar_w: (w / 24).max(12),
+        }
+    }
+
+    /// Canvas size: the panels, the colour bar and its labels.
+    fn size(&self) -> (usize, usize) {
+        let gap = self.font;
+        let label_w = 4 * self.font;
+        (
+            gap + self.cols * (self.w + gap) + self.bar_w + label_w,
+            self.rows * (self.title + self.h) + 2 * gap,
+        )
+    }
+
+    /// Top-left corner of panel `k`'s image.
+    fn origin(&self, k: usize) -> (usize, usize) {
+        let gap = self.font;
+        (
+            gap + (k % self.cols) * (self.w + gap),
+            gap + (k / self.cols) * (self.title + self.h) + self.title,
+        )
+    }
+
+    /// Left edge of the colour bar and its rows `[y0, y1)`.
+    fn bar(&self) -> (usize, usize, usize) {
+        let gap = self.font;
+        let y0 = gap + self.title;
+        (gap + self.cols * (self.w + gap), y0, y0 + self.h)
+    }
+
+    /// A black label at (x, y) in the figure's font.
+    fn label(&self, text: String, x: usize, y: i32) -> Label {
+        Label {
+            text,
+            x: x as i32,
+            y,
+            size_px: self.font as f64,
+            color: BLACK,
+        }
+    }
+}
+
+/// The panels of a depth figure: title and pixels (the AIF, the ground truth and each map,
+/// colour-mapped on `[lo, hi]`).
+fn figure_panels(
+    aif: &Frame,
+    truth: &DepthMap,
+    maps: &[(&str, &[f32])],
+    (lo, hi): (f64, f64),
+) -> Vec<(String, Vec<[u8; 3]>)> {
+    let aif_px: Vec<[u8; 3]> = (0..aif.width * aif.height)
+        .map(|i| {
+            let v = |c: usize| {
+                aif.data[i * aif.channels.count() + c]
+                    .round()
+                    .clamp(0.0, 255.0) as u8
+            };
+            match aif.channels {
+                Channels::Gray => [v(0); 3],
+                Channels::Rgb => [v(0), v(1), v(2)],
+            }
+        })
+        .collect();
+    let colour = |d: &[f32]| d.iter().map(|&z| depth_color(z, lo, hi)).collect();
+    let mut panels = vec![
+        ("all-in-focus (paper pipeline)".to_string(), aif_px),
+        ("ground truth".to_string(), colour(&truth.data)),
+    ];
+    for (name, d) in maps {
+        panels.push((format!("{name} pipeline"), colour(d)));
+    }
+    panels
+}
+
+/// The evaluation regions on the AIF panel at `(ox, oy)`: white ROI boxes, the orange
+/// profile band.
+fn draw_regions(cv: &mut Canvas, regions: &EvalRegions, (ox, oy): (usize, usize), w: usize) {
+    let t = (w / 320).max(1);
+    for roi in &regions.rois {
+        let b = roi.bbox;
+        let white = [255, 255, 255];
+        cv.rect(ox + b.x0, oy + b.y0, ox + b.x1, oy + b.y1, white, t);
+    }
+    if let Some(p) = &regions.profile {
+        let b = p.bbox;
+        cv.rect(ox + b.x0, oy + b.y0, ox + b.x1, oy + b.y1, [255, 140, 0], t);
+    }
+}
+
+/// The colour bar beside the top row (near at the bottom) with ticks in cm; returns its
+/// labels.
+fn draw_colour_bar(cv: &mut Canvas, l: &Layout, (lo, hi): (f64, f64)) -> Vec<Label> {
+    let (bx, by0, by1) = l.bar();
+    for y in by0..by1 {
+        let f = 1.0 - (y - by0) as f64 / (by1 - by0 - 1) as f64;
+        let c = ramp(f as f32);
+        for x in bx..bx + l.bar_w {
+            cv.put(x, y, c);
+        }
+    }
+    let (lo_cm, hi_cm) = (100.0 * lo, 100.0 * hi);
+    let (step, values) = ticks(lo_cm, hi_cm);
+    let mut labels = Vec::new();
+    for v in values {
+        let y =
+            by1 - 1 - (((v - lo_cm) / (hi_cm - lo_cm)) * (by1 - by0 - 1) as f64).round() as usize;
+        for x in bx + l.bar_w..bx + l.bar_w + l.font / 3 {
+            cv.put(x, y, [0, 0, 0]);
+        }
+        let x = bx + l.bar_w + l.font / 2;
+        labels.push(l.label(tick_label(v, step), x, y as i32 - l.font as i32 / 2));
+    }
+    labels.push(l.label("cm".into(), bx, (by0 - l.title + l.font / 3) as i32));
+    labels
 }
 
 /// One PNG like the paper's Fig. 9/10: the all-in-focus image with the evaluation regions
@@ -91,7 +186,6 @@ pub fn depth_figure(
     maps: &[(&str, &[f32])],
     focus_m: &[f64],
 ) -> Result<()> {
-    init_font();
     let (w, h) = (truth.width, truth.height);
     if aif.width != w || aif.height != h {
         return Err(anyhow!(
@@ -101,146 +195,47 @@ pub fn depth_figure(
             aif.height
         ));
     }
-    let (lo, hi) = depth_range(&truth.data, focus_m);
-    let font = if w >= 600 { 22 } else { 13 };
-    let (gap, title) = (font, 2 * font);
-    let mut panels: Vec<(String, Vec<[u8; 3]>)> = Vec::new();
-    let aif_px: Vec<[u8; 3]> = (0..w * h)
-        .map(|i| {
-            let v = |c: usize| {
-                aif.data[i * aif.channels.count() + c]
-                    .round()
-                    .clamp(0.0, 255.0) as u8
-            };
-            match aif.channels {
-                Channels::Gray => [v(0); 3],
-                Channels::Rgb => [v(0), v(1), v(2)],
-            }
-        })
-        .collect();
-    panels.push(("all-in-focus (paper pipeline)".into(), aif_px));
-    panels.push((
-        "ground truth".into(),
-        truth.data.iter().map(|&z| depth_color(z, lo, hi)).collect(),
-    ));
-    for (name, d) in maps {
-        panels.push((
-            format!("{name} pipeline"),
-            d.iter().map(|&z| depth_color(z, lo, hi)).collect(),
-        ));
+    let range = depth_range(&truth.data, focus_m);
+    let panels = figure_panels(aif, truth, maps, range);
+    let l = Layout::new(w, h, panels.len());
+    let (cw, ch) = l.size();
+    let mut cv = Canvas::new(cw, ch, [255, 255, 255]);
+    let mut labels = Vec::new();
+    for (k, (name, px)) in panels.iter().enumerate() {
+        let (ox, oy) = l.origin(k);
+        cv.blit(ox, oy, w, px);
+        labels.push(l.label(name.clone(), ox, (oy - l.title + l.font / 3) as i32));
     }
-    let cols = 2;
-    let rows = panels.len().div_ceil(cols);
-    let bar_w = (w / 24).max(12);
-    let label_w = 4 * font;
-    let cw = gap + cols * (w + gap) + bar_w + label_w;
-    let ch = rows * (title + h) + 2 * gap;
-    let mut cv = Canvas::new(cw, ch);
-    let origin = |k: usize| {
-        (
-            gap + (k % cols) * (w + gap),
-            gap + (k / cols) * (title + h) + title,
-        )
+    draw_regions(&mut cv, regions, l.origin(0), w);
+    labels.extend(draw_colour_bar(&mut cv, &l, range));
+    cv.draw_labels(&labels)
+        .map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    let img = Image8 {
+        width: cw,
+        height: ch,
+        data: &cv.rgb,
+        color: image::ExtendedColorType::Rgb8,
     };
-    for (k, (_, px)) in panels.iter().enumerate() {
-        let (ox, oy) = origin(k);
-        for y in 0..h {
-            for x in 0..w {
-                cv.put(ox + x, oy + y, px[y * w + x]);
-            }
-        }
-    }
-    // Evaluation regions on the AIF panel.
-    let (ox, oy) = origin(0);
-    let t = (w / 320).max(1);
-    for roi in &regions.rois {
-        let b = roi.bbox;
-        cv.rect(
-            ox + b.x0,
-            oy + b.y0,
-            ox + b.x1,
-            oy + b.y1,
-            [255, 255, 255],
-            t,
-        );
-    }
-    if let Some(p) = &regions.profile {
-        let b = p.bbox;
-        cv.rect(ox + b.x0, oy + b.y0, ox + b.x1, oy + b.y1, [255, 140, 0], t);
-    }
-    // Colour bar beside the top row, near at the bottom.
-    let bx = gap + cols * (w + gap);
-    let (by0, by1) = (gap + title, gap + title + h);
-    for y in by0..by1 {
-        let f = 1.0 - (y - by0) as f64 / (by1 - by0 - 1) as f64;
-        let c = crate::solve::ramp(f as f32);
-        for x in bx..bx + bar_w {
-            cv.put(x, y, c);
-        }
-    }
-    let (lo_cm, hi_cm) = (100.0 * lo, 100.0 * hi);
-    let step = tick_step(hi_cm - lo_cm);
-    let mut ticks = Vec::new();
-    let mut v = (lo_cm / step).ceil() * step;
-    while v <= hi_cm + 1e-9 {
-        let y =
-            by1 - 1 - (((v - lo_cm) / (hi_cm - lo_cm)) * (by1 - by0 - 1) as f64).round() as usize;
-        for x in bx + bar_w..bx + bar_w + font / 3 {
-            cv.put(x, y, [0, 0, 0]);
-        }
-        ticks.push((v, y));
-        v += step;
-    }
-    let Canvas {
-        w: cw,
-        h: ch,
-        mut rgb,
-    } = cv;
-    {
-        let root = BitMapBackend::with_buffer(&mut rgb, (cw as u32, ch as u32)).into_drawing_area();
-        let err = |e| anyhow!("{}: cannot draw: {e:?}", path.display());
-        let style = TextStyle::from(("sans-serif", font as f64).into_font()).color(&BLACK);
-        for (k, (name, _)) in panels.iter().enumerate() {
-            let (ox, oy) = origin(k);
-            root.draw_text(name, &style, (ox as i32, (oy - title + font / 3) as i32))
-                .map_err(err)?;
-        }
-        let decimals = if step >= 1.0 { 0 } else { 1 };
-        for (v, y) in &ticks {
-            root.draw_text(
-                &format!("{v:.decimals$}"),
-                &style,
-                (
-                    (bx + bar_w + font / 2) as i32,
-                    (*y as i32) - font as i32 / 2,
-                ),
-            )
-            .map_err(err)?;
-        }
-        root.draw_text("cm", &style, (bx as i32, (by0 - title + font / 3) as i32))
-            .map_err(err)?;
-        root.present().map_err(err)?;
-    }
-    let img = image::RgbImage::from_raw(cw as u32, ch as u32, rgb).context("figure buffer")?;
-    let mut png = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
-        .with_context(|| format!("{}: cannot encode", path.display()))?;
-    write_file_atomic(path, &png)?;
-    Ok(())
+    write_png(path, &img)
 }
 
-fn runs(r: &Results) -> Vec<(&'static str, &PipelineResults, bool)> {
-    let mut v = Vec::new();
-    if let Some(p) = &r.paper {
-        v.push(("paper pipeline", p, false));
-    }
-    if let Some(p) = &r.refined {
-        v.push(("refined pipeline", p, false));
-    }
-    if let Some(p) = &r.paper_eq12_calibration {
-        v.push(("paper pipeline, eq. 1–2 calibration", p, true));
-    }
-    v
+/// The curves of the figures: every result but the refined pipeline's eq. 1–2 ablation, in
+/// report order, as (legend, results, dashed); the ablation is dashed.
+fn runs(r: &Results) -> Vec<(String, &PipelineResults, bool)> {
+    r.in_report_order()
+        .filter(|((p, c), _)| {
+            !(*p == lcdepth_dff::Pipeline::Refined && *c == Calibration::PaperEq12)
+        })
+        .map(|((p, c), res)| {
+            let ablation = c == Calibration::PaperEq12;
+            let suffix = if ablation {
+                ", eq. 1–2 calibration"
+            } else {
+                ""
+            };
+            (format!("{} pipeline{suffix}", p.name()), res, ablation)
+        })
+        .collect()
 }
 
 /// `error_vs_distance.{png,svg}`: Table 2's relative error (%) against the true distance (cm),
@@ -257,7 +252,7 @@ pub fn error_vs_distance(dir: &Path, r: &Results) -> Result<()> {
     }];
     for (k, (name, p, dashed)) in runs(r).into_iter().enumerate() {
         series.push(Series {
-            name: name.into(),
+            name,
             points: p
                 .card
                 .iter()
@@ -299,7 +294,7 @@ pub fn wallpaper_profile(dir: &Path, r: &Results) -> Result<()> {
     for (k, (name, p, dashed)) in all.into_iter().enumerate() {
         if let Some(w) = &p.wallpaper {
             series.push(Series {
-                name: name.into(),
+                name,
                 points: w
                     .profile
                     .iter()
@@ -323,8 +318,51 @@ pub fn wallpaper_profile(dir: &Path, r: &Results) -> Result<()> {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn depth_figure_shows_every_panel_with_the_regions_and_a_colour_bar() {
+        let (w, h) = (80, 60);
+        let scenes = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
+        let regions = EvalRegions::from_file(&scenes.join("card.eval.json"))
+            .unwrap()
+            .scaled_to(w, h)
+            .unwrap();
+        let mut truth: Vec<f32> = (0..w * h).map(|i| 0.1 + 0.002 * (i % w) as f32).collect();
+        truth[0] = f32::INFINITY;
+        let truth = DepthMap {
+            width: w,
+            height: h,
+            data: truth,
+        };
+        let aif = Frame::from_gray_u8(w, h, &vec![90u8; w * h]);
+        let map = vec![0.2f32; w * h];
+        let maps = [("paper", map.as_slice()), ("refined", map.as_slice())];
+        let dir = std::env::temp_dir().join(format!("lcdepth-figure-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("depth_card.png");
+        depth_figure(&path, &aif, &regions, &truth, &maps, &[0.096, 0.366]).unwrap();
+        let img = image::open(&path).unwrap().to_rgb8();
+        let l = Layout::new(w, h, 4);
+        assert_eq!((img.width() as usize, img.height() as usize), l.size());
+        let (ox, oy) = l.origin(0);
+        let b = regions.rois[0].bbox;
+        let px = |x: usize, y: usize| img.get_pixel(x as u32, y as u32).0;
+        assert_eq!(px(ox + b.x0, oy + b.y0), [255, 255, 255], "ROI box");
+        assert_eq!(px(ox + 1, oy + 1), [90, 90, 90], "AIF");
+        let (tx, ty) = l.origin(1);
+        assert_eq!(px(tx, ty), [0, 0, 0], "no depth: black");
+        let (bx, by0, by1) = l.bar();
+        assert_eq!(px(bx, by1 - 1), ramp(0.0), "near at the bottom of the bar");
+        assert_eq!(px(bx, by0), ramp(1.0));
+        let dark = (0..l.title)
+            .filter(|&y| (ox..ox + w).any(|x| px(x, oy - l.title + y)[0] < 128))
+            .count();
+        assert!(dark > 3, "panel title");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn depth_range_is_the_truth_clipped_to_the_sweep() {
@@ -333,13 +371,5 @@ mod tests {
         assert!((lo - 0.1).abs() < 1e-7 && (hi - 0.366).abs() < 1e-12);
         let (lo, hi) = depth_range(&[0.12f32, 0.13], &[0.096, 0.366]);
         assert!((lo - 0.12).abs() < 1e-7 && (hi - 0.13).abs() < 1e-7);
-    }
-
-    #[test]
-    fn tick_steps_give_a_handful_of_ticks() {
-        for range in [4.0, 20.0, 27.0, 0.8] {
-            let n = range / tick_step(range);
-            assert!((2.0..=7.0).contains(&n), "{range}: {n}");
-        }
     }
 }

@@ -3,17 +3,19 @@
 //! Every subcommand lives in its own module. Errors print one line to stderr and exit with
 //! code 2; nothing half-written is left behind.
 
+mod args;
 mod dataset;
 mod figures;
+mod files;
 mod optics;
-mod plot;
-mod pool;
 mod progress;
 mod render;
 mod reproduce;
 mod scenes;
+mod solution;
 mod solve;
 mod sweep;
+mod viz;
 
 use clap::{Parser, Subcommand};
 

@@ -1,6 +1,7 @@
 //! `lcdepth optics`: the lens system at a glance, as a table, JSON or plots.
 
-use crate::plot::{Chart, PALETTE, Series, write_chart};
+use crate::args::ConfigArgs;
+use crate::viz::chart::{Chart, PALETTE, Series, write_chart};
 use anyhow::{Context, Result};
 use lcdepth_optics::config::{CameraConfig, TransientModel};
 use lcdepth_optics::transient::SwitchDirection;
@@ -11,9 +12,8 @@ use std::path::{Path, PathBuf};
 /// Arguments of `lcdepth optics`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Camera configuration (TOML); defaults to the paper's camera.
-    #[arg(long)]
-    config: Option<PathBuf>,
+    #[command(flatten)]
+    config: ConfigArgs,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     json: bool,
@@ -59,10 +59,13 @@ struct Report {
     pixel_pitch_m: f64,
 }
 
-fn load(config: Option<&Path>) -> Result<(CameraConfig, Camera)> {
-    let (cfg, base) = CameraConfig::load(config)?;
+fn load(config: &ConfigArgs) -> Result<(CameraConfig, Camera)> {
+    let (cfg, base) = config.load()?;
     let cam = cfg.build(&base).with_context(|| {
-        config.map_or_else(|| "default camera".to_owned(), |p| p.display().to_string())
+        config
+            .config
+            .as_ref()
+            .map_or_else(|| "default camera".to_owned(), |p| p.display().to_string())
     })?;
     Ok((cfg, cam))
 }
@@ -197,7 +200,7 @@ fn print_table(cam: &Camera, r: &Report) {
 
 /// Runs the subcommand.
 pub fn run(args: Args) -> Result<()> {
-    let (cfg, cam) = load(args.config.as_deref())?;
+    let (cfg, cam) = load(&args.config)?;
     let r = report(&cam);
     if args.json {
         println!("{}", serde_json::to_string_pretty(&r)?);
@@ -206,7 +209,7 @@ pub fn run(args: Args) -> Result<()> {
     }
     if let Some(dir) = &args.plot {
         std::fs::create_dir_all(dir).with_context(|| format!("{}", dir.display()))?;
-        plots(&cfg, &cam, dir, args.config.as_deref())?;
+        plots(&cfg, &cam, dir, args.config.config.as_deref())?;
         if !args.json {
             println!("\nplots written to {}", dir.display());
         }
@@ -238,241 +241,220 @@ fn transient_for(
     Ok(c.build(base)?)
 }
 
+/// Samples per curve of the plots.
+const PLOT_SAMPLES: usize = 300;
+
+/// Writes every plot into `dir`: the transients, the transient models, focus and DOF against
+/// LC power. `config` is the configuration file, whose folder relative paths resolve against.
 fn plots(cfg: &CameraConfig, cam: &Camera, dir: &Path, config: Option<&Path>) -> Result<()> {
     let base = config
         .and_then(Path::parent)
         .map(Path::to_owned)
         .unwrap_or_else(|| PathBuf::from("."));
-    let measured = cfg.transient.model == TransientModel::Measured;
-    let dirs = [SwitchDirection::PosToNeg, SwitchDirection::NegToPos];
-    let label = |d: SwitchDirection| match d {
+    transient_charts(cfg, cam, dir, &base)?;
+    if cfg.transient.model != TransientModel::Measured {
+        transient_models_chart(cfg, dir, &base)?;
+    }
+    focus_vs_power_chart(cam, dir)?;
+    dof_vs_power_chart(cam, dir)
+}
+
+fn direction_label(d: SwitchDirection) -> &'static str {
+    match d {
         SwitchDirection::PosToNeg => "positive → negative",
         SwitchDirection::NegToPos => "negative → positive",
-    };
-    let n = 300;
-    let mut power = Vec::new();
-    let mut focus = Vec::new();
-    let mut rms = Vec::new();
-    for (k, &d) in dirs.iter().enumerate() {
+    }
+}
+
+/// `(t, f(t))` over the transient of `c` from 10 % of its duration before the switch to 15 %
+/// after its end.
+fn over_transient(c: &Camera, f: impl Fn(Seconds) -> f64) -> Vec<(f64, f64)> {
+    let d = c.transient.duration.0;
+    let (t0, t1) = (-0.1 * d, d * 1.15);
+    (0..=PLOT_SAMPLES)
+        .map(|i| {
+            let t = t0 + (t1 - t0) * i as f64 / PLOT_SAMPLES as f64;
+            (t, f(Seconds(t)))
+        })
+        .collect()
+}
+
+/// LC power, in-focus distance (exact and eq. 1–2) and RMS aberration against time during
+/// the switch, both directions (only the measured one for a measured transient).
+fn transient_charts(cfg: &CameraConfig, cam: &Camera, dir: &Path, base: &Path) -> Result<()> {
+    let measured = cfg.transient.model == TransientModel::Measured;
+    let (mut power, mut focus, mut rms) = (Vec::new(), Vec::new(), Vec::new());
+    for (k, d) in [SwitchDirection::PosToNeg, SwitchDirection::NegToPos]
+        .into_iter()
+        .enumerate()
+    {
         let c = if measured {
             cam.clone()
         } else {
-            transient_for(cfg, d, None, &base)?
+            transient_for(cfg, d, None, base)?
         };
-        let tr = &c.transient;
-        let t_end = tr.duration.0 * 1.15;
-        let ts: Vec<f64> = (0..=n)
-            .map(|i| -0.1 * tr.duration.0 + (t_end + 0.1 * tr.duration.0) * i as f64 / n as f64)
-            .collect();
-        power.push(Series {
-            name: format!("{} ({:.1} s)", label(d), tr.duration.0),
-            points: ts.iter().map(|&t| (t, tr.p_lc(Seconds(t)).0)).collect(),
+        let (tr, sys, label) = (&c.transient, &c.system, direction_label(d));
+        let series = |name: String, points, dashed| Series {
+            name,
+            points,
             color: PALETTE[k],
-            dashed: false,
-        });
-        focus.push(Series {
-            name: format!("{}: exact system", label(d)),
-            points: ts
-                .iter()
-                .map(|&t| {
-                    (
-                        t,
-                        c.system
-                            .focus_distance(tr.p_lc(Seconds(t)))
-                            .map_or(f64::NAN, |m| m.cm()),
-                    )
-                })
-                .collect(),
-            color: PALETTE[k],
-            dashed: false,
-        });
-        focus.push(Series {
-            name: format!("{}: eq. 1–2", label(d)),
-            points: ts
-                .iter()
-                .map(|&t| {
-                    (
-                        t,
-                        c.system
-                            .paper_focus_distance(tr.p_lc(Seconds(t)))
-                            .map_or(f64::NAN, |m| m.cm()),
-                    )
-                })
-                .collect(),
-            color: PALETTE[k],
-            dashed: true,
-        });
-        rms.push(Series {
-            name: label(d).to_owned(),
-            points: ts
-                .iter()
-                .map(|&t| (t, tr.rms_aberration(Seconds(t))))
-                .collect(),
-            color: PALETTE[k],
-            dashed: false,
-        });
+            dashed,
+        };
+        let cm = |z: Option<Meters>| z.map_or(f64::NAN, |m| m.cm());
+        power.push(series(
+            format!("{label} ({:.1} s)", tr.duration.0),
+            over_transient(&c, |t| tr.p_lc(t).0),
+            false,
+        ));
+        focus.push(series(
+            format!("{label}: exact system"),
+            over_transient(&c, |t| cm(sys.focus_distance(tr.p_lc(t)))),
+            false,
+        ));
+        focus.push(series(
+            format!("{label}: eq. 1–2"),
+            over_transient(&c, |t| cm(sys.paper_focus_distance(tr.p_lc(t)))),
+            true,
+        ));
+        rms.push(series(
+            label.to_owned(),
+            over_transient(&c, |t| tr.rms_aberration(t)),
+            false,
+        ));
         if measured {
             break;
         }
     }
-    write_chart(
-        dir,
-        "lc_power_vs_time",
-        &Chart {
-            title: "LC lens power during switching (cf. paper Fig. 3)".into(),
-            x_label: "time since the switch started (s)".into(),
-            y_label: "P_LC (m⁻¹)".into(),
-            series: power,
-        },
-    )?;
-    write_chart(
-        dir,
-        "lc_rms_vs_time",
-        &Chart {
-            title: "LC lens RMS wavefront error during switching (model)".into(),
-            x_label: "time since the switch started (s)".into(),
-            y_label: "RMS aberration (waves)".into(),
-            series: rms,
-        },
-    )?;
-    write_chart(
-        dir,
-        "focus_vs_time",
-        &Chart {
-            title: "In-focus distance during switching (cf. paper Fig. 6)".into(),
-            x_label: "time since the switch started (s)".into(),
-            y_label: "in-focus depth (cm)".into(),
-            series: focus,
-        },
-    )?;
-    if !measured {
-        let models = [
-            (TransientModel::FocusLinear, "focus-linear"),
-            (TransientModel::PowerLinear, "power-linear"),
-            (TransientModel::Exponential, "exponential"),
-            (TransientModel::Logistic, "logistic"),
-        ];
-        let mut series = Vec::new();
-        for (k, (m, name)) in models.iter().enumerate() {
-            let c = transient_for(cfg, SwitchDirection::PosToNeg, Some(*m), &base)?;
-            let tr = &c.transient;
-            series.push(Series {
-                name: (*name).to_owned(),
-                points: (0..=n)
-                    .map(|i| {
-                        let t = tr.duration.0 * i as f64 / n as f64;
-                        (
-                            t,
-                            tr.focus_distance(Seconds(t)).map_or(f64::NAN, |m| m.cm()),
-                        )
-                    })
-                    .collect(),
-                color: PALETTE[k],
-                dashed: false,
-            });
-        }
-        write_chart(
-            dir,
-            "focus_vs_time_models",
-            &Chart {
-                title: "Transient models, positive → negative".into(),
-                x_label: "time since the switch started (s)".into(),
-                y_label: "in-focus depth (cm)".into(),
-                series,
-            },
-        )?;
+    let time = "time since the switch started (s)";
+    let chart = |title: &str, y_label: &str, series| Chart {
+        title: title.into(),
+        x_label: time.into(),
+        y_label: y_label.into(),
+        series,
+    };
+    let power = chart(
+        "LC lens power during switching (cf. paper Fig. 3)",
+        "P_LC (m⁻¹)",
+        power,
+    );
+    write_chart(dir, "lc_power_vs_time", &power)?;
+    let rms = chart(
+        "LC lens RMS wavefront error during switching (model)",
+        "RMS aberration (waves)",
+        rms,
+    );
+    write_chart(dir, "lc_rms_vs_time", &rms)?;
+    let focus = chart(
+        "In-focus distance during switching (cf. paper Fig. 6)",
+        "in-focus depth (cm)",
+        focus,
+    );
+    write_chart(dir, "focus_vs_time", &focus)
+}
+
+/// The in-focus distance of every transient model, positive → negative.
+fn transient_models_chart(cfg: &CameraConfig, dir: &Path, base: &Path) -> Result<()> {
+    let models = [
+        (TransientModel::FocusLinear, "focus-linear"),
+        (TransientModel::PowerLinear, "power-linear"),
+        (TransientModel::Exponential, "exponential"),
+        (TransientModel::Logistic, "logistic"),
+    ];
+    let mut series = Vec::new();
+    for (k, (m, name)) in models.iter().enumerate() {
+        let c = transient_for(cfg, SwitchDirection::PosToNeg, Some(*m), base)?;
+        let tr = &c.transient;
+        series.push(Series {
+            name: (*name).to_owned(),
+            points: (0..=PLOT_SAMPLES)
+                .map(|i| {
+                    let t = tr.duration.0 * i as f64 / PLOT_SAMPLES as f64;
+                    (
+                        t,
+                        tr.focus_distance(Seconds(t)).map_or(f64::NAN, |m| m.cm()),
+                    )
+                })
+                .collect(),
+            color: PALETTE[k],
+            dashed: false,
+        });
     }
-    // Fig. 5 analogue: focus distance and DOF against LC power.
+    let chart = Chart {
+        title: "Transient models, positive → negative".into(),
+        x_label: "time since the switch started (s)".into(),
+        y_label: "in-focus depth (cm)".into(),
+        series,
+    };
+    write_chart(dir, "focus_vs_time_models", &chart)
+}
+
+/// `(P, f(P))` over the paper's LC power range −4.3 … 5.6 m⁻¹.
+fn over_power(f: impl Fn(Diopters) -> f64) -> Vec<(f64, f64)> {
+    (0..=PLOT_SAMPLES)
+        .map(|i| {
+            let p = -4.3 + 9.9 * i as f64 / PLOT_SAMPLES as f64;
+            (p, f(Diopters(p)))
+        })
+        .collect()
+}
+
+/// Fig. 5 analogue: the in-focus distance against LC power, exact and eq. 1–2.
+fn focus_vs_power_chart(cam: &Camera, dir: &Path) -> Result<()> {
     let sys = &cam.system;
-    let ps: Vec<f64> = (0..=n).map(|i| -4.3 + 9.9 * i as f64 / n as f64).collect();
-    let f_exact: Vec<(f64, f64)> = ps
-        .iter()
-        .map(|&p| {
-            (
-                p,
-                sys.focus_distance(Diopters(p)).map_or(f64::NAN, |m| m.cm()),
-            )
+    let cm = |z: Option<Meters>| z.map_or(f64::NAN, |m| m.cm());
+    let chart = Chart {
+        title: "In-focus distance against LC power (cf. paper Fig. 5)".into(),
+        x_label: "P_LC (m⁻¹)".into(),
+        y_label: "in-focus depth (cm)".into(),
+        series: vec![
+            Series {
+                name: "exact two-lens system".into(),
+                points: over_power(|p| cm(sys.focus_distance(p))),
+                color: PALETTE[0],
+                dashed: false,
+            },
+            Series {
+                name: "paper eq. 1–2".into(),
+                points: over_power(|p| cm(sys.paper_focus_distance(p))),
+                color: PALETTE[1],
+                dashed: true,
+            },
+        ],
+    };
+    write_chart(dir, "focus_vs_power", &chart)
+}
+
+/// The depth of field against LC power: eq. 3 at the eq. 1–2 focus, and the exact system's
+/// range where the blur is at most one pixel.
+fn dof_vs_power_chart(cam: &Camera, dir: &Path) -> Result<()> {
+    let (sys, delta) = (&cam.system, cam.pixel_pitch);
+    let dof_paper = over_power(|p| {
+        sys.paper_dof(p, delta)
+            .map_or(f64::NAN, |d| d.meters() * 100.0)
+    });
+    let dof_exact = over_power(|p| {
+        sys.focus_limits(p, delta).map_or(f64::NAN, |l| {
+            l.far.map_or(f64::NAN, |f| (f.0 - l.near.0) * 100.0)
         })
-        .collect();
-    let f_paper: Vec<(f64, f64)> = ps
-        .iter()
-        .map(|&p| {
-            (
-                p,
-                sys.paper_focus_distance(Diopters(p))
-                    .map_or(f64::NAN, |m| m.cm()),
-            )
-        })
-        .collect();
-    write_chart(
-        dir,
-        "focus_vs_power",
-        &Chart {
-            title: "In-focus distance against LC power (cf. paper Fig. 5)".into(),
-            x_label: "P_LC (m⁻¹)".into(),
-            y_label: "in-focus depth (cm)".into(),
-            series: vec![
-                Series {
-                    name: "exact two-lens system".into(),
-                    points: f_exact,
-                    color: PALETTE[0],
-                    dashed: false,
-                },
-                Series {
-                    name: "paper eq. 1–2".into(),
-                    points: f_paper,
-                    color: PALETTE[1],
-                    dashed: true,
-                },
-            ],
-        },
-    )?;
-    let dof_paper: Vec<(f64, f64)> = ps
-        .iter()
-        .map(|&p| {
-            (
-                p,
-                sys.paper_dof(Diopters(p), cam.pixel_pitch)
-                    .map_or(f64::NAN, |d| d.meters() * 100.0),
-            )
-        })
-        .collect();
-    let dof_exact: Vec<(f64, f64)> = ps
-        .iter()
-        .map(|&p| {
-            let v = sys
-                .focus_limits(Diopters(p), cam.pixel_pitch)
-                .map_or(f64::NAN, |l| {
-                    l.far.map_or(f64::NAN, |f| (f.0 - l.near.0) * 100.0)
-                });
-            (p, v)
-        })
-        .collect();
-    write_chart(
-        dir,
-        "dof_vs_power",
-        &Chart {
-            title: format!(
-                "Depth of field against LC power (δ = {:.1} µm)",
-                cam.pixel_pitch.um()
-            ),
-            x_label: "P_LC (m⁻¹)".into(),
-            y_label: "depth of field (cm)".into(),
-            series: vec![
-                Series {
-                    name: "paper eq. 3 at the eq. 1–2 focus".into(),
-                    points: dof_paper,
-                    color: PALETTE[1],
-                    dashed: true,
-                },
-                Series {
-                    name: "exact system, blur ≤ δ".into(),
-                    points: dof_exact,
-                    color: PALETTE[0],
-                    dashed: false,
-                },
-            ],
-        },
-    )?;
-    Ok(())
+    });
+    let chart = Chart {
+        title: format!("Depth of field against LC power (δ = {:.1} µm)", delta.um()),
+        x_label: "P_LC (m⁻¹)".into(),
+        y_label: "depth of field (cm)".into(),
+        series: vec![
+            Series {
+                name: "paper eq. 3 at the eq. 1–2 focus".into(),
+                points: dof_paper,
+                color: PALETTE[1],
+                dashed: true,
+            },
+            Series {
+                name: "exact system, blur ≤ δ".into(),
+                points: dof_exact,
+                color: PALETTE[0],
+                dashed: false,
+            },
+        ],
+    };
+    write_chart(dir, "dof_vs_power", &chart)
 }

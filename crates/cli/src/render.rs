@@ -1,8 +1,8 @@
 //! `lcdepth render`: a glTF scene → a focal stack folder (docs/stack-format.md).
 
+use crate::args::{ConfigArgs, FramesArgs, OutArgs, SamplingArgs, ThreadArgs};
 use crate::progress::Progress;
 use anyhow::{Context, Result, bail};
-use lcdepth_optics::CameraConfig;
 use lcdepth_render::TextureFilter;
 use lcdepth_render::stack::{DEFAULT_SPP, RenderOptions, StackEvent, StackJob, render_stack};
 use std::path::PathBuf;
@@ -13,31 +13,23 @@ use std::time::Instant;
 pub struct Args {
     /// The scene (.gltf or .glb).
     scene: PathBuf,
-    /// Output stack folder (replaced atomically when the render succeeds).
-    #[arg(long, value_name = "DIR")]
-    out: PathBuf,
-    /// Camera configuration (TOML); defaults to the paper's camera.
-    #[arg(long, value_name = "lens.toml")]
-    config: Option<PathBuf>,
-    /// Number of frames (overrides capture.frame_count; the frames still span the switch
-    /// unless the config sets capture.frame_rate_hz).
-    #[arg(long)]
-    frames: Option<usize>,
+    // The output stack folder (replaced atomically when the render succeeds).
+    #[command(flatten)]
+    out: OutArgs,
+    #[command(flatten)]
+    config: ConfigArgs,
+    #[command(flatten)]
+    frames: FramesArgs,
     /// Sensor columns (overrides sensor.width_px; same pixel pitch).
-    #[arg(long)]
+    #[arg(long, value_name = "PX")]
     width: Option<usize>,
     /// Sensor rows (overrides sensor.height_px; same pixel pitch).
-    #[arg(long)]
+    #[arg(long, value_name = "PX")]
     height: Option<usize>,
-    /// Samples per pixel (pixel area × aperture × exposure time).
-    #[arg(long, default_value_t = DEFAULT_SPP)]
-    spp: u32,
-    /// Seed of all sampling; the same seed gives the same bytes on any thread count.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
-    /// Worker threads (default: all cores).
-    #[arg(long)]
-    threads: Option<usize>,
+    #[command(flatten)]
+    sampling: SamplingArgs,
+    #[command(flatten)]
+    threads: ThreadArgs,
     /// glTF camera node for the pose: its name, or #N for node index N. Default: at the
     /// origin looking down −Z.
     #[arg(long, value_name = "NODE")]
@@ -82,10 +74,9 @@ fn parse_rgb(flag: &str, s: &str) -> Result<[f32; 3]> {
 
 /// Runs the subcommand.
 pub fn run(a: Args) -> Result<()> {
-    let (mut cfg, config_dir) = CameraConfig::load(a.config.as_deref())?;
-    if let Some(n) = a.frames {
-        cfg.capture.frame_count = n;
-    }
+    let out = a.out.required()?;
+    let (mut cfg, config_dir) = a.config.load()?;
+    a.frames.apply(&mut cfg);
     if let Some(w) = a.width {
         cfg.sensor.width_px = w;
     }
@@ -93,8 +84,8 @@ pub fn run(a: Args) -> Result<()> {
         cfg.sensor.height_px = h;
     }
     let options = RenderOptions {
-        spp: a.spp,
-        seed: a.seed,
+        spp: a.sampling.spp_or(DEFAULT_SPP),
+        seed: a.sampling.seed,
         ambient_radiance: a
             .ambient
             .as_deref()
@@ -108,10 +99,7 @@ pub fn run(a: Args) -> Result<()> {
             TextureFilterArg::Point => TextureFilter::Point,
         },
     };
-    if a.threads == Some(0) {
-        bail!("--threads must be at least 1");
-    }
-    let pool = crate::pool::thread_pool(a.threads)?;
+    let pool = a.threads.pool()?;
     let start = Instant::now();
     // Step 1 is the depth map and the all-in-focus image, then one step per frame.
     let mut progress = Some(Progress::new("frames", cfg.capture.frame_count as u64 + 1));
@@ -120,7 +108,7 @@ pub fn run(a: Args) -> Result<()> {
         camera_config: &cfg,
         config_dir: &config_dir,
         options: &options,
-        out: &a.out,
+        out,
     };
     let out = pool.install(|| {
         render_stack(&job, |ev| {
@@ -143,7 +131,7 @@ pub fn run(a: Args) -> Result<()> {
         cfg.capture.frame_count,
         cfg.sensor.width_px,
         cfg.sensor.height_px,
-        a.spp,
+        options.spp,
         pool.current_num_threads(),
         start.elapsed().as_secs_f64()
     );

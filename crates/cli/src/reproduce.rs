@@ -5,18 +5,19 @@
 //! `DIR/<date>-<host>/` (a new folder each run; written under a temporary name and renamed when
 //! complete).
 
+use crate::args::{FramesArgs, OutArgs, SamplingArgs, ThreadArgs};
 use crate::figures;
+use crate::files::write_text;
 use crate::progress::Progress;
-use crate::solve::{self as solve_cmd};
+use crate::solution::{Solution, write_solution};
 use anyhow::{Context, Result};
-use lcdepth_dff::input::StackInput;
 use lcdepth_dff::{DepthResult, SolveEvent};
 use lcdepth_eval::EvalRegions;
 use lcdepth_eval::experiment::{
     Calibration, OpenStack, Pipeline, RunRecord, RunSpec, SceneName, render_scene,
 };
-use lcdepth_eval::report::{PipelineResults, Results, markdown};
-use lcdepth_render::io::{StagingDir, write_file_atomic};
+use lcdepth_eval::report::{Results, markdown, result_name};
+use lcdepth_render::io::StagingDir;
 use lcdepth_render::stack::StackEvent;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -29,35 +30,33 @@ pub const QUICK_SPP: u32 = 16;
 pub const BINNING: usize = 1;
 /// Sensor binning of `--quick`: 2 × 2 (320 × 240 px of 4.4 µm, the same field of view).
 pub const QUICK_BINNING: usize = 2;
+/// Parent folder of the run folders without `--out`.
+pub const DEFAULT_OUT: &str = "runs";
 
 /// Arguments of `lcdepth reproduce`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Parent folder of the run folder `<YYYY-MM-DD>-<host>` (a suffix -2, -3, … is added if
-    /// it exists; nothing is overwritten).
-    #[arg(long, value_name = "DIR", default_value = "runs")]
-    pub out: PathBuf,
+    // The parent of the run folder `<YYYY-MM-DD>-<host>` (default: DEFAULT_OUT).
+    #[command(flatten)]
+    pub out: OutArgs,
     /// Reduced run (about a minute): the sensor read out binned 2 × 2 (a quarter of the
     /// pixels, the same field of view), 16 samples per pixel.
     #[arg(long)]
     pub quick: bool,
-    /// Samples per pixel (default 16).
-    #[arg(long, value_name = "N")]
-    pub spp: Option<u32>,
-    /// Frames during the switch (default 80, the paper's).
-    #[arg(long, value_name = "K")]
-    pub frames: Option<usize>,
+    // Samples per pixel (default: FULL_SPP, QUICK_SPP with --quick) and the seed of all
+    // sampling and sensor noise.
+    #[command(flatten)]
+    pub sampling: SamplingArgs,
+    // Frames during the switch (default 80, the paper's).
+    #[command(flatten)]
+    pub frames: FramesArgs,
     /// Sensor binning: 1 (default) is the paper's 640 × 480 sensor of 2.2 µm pixels; 2 reads
     /// it binned 2 × 2 (320 × 240 px of 4.4 µm, the same field of view). Default with
     /// --quick: 2.
     #[arg(long, value_name = "B")]
     pub binning: Option<usize>,
-    /// Seed of all sampling and sensor noise.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Worker threads (default: all cores).
-    #[arg(long, value_name = "N")]
-    pub threads: Option<usize>,
+    #[command(flatten)]
+    pub threads: ThreadArgs,
     /// Adaptive sampling of the frames: target Monte-Carlo standard error per pixel (DN),
     /// with --spp as the first batch and --max-spp as the limit.
     #[arg(long, value_name = "DN")]
@@ -66,23 +65,27 @@ pub struct Args {
     #[arg(long, value_name = "N", default_value_t = 256)]
     pub max_spp: u32,
     /// Only these scenes (comma-separated: card, wallpaper).
-    #[arg(long, value_name = "LIST", value_delimiter = ',')]
-    pub scenes: Option<Vec<String>>,
+    #[arg(long, value_name = "LIST", value_delimiter = ',', value_parser = scene_name)]
+    pub scenes: Option<Vec<SceneName>>,
+}
+
+/// A scene name of `--scenes`, surrounding spaces ignored.
+fn scene_name(s: &str) -> Result<SceneName, String> {
+    SceneName::by_name(s.trim()).ok_or_else(|| format!("unknown scene {s:?} (card, wallpaper)"))
 }
 
 impl Args {
     fn spec(&self) -> RunSpec {
-        let mut s = RunSpec::paper(if self.quick { QUICK_SPP } else { FULL_SPP });
+        let spp = if self.quick { QUICK_SPP } else { FULL_SPP };
+        let mut s = RunSpec::paper(spp);
         s.binning = self
             .binning
             .unwrap_or(if self.quick { QUICK_BINNING } else { BINNING });
-        if let Some(n) = self.spp {
-            s.spp = n;
-        }
-        if let Some(k) = self.frames {
+        s.spp = self.sampling.spp_or(spp);
+        if let Some(k) = self.frames.frames {
             s.frames = k;
         }
-        s.seed = self.seed;
+        s.seed = self.sampling.seed;
         if let Some(dn) = self.adaptive_dn {
             s.adaptive = Some(lcdepth_render::stack::AdaptiveTarget {
                 min_spp: s.spp,
@@ -159,6 +162,170 @@ fn run_folder(parent: &Path, date: &str, host: &str) -> PathBuf {
     p
 }
 
+/// Where a run writes and how it renders: shared by its scenes.
+struct RunContext<'a> {
+    /// The run folder (staging).
+    root: &'a Path,
+    /// The generated scenes.
+    scene_dir: &'a Path,
+    spec: &'a RunSpec,
+    pool: &'a rayon::ThreadPool,
+}
+
+/// What one scene produced: its stack and the depth maps of every (pipeline, calibration).
+struct SceneOutcome {
+    scene: SceneName,
+    regions: EvalRegions,
+    stack: OpenStack,
+    depth: Vec<(Pipeline, Calibration, Vec<f32>)>,
+    aif: lcdepth_dff::Frame,
+}
+
+/// Runs `lcdepth reproduce`.
+pub fn run(a: Args) -> Result<()> {
+    let t0 = Instant::now();
+    let spec = a.spec();
+    let cfg = spec.camera_config()?;
+    let pool = a.threads.pool()?;
+    let (date, stamp) = now_utc();
+    let host = host_name();
+    let target = run_folder(&a.out.or(DEFAULT_OUT), &date, &host);
+    let staging = StagingDir::new(&target)?;
+    let root = staging.path().to_owned();
+    eprintln!(
+        "reproduce: {}×{} px of {} µm, {} frames, {} spp, {} threads → {}",
+        cfg.sensor.width_px,
+        cfg.sensor.height_px,
+        cfg.sensor.pixel_pitch_um,
+        spec.frames,
+        spec.spp,
+        pool.current_num_threads(),
+        target.display()
+    );
+    let scene_dir = root.join("scenes");
+    lcdepth_eval::scenes::write_all_scenes(&scene_dir)?;
+    let ctx = RunContext {
+        root: &root,
+        scene_dir: &scene_dir,
+        spec: &spec,
+        pool: &pool,
+    };
+    let mut stage_s: Vec<(String, f64)> = Vec::new();
+    let mut results = Results::default();
+    let mut outcomes = Vec::new();
+    for &scene in a.scenes.as_deref().unwrap_or(&SceneName::ALL) {
+        outcomes.push(run_scene(&ctx, scene, &mut results, &mut stage_s)?);
+    }
+    let t = Instant::now();
+    write_figures(&root.join("figures"), &outcomes, &results)?;
+    stage_s.push(("figures".into(), t.elapsed().as_secs_f64()));
+    let command = std::iter::once("lcdepth".to_string())
+        .chain(std::env::args().skip(1))
+        .collect::<Vec<_>>()
+        .join(" ");
+    results.run = Some(RunRecord {
+        command,
+        started_utc: stamp,
+        host,
+        threads: pool.current_num_threads(),
+        software_version: env!("CARGO_PKG_VERSION").into(),
+        spec,
+        width_px: cfg.sensor.width_px,
+        height_px: cfg.sensor.height_px,
+        pixel_pitch_um: cfg.sensor.pixel_pitch_um,
+        stage_s: stage_s.clone(),
+        total_s: t0.elapsed().as_secs_f64(),
+    });
+    let tables = markdown(&results);
+    write_text(&root.join("results.json"), &results.to_json_string())?;
+    write_text(
+        &root.join("results.md"),
+        &report_markdown(&results, &tables),
+    )?;
+    drop(outcomes);
+    let out = staging.commit()?;
+    println!("{tables}");
+    println!(
+        "total {:.1} s ({}) → {}",
+        t0.elapsed().as_secs_f64(),
+        stage_s
+            .iter()
+            .map(|(k, v)| format!("{k} {v:.1} s"))
+            .collect::<Vec<_>>()
+            .join(", "),
+        out.display()
+    );
+    Ok(())
+}
+
+/// Renders `scene`, solves its stack with every pipeline under both calibrations, writes each
+/// solution and evaluates it into `results`; appends the stages' wall-clock times.
+fn run_scene(
+    ctx: &RunContext<'_>,
+    scene: SceneName,
+    results: &mut Results,
+    stage_s: &mut Vec<(String, f64)>,
+) -> Result<SceneOutcome> {
+    let name = scene.name();
+    let regions = scene.regions(ctx.scene_dir)?;
+    let stack_dir = ctx.root.join("stacks").join(name);
+    let t = Instant::now();
+    render_with_progress(ctx, scene, &stack_dir)?;
+    stage_s.push((format!("render {name}"), t.elapsed().as_secs_f64()));
+    let stack = OpenStack::open(&stack_dir)?;
+    let mut depth = Vec::new();
+    let mut aif = None;
+    for calibration in Calibration::ALL {
+        for pipeline in Pipeline::ALL {
+            let key = result_name((pipeline, calibration));
+            let label = format!("solve {name} {key}");
+            let t = Instant::now();
+            let r = ctx
+                .pool
+                .install(|| solve_with_progress(&stack, &label, pipeline, calibration))?;
+            stage_s.push((label, t.elapsed().as_secs_f64()));
+            let dir = ctx.root.join("solve").join(name).join(&key);
+            write_stack_solution(&dir, &stack, &r, pipeline, calibration)?;
+            let into = results.entry(pipeline, calibration);
+            stack.evaluate(scene, &regions, &r.depth_m, into)?;
+            if aif.is_none() {
+                aif = Some(r.aif.clone());
+            }
+            depth.push((pipeline, calibration, r.depth_m));
+        }
+    }
+    Ok(SceneOutcome {
+        scene,
+        regions,
+        stack,
+        depth,
+        aif: aif.context("no solution")?,
+    })
+}
+
+/// Renders `scene` into the stack folder `out` in the run's pool, with a progress bar.
+fn render_with_progress(ctx: &RunContext<'_>, scene: SceneName, out: &Path) -> Result<()> {
+    let name = scene.name();
+    let gltf = ctx.scene_dir.join(format!("{name}.gltf"));
+    let mut bar: Option<Progress> = None;
+    ctx.pool.install(|| {
+        render_scene(&gltf, ctx.spec, out, |ev| {
+            let StackEvent::Step { done, total } = ev;
+            let b =
+                bar.get_or_insert_with(|| Progress::new(&format!("render {name}"), total as u64));
+            b.inc(&if done == 1 {
+                "depth + AIF".to_string()
+            } else {
+                format!("frame {}", done - 2)
+            });
+        })
+    })?;
+    if let Some(b) = bar {
+        b.finish();
+    }
+    Ok(())
+}
+
 fn solve_with_progress(
     stack: &OpenStack,
     label: &str,
@@ -180,7 +347,7 @@ fn solve_with_progress(
 }
 
 /// Writes the solver outputs (the same files as `lcdepth solve`) into `dir`.
-fn write_solution(
+fn write_stack_solution(
     dir: &Path,
     stack: &OpenStack,
     r: &DepthResult,
@@ -188,160 +355,21 @@ fn write_solution(
     calibration: Calibration,
 ) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| dir.display().to_string())?;
-    let input = StackInput {
-        frames: stack.input.frames.clone(),
-        calibration: stack.calibration(calibration)?,
+    let solution = Solution {
+        input: &stack.dir,
+        frames: stack.input.frames.files(),
+        calibration: &stack.calibration(calibration)?,
+        params: &pipeline.params(),
+        result: r,
     };
-    let args = solve_cmd::Args {
-        input: stack.dir.clone(),
-        out: dir.to_owned(),
-        pipeline: match pipeline {
-            Pipeline::Paper => solve_cmd::Pipeline::Paper,
-            Pipeline::Refined => solve_cmd::Pipeline::Refined,
-        },
-        focus_distances: None,
-        measure: solve_cmd::Measure::Mlap,
-        gf_radius: None,
-        gf_eps: None,
-        color_guide: false,
-        gf_subsample: None,
-        no_refine: false,
-        threads: None,
-    };
-    solve_cmd::write_outputs(dir, r, &input, &pipeline.params(), &args)
+    write_solution(dir, &solution)
 }
 
-/// What one scene produced: its stack and the depth maps of every (pipeline, calibration).
-struct SceneOutcome {
-    scene: SceneName,
-    regions: EvalRegions,
-    stack: OpenStack,
-    depth: Vec<(Pipeline, Calibration, Vec<f32>)>,
-    aif: lcdepth_dff::Frame,
-}
-
-fn slot(r: &mut Results, p: Pipeline, c: Calibration) -> &mut PipelineResults {
-    let s = match (p, c) {
-        (Pipeline::Paper, Calibration::Exact) => &mut r.paper,
-        (Pipeline::Refined, Calibration::Exact) => &mut r.refined,
-        (Pipeline::Paper, Calibration::PaperEq12) => &mut r.paper_eq12_calibration,
-        (Pipeline::Refined, Calibration::PaperEq12) => &mut r.refined_eq12_calibration,
-    };
-    s.get_or_insert_with(PipelineResults::default)
-}
-
-fn calibration_dir(c: Calibration) -> &'static str {
-    match c {
-        Calibration::Exact => "",
-        Calibration::PaperEq12 => "_eq12_calibration",
-    }
-}
-
-/// Runs `lcdepth reproduce`.
-pub fn run(a: Args) -> Result<()> {
-    let t0 = Instant::now();
-    let spec = a.spec();
-    let cfg = spec.camera_config()?;
-    let pool = crate::pool::thread_pool(a.threads)?;
-    let (date, stamp) = now_utc();
-    let host = host_name();
-    let target = run_folder(&a.out, &date, &host);
-    let staging = StagingDir::new(&target)?;
-    let root = staging.path().to_owned();
-    eprintln!(
-        "reproduce: {}×{} px of {} µm, {} frames, {} spp, {} threads → {}",
-        cfg.sensor.width_px,
-        cfg.sensor.height_px,
-        cfg.sensor.pixel_pitch_um,
-        spec.frames,
-        spec.spp,
-        pool.current_num_threads(),
-        target.display()
-    );
-    let scene_dir = root.join("scenes");
-    lcdepth_eval::scenes::write_all_scenes(&scene_dir)?;
-    let mut stage_s: Vec<(String, f64)> = Vec::new();
-    let mut results = Results::default();
-    let mut outcomes = Vec::new();
-    let scenes: Vec<SceneName> = match &a.scenes {
-        None => SceneName::ALL.to_vec(),
-        Some(list) => list
-            .iter()
-            .map(|n| {
-                SceneName::ALL
-                    .into_iter()
-                    .find(|s| s.name() == n.trim())
-                    .with_context(|| format!("--scenes: unknown scene {n:?} (card, wallpaper)"))
-            })
-            .collect::<Result<_>>()?,
-    };
-    for scene in scenes {
-        let name = scene.name();
-        let gltf = scene_dir.join(format!("{name}.gltf"));
-        let regions = scene.regions(&scene_dir)?;
-        let stack_dir = root.join("stacks").join(name);
-        let t = Instant::now();
-        let mut bar: Option<Progress> = None;
-        pool.install(|| {
-            render_scene(&gltf, &spec, &stack_dir, |ev| {
-                let StackEvent::Step { done, total } = ev;
-                let b = bar
-                    .get_or_insert_with(|| Progress::new(&format!("render {name}"), total as u64));
-                b.inc(&if done == 1 {
-                    "depth + AIF".to_string()
-                } else {
-                    format!("frame {}", done - 2)
-                });
-            })
-        })?;
-        if let Some(b) = bar {
-            b.finish();
-        }
-        stage_s.push((format!("render {name}"), t.elapsed().as_secs_f64()));
-        let stack = OpenStack::open(&stack_dir)?;
-        let mut depth = Vec::new();
-        let mut aif = None;
-        for calibration in [Calibration::Exact, Calibration::PaperEq12] {
-            for pipeline in Pipeline::ALL {
-                let label = format!(
-                    "solve {name} {}{}",
-                    pipeline.name(),
-                    calibration_dir(calibration)
-                );
-                let t = Instant::now();
-                let r =
-                    pool.install(|| solve_with_progress(&stack, &label, pipeline, calibration))?;
-                stage_s.push((label, t.elapsed().as_secs_f64()));
-                let dir = root.join("solve").join(name).join(format!(
-                    "{}{}",
-                    pipeline.name(),
-                    calibration_dir(calibration)
-                ));
-                write_solution(&dir, &stack, &r, pipeline, calibration)?;
-                stack.evaluate(
-                    scene,
-                    &regions,
-                    &r.depth_m,
-                    slot(&mut results, pipeline, calibration),
-                )?;
-                if aif.is_none() {
-                    aif = Some(r.aif.clone());
-                }
-                depth.push((pipeline, calibration, r.depth_m));
-            }
-        }
-        outcomes.push(SceneOutcome {
-            scene,
-            regions,
-            stack,
-            depth,
-            aif: aif.context("no solution")?,
-        });
-    }
-    let t = Instant::now();
-    let fig_dir = root.join("figures");
-    std::fs::create_dir_all(&fig_dir).with_context(|| fig_dir.display().to_string())?;
-    for o in &outcomes {
+/// The figures of the run into `dir`: each scene's depth maps (exact calibration) beside its
+/// all-in-focus image, the card error against distance, the wallpaper profile.
+fn write_figures(dir: &Path, outcomes: &[SceneOutcome], results: &Results) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| dir.display().to_string())?;
+    for o in outcomes {
         let regions = o
             .regions
             .scaled_to(o.stack.truth.width, o.stack.truth.height)?;
@@ -353,7 +381,7 @@ pub fn run(a: Args) -> Result<()> {
             .collect();
         let cal = o.stack.calibration(Calibration::Exact)?;
         figures::depth_figure(
-            &fig_dir.join(format!("depth_{}.png", o.scene.name())),
+            &dir.join(format!("depth_{}.png", o.scene.name())),
             &o.aif,
             &regions,
             &o.stack.truth,
@@ -361,48 +389,8 @@ pub fn run(a: Args) -> Result<()> {
             cal.focus_distance_m(),
         )?;
     }
-    figures::error_vs_distance(&fig_dir, &results)?;
-    figures::wallpaper_profile(&fig_dir, &results)?;
-    stage_s.push(("figures".into(), t.elapsed().as_secs_f64()));
-
-    let command = std::iter::once("lcdepth".to_string())
-        .chain(std::env::args().skip(1))
-        .collect::<Vec<_>>()
-        .join(" ");
-    results.run = Some(RunRecord {
-        command: command.clone(),
-        started_utc: stamp.clone(),
-        host: host.clone(),
-        threads: pool.current_num_threads(),
-        software_version: env!("CARGO_PKG_VERSION").into(),
-        spec,
-        width_px: cfg.sensor.width_px,
-        height_px: cfg.sensor.height_px,
-        pixel_pitch_um: cfg.sensor.pixel_pitch_um,
-        stage_s: stage_s.clone(),
-        total_s: t0.elapsed().as_secs_f64(),
-    });
-    let tables = markdown(&results);
-    let md = report_markdown(&results, &tables);
-    write_file_atomic(
-        &root.join("results.json"),
-        results.to_json_string().as_bytes(),
-    )?;
-    write_file_atomic(&root.join("results.md"), md.as_bytes())?;
-    drop(outcomes);
-    let out = staging.commit()?;
-    println!("{tables}");
-    println!(
-        "total {:.1} s ({}) → {}",
-        t0.elapsed().as_secs_f64(),
-        stage_s
-            .iter()
-            .map(|(k, v)| format!("{k} {v:.1} s"))
-            .collect::<Vec<_>>()
-            .join(", "),
-        out.display()
-    );
-    Ok(())
+    figures::error_vs_distance(dir, results)?;
+    figures::wallpaper_profile(dir, results)
 }
 
 /// The run's `results.md`: how it was made, the tables, the figures.

@@ -1,21 +1,25 @@
 //! `lcdepth scenes`: write the two evaluation scenes (card, wallpaper) with their textures and
 //! evaluation regions, and print their geometry.
 
+use crate::args::OutArgs;
 use anyhow::Context;
-use std::path::PathBuf;
+
+/// The folder written into without `--out`.
+pub const DEFAULT_OUT: &str = "scenes";
 
 /// Arguments of `lcdepth scenes`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Folder to write into (created if missing; existing scene files are replaced).
-    #[arg(long, default_value = "scenes")]
-    out: PathBuf,
+    // The folder to write into (created if missing; existing scene files are replaced).
+    #[command(flatten)]
+    out: OutArgs,
 }
 
+/// Runs `lcdepth scenes`.
 pub fn run(a: Args) -> anyhow::Result<()> {
     // Everything is generated in memory first, then each file is written atomically.
     let files = lcdepth_eval::scenes::all_scene_files().context("generating the scenes")?;
-    let written = files.write_to(&a.out)?;
+    let written = files.write_to(&a.out.or(DEFAULT_OUT))?;
     for p in &written {
         println!("wrote {}", p.display());
     }

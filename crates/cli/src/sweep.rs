@@ -2,13 +2,15 @@
 //! solved and evaluated on the scenes; one row per design in `DIR/sweep.csv` (resumable) and
 //! plots in `DIR/plots/` (docs/sweeps.md).
 
-use crate::plot::{Chart, PALETTE, Series, write_chart};
+use crate::args::{ConfigArgs, OutArgs, SamplingArgs, ThreadArgs};
+use crate::files::{Csv, read_csv};
 use crate::progress::Progress;
+use crate::viz::chart::{Chart, PALETTE, Series, write_chart};
 use anyhow::{Context, Result, bail};
-use lcdepth_dff::DffParams;
+use lcdepth_dff::Pipeline;
 use lcdepth_eval::sweep::keys::DesignSettings;
 use lcdepth_eval::sweep::{Axis, SweepEvent, SweepPlan, SweepScene, design_label, run_sweep};
-use lcdepth_optics::CameraConfig;
+use lcdepth_render::stack::DEFAULT_SPP;
 use std::path::{Path, PathBuf};
 
 /// Arguments of `lcdepth sweep`.
@@ -24,22 +26,17 @@ pub struct Args {
     /// (aperture_mm, frames, measure, …; docs/sweeps.md lists them).
     #[arg(long, value_name = "KEY=V1,V2,...", required = true)]
     pub vary: Vec<String>,
-    /// Output folder: sweep.csv, plots/, designs/ (stacks while a design runs).
-    #[arg(long, value_name = "DIR")]
-    pub out: PathBuf,
-    /// Base camera configuration (TOML); default: the paper's camera.
-    #[arg(long, value_name = "FILE")]
-    pub config: Option<PathBuf>,
+    // DIR: sweep.csv, plots/, designs/ (stacks while a design runs), scenes/.
+    #[command(flatten)]
+    pub out: OutArgs,
+    #[command(flatten)]
+    pub config: ConfigArgs,
     /// Base solver pipeline.
-    #[arg(long, value_enum, default_value_t = BasePipeline::Paper)]
-    pub pipeline: BasePipeline,
-    /// Base samples per pixel (fewer leave Monte-Carlo noise in defocused frames that focus
-    /// measures respond to; docs/sweeps.md).
-    #[arg(long, value_name = "N", default_value_t = 16)]
-    pub spp: u32,
-    /// Seed of every render; part of a design's identity in the CSV.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
+    #[arg(long, value_enum, default_value_t = Pipeline::Paper)]
+    pub pipeline: Pipeline,
+    // The base design's samples per pixel, and the seed of every render.
+    #[command(flatten)]
+    pub sampling: SamplingArgs,
     /// Keep every design's stacks in DIR/designs/NNNN/<scene>.
     #[arg(long)]
     pub keep_stacks: bool,
@@ -49,22 +46,12 @@ pub struct Args {
     /// Folder for the plots (default DIR/plots).
     #[arg(long, value_name = "DIR")]
     pub plots: Option<PathBuf>,
-    /// Worker threads (default: all cores); results do not depend on it.
-    #[arg(long, value_name = "N")]
-    pub threads: Option<usize>,
+    #[command(flatten)]
+    pub threads: ThreadArgs,
 }
 
-/// Base pipeline of `lcdepth sweep`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum BasePipeline {
-    /// The paper's pipeline.
-    Paper,
-    /// The paper's with sub-frame interpolation.
-    Refined,
-}
-
-fn plan(a: &Args) -> Result<SweepPlan> {
-    let (camera, config_dir) = CameraConfig::load(a.config.as_deref())?;
+fn plan(a: &Args, out: &Path) -> Result<SweepPlan> {
+    let (camera, config_dir) = a.config.load()?;
     let axes: Vec<Axis> = a
         .vary
         .iter()
@@ -76,7 +63,7 @@ fn plan(a: &Args) -> Result<SweepPlan> {
         }
     }
     let gltfs: Vec<PathBuf> = if a.scene.is_empty() {
-        let dir = a.out.join("scenes");
+        let dir = out.join("scenes");
         if !dir.join("card.gltf").is_file() || !dir.join("wallpaper.gltf").is_file() {
             lcdepth_eval::scenes::write_all_scenes(&dir)?;
         }
@@ -96,62 +83,26 @@ fn plan(a: &Args) -> Result<SweepPlan> {
     Ok(SweepPlan {
         base: DesignSettings {
             camera,
-            dff: match a.pipeline {
-                BasePipeline::Paper => DffParams::paper(),
-                BasePipeline::Refined => DffParams::refined(),
-            },
-            spp: a.spp,
+            dff: a.pipeline.params(),
+            spp: a.sampling.spp_or(DEFAULT_SPP),
         },
         config_dir,
         axes,
         scenes,
-        seed: a.seed,
+        seed: a.sampling.seed,
     })
 }
 
 /// Runs `lcdepth sweep`.
 pub fn run(a: Args) -> Result<()> {
-    let plan = plan(&a)?;
+    let out = a.out.required()?;
+    let plan = plan(&a, out)?;
     let total = plan.designs().len();
     if !a.plot_only {
-        let pool = crate::pool::thread_pool(a.threads)?;
-        eprintln!(
-            "sweep: {total} designs × {} scene(s), {} threads → {}",
-            plan.scenes.len(),
-            pool.current_num_threads(),
-            a.out.display()
-        );
-        let designs = plan.designs();
-        let mut bar = Progress::new("designs", total as u64);
-        let mut pending: Option<String> = None;
-        let mut skipped = 0;
-        pool.install(|| {
-            run_sweep(&plan, &a.out, a.keep_stacks, &mut |e| {
-                if let SweepEvent::Design {
-                    index, skipped: s, ..
-                } = e
-                {
-                    if let Some(m) = pending.take() {
-                        bar.inc(&m);
-                    }
-                    let label = design_label(&plan.axes, &designs[index]);
-                    if s {
-                        skipped += 1;
-                        bar.inc(&format!("{label} (in the CSV)"));
-                    } else {
-                        pending = Some(label);
-                    }
-                }
-            })
-        })?;
-        if let Some(m) = pending.take() {
-            bar.inc(&m);
-        }
-        bar.finish();
-        eprintln!("{skipped} of {total} designs were already in the CSV");
+        run_designs(&a, &plan, out)?;
     }
-    let csv_path = a.out.join("sweep.csv");
-    let plots = a.plots.clone().unwrap_or_else(|| a.out.join("plots"));
+    let csv_path = out.join("sweep.csv");
+    let plots = a.plots.clone().unwrap_or_else(|| out.join("plots"));
     std::fs::create_dir_all(&plots).with_context(|| plots.display().to_string())?;
     let n = write_plots(&plan, &csv_path, &plots)?;
     println!(
@@ -163,24 +114,84 @@ pub fn run(a: Args) -> Result<()> {
     Ok(())
 }
 
-/// A curve: the values of the other varied keys, and its points.
-type Group = (Vec<String>, Vec<(f64, f64)>);
+/// Renders, solves and evaluates every design not yet in `out/sweep.csv`, with a progress bar.
+fn run_designs(a: &Args, plan: &SweepPlan, out: &Path) -> Result<()> {
+    let pool = a.threads.pool()?;
+    let designs = plan.designs();
+    let total = designs.len();
+    eprintln!(
+        "sweep: {total} designs × {} scene(s), {} threads → {}",
+        plan.scenes.len(),
+        pool.current_num_threads(),
+        out.display()
+    );
+    let mut bar = Progress::new("designs", total as u64);
+    let mut pending: Option<String> = None;
+    let mut skipped = 0;
+    pool.install(|| {
+        run_sweep(plan, out, a.keep_stacks, &mut |e| {
+            if let SweepEvent::Design {
+                index, skipped: s, ..
+            } = e
+            {
+                if let Some(m) = pending.take() {
+                    bar.inc(&m);
+                }
+                let label = design_label(&plan.axes, &designs[index]);
+                if s {
+                    skipped += 1;
+                    bar.inc(&format!("{label} (in the CSV)"));
+                } else {
+                    pending = Some(label);
+                }
+            }
+        })
+    })?;
+    if let Some(m) = pending.take() {
+        bar.inc(&m);
+    }
+    bar.finish();
+    eprintln!("{skipped} of {total} designs were already in the CSV");
+    Ok(())
+}
 
-/// Reads the CSV: header and rows.
-fn read_csv(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>)> {
-    let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
-    let mut lines = text.lines();
-    let header: Vec<String> = lines
-        .next()
-        .with_context(|| format!("{}: empty", path.display()))?
-        .split(',')
-        .map(str::to_owned)
-        .collect();
-    let rows = lines
-        .map(|l| l.split(',').map(str::to_owned).collect::<Vec<_>>())
-        .filter(|r| r.len() == header.len())
-        .collect();
-    Ok((header, rows))
+/// The sweep's CSV read back for plotting, with its plan.
+struct PlotData<'a> {
+    plan: &'a SweepPlan,
+    csv: Csv,
+}
+
+impl PlotData<'_> {
+    /// The column named `name`.
+    fn col(&self, name: &str) -> Option<usize> {
+        self.csv.header.iter().position(|h| h == name)
+    }
+
+    /// Cell `c` of row `r` as a number.
+    fn num(r: &[String], c: usize) -> Option<f64> {
+        r[c].parse::<f64>().ok()
+    }
+
+    /// The indices of the axes with more than one value.
+    fn multi_valued(&self) -> Vec<usize> {
+        (0..self.plan.axes.len())
+            .filter(|&k| self.plan.axes[k].values.len() > 1)
+            .collect()
+    }
+
+    /// `key=value` of row `r` on axis `k` (the key's last part).
+    fn setting(&self, r: &[String], k: usize) -> String {
+        format!("{}={}", short(&self.plan.axes[k].key), r[1 + k])
+    }
+
+    /// A legend: the row's values of the axes with more than one value.
+    fn label(&self, r: &[String]) -> String {
+        self.multi_valued()
+            .into_iter()
+            .map(|k| self.setting(r, k))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
 }
 
 fn style(i: usize) -> (plotters::style::RGBColor, bool) {
@@ -190,69 +201,84 @@ fn style(i: usize) -> (plotters::style::RGBColor, bool) {
 /// Error vs distance per design, and every headline metric vs every numeric axis. Returns the
 /// number of charts written.
 fn write_plots(plan: &SweepPlan, csv: &Path, dir: &Path) -> Result<usize> {
-    let (header, rows) = read_csv(csv)?;
-    let col = |name: &str| header.iter().position(|h| h == name);
-    let num = |r: &[String], c: usize| r[c].parse::<f64>().ok();
-    let n_axes = plan.axes.len();
-    // Legends name only the axes with more than one value.
-    let label = |r: &[String]| {
-        plan.axes
-            .iter()
-            .enumerate()
-            .filter(|(_, a)| a.values.len() > 1)
-            .map(|(k, a)| format!("{}={}", short(&a.key), r[1 + k]))
-            .collect::<Vec<_>>()
-            .join(", ")
+    let data = PlotData {
+        plan,
+        csv: read_csv(csv)?,
     };
+    let mut charts = error_vs_distance_charts(&data, dir)?;
+    let metrics = headline_metrics(plan);
+    for k in data.multi_valued() {
+        for metric in &metrics {
+            if metric_vs_axis_chart(&data, k, metric, dir)? {
+                charts += 1;
+            }
+        }
+    }
+    Ok(charts)
+}
+
+/// The rows of one error-vs-distance chart, under a title naming what they share.
+type RowGroup<'a> = (String, Vec<&'a Vec<String>>);
+
+/// All rows in one chart, or with more designs than colours one chart per value of the first
+/// varied key.
+fn distance_chart_groups<'a>(data: &'a PlotData<'_>) -> Vec<RowGroup<'a>> {
+    let rows = &data.csv.rows;
+    let multi = data.multi_valued();
+    if rows.len() <= PALETTE.len() || multi.len() < 2 {
+        return vec![(String::new(), rows.iter().collect())];
+    }
+    let k = multi[0];
+    let axis = &data.plan.axes[k];
+    axis.values
+        .iter()
+        .map(|v| {
+            (
+                format!("{}={v}", short(&axis.key)),
+                rows.iter().filter(|r| r[1 + k] == *v).collect(),
+            )
+        })
+        .collect()
+}
+
+/// Relative error (%) against the true distance (cm), per scene with ROIs: one curve per
+/// design. Returns the number of charts written.
+fn error_vs_distance_charts(data: &PlotData<'_>, dir: &Path) -> Result<usize> {
+    let groups = distance_chart_groups(data);
     let mut charts = 0;
-    // Error vs distance, per scene with ROIs: one chart, or with more designs than colours one
-    // chart per value of the first varied key.
-    let multi: Vec<usize> = (0..n_axes)
-        .filter(|&k| plan.axes[k].values.len() > 1)
-        .collect();
-    let split = (rows.len() > PALETTE.len() && multi.len() >= 2).then(|| multi[0]);
-    let groups: Vec<(String, Vec<&Vec<String>>)> = match split {
-        Some(k) => plan.axes[k]
-            .values
-            .iter()
-            .map(|v| {
-                (
-                    format!("{}={v}", short(&plan.axes[k].key)),
-                    rows.iter().filter(|r| r[1 + k] == *v).collect(),
-                )
-            })
-            .collect(),
-        None => vec![(String::new(), rows.iter().collect())],
-    };
-    for s in &plan.scenes {
+    for s in &data.plan.scenes {
         let Some(reg) = &s.regions else { continue };
         if reg.rois.is_empty() {
             continue;
         }
         for (title, group) in &groups {
-            let mut series = Vec::new();
-            for (i, r) in group.iter().enumerate() {
-                let pts: Vec<(f64, f64)> = reg
-                    .rois
-                    .iter()
-                    .filter_map(|roi| {
-                        let c = col(&format!("{}.{}.rel_err", s.name, roi.name))?;
-                        Some((100.0 * roi.true_depth_m, 100.0 * num(r, c)?))
-                    })
-                    .collect();
-                let (color, dashed) = style(i);
-                let name = label(r)
-                    .split(", ")
-                    .filter(|p| *p != title.as_str())
-                    .collect::<Vec<_>>()
-                    .join(", ");
-                series.push(Series {
-                    name,
-                    points: pts,
-                    color,
-                    dashed,
-                });
-            }
+            let series = group
+                .iter()
+                .enumerate()
+                .map(|(i, r)| {
+                    let points = reg
+                        .rois
+                        .iter()
+                        .filter_map(|roi| {
+                            let c = data.col(&format!("{}.{}.rel_err", s.name, roi.name))?;
+                            Some((100.0 * roi.true_depth_m, 100.0 * PlotData::num(r, c)?))
+                        })
+                        .collect();
+                    let (color, dashed) = style(i);
+                    let name = data
+                        .label(r)
+                        .split(", ")
+                        .filter(|p| *p != title.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ");
+                    Series {
+                        name,
+                        points,
+                        color,
+                        dashed,
+                    }
+                })
+                .collect();
             let (stem, what) = if title.is_empty() {
                 (format!("{}_error_vs_distance", s.name), String::new())
             } else {
@@ -261,123 +287,167 @@ fn write_plots(plan: &SweepPlan, csv: &Path, dir: &Path) -> Result<usize> {
                     format!(", {title}"),
                 )
             };
-            write_chart(
-                dir,
-                &stem,
-                &Chart {
-                    title: format!("{}: relative error of the mean ROI depth{what}", s.name),
-                    x_label: "true distance (cm)".into(),
-                    y_label: "relative error (%)".into(),
-                    series,
-                },
-            )?;
+            let chart = Chart {
+                title: format!("{}: relative error of the mean ROI depth{what}", s.name),
+                x_label: "true distance (cm)".into(),
+                y_label: "relative error (%)".into(),
+                series,
+            };
+            write_chart(dir, &stem, &chart)?;
             charts += 1;
         }
     }
-    // Headline metrics vs each numeric axis; one curve per combination of the other axes.
-    let mut metrics: Vec<(String, String, f64)> = Vec::new();
+    Ok(charts)
+}
+
+/// A headline metric: its CSV column, axis label and the factor to the label's unit.
+struct Metric {
+    column: String,
+    label: String,
+    scale: f64,
+}
+
+/// The headline metrics of the plan's scenes: mean ROI error, mean profile error, RMSE.
+fn headline_metrics(plan: &SweepPlan) -> Vec<Metric> {
+    let metric = |column: String, label: String, scale: f64| Metric {
+        column,
+        label,
+        scale,
+    };
+    let mut metrics = Vec::new();
     for s in &plan.scenes {
         if let Some(reg) = &s.regions {
             if !reg.rois.is_empty() {
-                metrics.push((
+                metrics.push(metric(
                     format!("{}.mean_rel_err", s.name),
                     format!("{}: mean relative error over the ROIs (%)", s.name),
                     100.0,
                 ));
             }
             if reg.profile.is_some() {
-                metrics.push((
+                metrics.push(metric(
                     format!("{}.profile.mean_rel_err", s.name),
                     format!("{}: mean relative error along the profile (%)", s.name),
                     100.0,
                 ));
             }
         }
-        metrics.push((
+        metrics.push(metric(
             format!("{}.rmse_m", s.name),
             format!("{}: RMSE of the whole map (mm)", s.name),
             1000.0,
         ));
     }
-    for (k, axis) in plan.axes.iter().enumerate() {
-        if axis.values.len() < 2 {
-            continue;
-        }
-        // A key with names for values (dff.measure, …) is plotted against the value's position.
+    metrics
+}
+
+/// The x axis of axis `k`'s charts: its values, or for a key with names for values
+/// (dff.measure, …) the value's position.
+struct AxisX<'a> {
+    k: usize,
+    axis: &'a Axis,
+    categorical: bool,
+}
+
+impl<'a> AxisX<'a> {
+    fn new(plan: &'a SweepPlan, k: usize) -> Self {
+        let axis = &plan.axes[k];
         let categorical = axis.values.iter().any(|v| v.parse::<f64>().is_err());
-        let x_of = |r: &[String]| -> Option<f64> {
-            if categorical {
-                axis.values
-                    .iter()
-                    .position(|v| *v == r[1 + k])
-                    .map(|i| i as f64)
-            } else {
-                num(r, 1 + k)
-            }
-        };
-        let x_label = if categorical {
-            format!(
-                "{} ({})",
-                axis.key,
-                axis.values
-                    .iter()
-                    .enumerate()
-                    .map(|(i, v)| format!("{i} = {v}"))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            )
-        } else {
-            axis.key.clone()
-        };
-        for (metric, ylabel, scale) in &metrics {
-            let Some(mc) = col(metric) else { continue };
-            let mut groups: Vec<Group> = Vec::new();
-            for r in &rows {
-                let others: Vec<String> = (0..n_axes)
-                    .filter(|&j| j != k && plan.axes[j].values.len() > 1)
-                    .map(|j| format!("{}={}", short(&plan.axes[j].key), r[1 + j]))
-                    .collect();
-                let (Some(x), Some(y)) = (x_of(r), num(r, mc)) else {
-                    continue;
-                };
-                match groups.iter_mut().find(|g| g.0 == others) {
-                    Some(g) => g.1.push((x, y * scale)),
-                    None => groups.push((others, vec![(x, y * scale)])),
-                }
-            }
-            let series = groups
-                .into_iter()
-                .enumerate()
-                .map(|(i, (others, mut pts))| {
-                    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-                    let (color, dashed) = style(i);
-                    Series {
-                        name: if others.is_empty() {
-                            "all designs".into()
-                        } else {
-                            others.join(", ")
-                        },
-                        points: pts,
-                        color,
-                        dashed,
-                    }
-                })
-                .collect();
-            let stem = format!("{}_vs_{}", metric.replace('.', "_"), short(&axis.key));
-            write_chart(
-                dir,
-                &stem,
-                &Chart {
-                    title: format!("{ylabel} vs {}", axis.key),
-                    x_label: x_label.clone(),
-                    y_label: ylabel.clone(),
-                    series,
-                },
-            )?;
-            charts += 1;
+        Self {
+            k,
+            axis,
+            categorical,
         }
     }
-    Ok(charts)
+
+    /// The x of row `r`.
+    fn x(&self, r: &[String]) -> Option<f64> {
+        if self.categorical {
+            self.axis
+                .values
+                .iter()
+                .position(|v| *v == r[1 + self.k])
+                .map(|i| i as f64)
+        } else {
+            PlotData::num(r, 1 + self.k)
+        }
+    }
+
+    /// The axis label: the key, with the positions' names for a categorical key.
+    fn label(&self) -> String {
+        if !self.categorical {
+            return self.axis.key.clone();
+        }
+        let names: Vec<String> = (self.axis.values.iter().enumerate())
+            .map(|(i, v)| format!("{i} = {v}"))
+            .collect();
+        format!("{} ({})", self.axis.key, names.join(", "))
+    }
+}
+
+/// A curve: the values of the other varied keys, and its points.
+type Curve = (Vec<String>, Vec<(f64, f64)>);
+
+/// `metric` against axis `k`, one curve per combination of the other varied axes. Returns
+/// whether a chart was written (not if the CSV lacks the metric's column).
+fn metric_vs_axis_chart(
+    data: &PlotData<'_>,
+    k: usize,
+    metric: &Metric,
+    dir: &Path,
+) -> Result<bool> {
+    let Some(mc) = data.col(&metric.column) else {
+        return Ok(false);
+    };
+    let x_axis = AxisX::new(data.plan, k);
+    let mut groups: Vec<Curve> = Vec::new();
+    for r in &data.csv.rows {
+        let others: Vec<String> = (data.multi_valued().into_iter())
+            .filter(|&j| j != k)
+            .map(|j| data.setting(r, j))
+            .collect();
+        let (Some(x), Some(y)) = (x_axis.x(r), PlotData::num(r, mc)) else {
+            continue;
+        };
+        let point = (x, y * metric.scale);
+        match groups.iter_mut().find(|g| g.0 == others) {
+            Some(g) => g.1.push(point),
+            None => groups.push((others, vec![point])),
+        }
+    }
+    let series = groups
+        .into_iter()
+        .enumerate()
+        .map(|(i, (others, mut points))| {
+            points.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let (color, dashed) = style(i);
+            let name = if others.is_empty() {
+                "all designs".into()
+            } else {
+                others.join(", ")
+            };
+            Series {
+                name,
+                points,
+                color,
+                dashed,
+            }
+        })
+        .collect();
+    let axis = &data.plan.axes[k];
+    let stem = format!(
+        "{}_vs_{}",
+        metric.column.replace('.', "_"),
+        short(&axis.key)
+    );
+    let chart = Chart {
+        title: format!("{} vs {}", metric.label, axis.key),
+        x_label: x_axis.label(),
+        y_label: metric.label.clone(),
+        series,
+    };
+    write_chart(dir, &stem, &chart)?;
+    Ok(true)
 }
 
 /// The last part of a dotted key (`lens.aperture_mm` → `aperture_mm`).

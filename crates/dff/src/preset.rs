@@ -14,12 +14,14 @@ use serde::{Deserialize, Serialize};
 #[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 pub enum Pipeline {
-    /// Xiao et al. 2023: MLAP → WTA → guided-filter aggregation → WTA → AIF → refinement
-    /// ([`DffParams::paper`]).
+    /// Xiao et al. 2023: MLAP → WTA → guided-filter aggregation → WTA → AIF → refinement.
+    ///
+    /// The parameters: [`DffParams::paper`].
     #[default]
     Paper,
-    /// The paper's pipeline with sub-frame Gaussian interpolation feeding the refinement
-    /// ([`DffParams::refined`]).
+    /// The paper's pipeline with sub-frame Gaussian interpolation feeding the refinement.
+    ///
+    /// The parameters: [`DffParams::refined`].
     Refined,
 }
 

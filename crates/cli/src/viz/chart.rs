@@ -1,20 +1,11 @@
 //! Line charts written as PNG and SVG, with the bundled DejaVu Sans font for PNG text.
 
+use super::{FONT_FAMILY, init_font};
+use crate::files::{Image8, write_png, write_text};
 use anyhow::{Context, Result, anyhow};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
-
-static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
-
-/// Registers the bundled font once (plotters' bitmap backend has no system fonts here).
-pub fn init_font() {
-    static ONCE: std::sync::Once = std::sync::Once::new();
-    ONCE.call_once(|| {
-        // The bytes are a valid TrueType font shipped with the binary.
-        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
-    });
-}
 
 /// One curve.
 pub struct Series {
@@ -78,7 +69,7 @@ where
     root.fill(&WHITE).map_err(err)?;
     let (xr, yr) = bounds(chart);
     let mut c = ChartBuilder::on(&root)
-        .caption(&chart.title, ("sans-serif", 22))
+        .caption(&chart.title, (FONT_FAMILY, 22))
         .margin(14)
         .x_label_area_size(44)
         .y_label_area_size(64)
@@ -87,7 +78,7 @@ where
     c.configure_mesh()
         .x_desc(&chart.x_label)
         .y_desc(&chart.y_label)
-        .label_style(("sans-serif", 14))
+        .label_style((FONT_FAMILY, 14))
         .draw()
         .map_err(err)?;
     for s in &chart.series {
@@ -112,7 +103,7 @@ where
     c.configure_series_labels()
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
-        .label_font(("sans-serif", 14))
+        .label_font((FONT_FAMILY, 14))
         .position(SeriesLabelPosition::UpperLeft)
         .draw()
         .map_err(err)?;
@@ -131,11 +122,15 @@ pub fn write_chart(dir: &Path, stem: &str, chart: &Chart) -> Result<()> {
         chart,
     )
     .with_context(|| format!("{}: cannot draw the plot", png_path.display()))?;
-    let img = image::RgbImage::from_raw(w, h, rgb).context("plot buffer size")?;
-    let mut png = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
-        .with_context(|| format!("{}: cannot encode", png_path.display()))?;
-    lcdepth_render::io::write_file_atomic(&png_path, &png)?;
+    write_png(
+        &png_path,
+        &Image8 {
+            width: w as usize,
+            height: h as usize,
+            data: &rgb,
+            color: image::ExtendedColorType::Rgb8,
+        },
+    )?;
 
     let svg_path = dir.join(format!("{stem}.svg"));
     let mut svg = String::new();
@@ -144,6 +139,6 @@ pub fn write_chart(dir: &Path, stem: &str, chart: &Chart) -> Result<()> {
         chart,
     )
     .with_context(|| format!("{}: cannot draw the plot", svg_path.display()))?;
-    lcdepth_render::io::write_file_atomic(&svg_path, svg.as_bytes())?;
+    write_text(&svg_path, &svg)?;
     Ok(())
 }

@@ -1,0 +1,123 @@
+//! The output folder of a solved stack (docs/dff.md): depth as EXR, NPY and a colour-mapped
+//! PNG, the all-in-focus image, the confidence, and `solve.json`. Written by `lcdepth solve`
+//! and, per scene and pipeline, by `lcdepth reproduce`.
+
+use crate::files::{Image8, write_depth_exr, write_json, write_npy_f32, write_png};
+use anyhow::Result;
+use lcdepth_dff::{Channels, DepthResult, DffParams, FocusCalibration};
+use lcdepth_render::io::DepthMap;
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+
+/// What a solution folder records besides the solver's result.
+pub struct Solution<'a> {
+    /// The input folder, as given.
+    pub input: &'a Path,
+    /// The frame files, in frame order.
+    pub frames: &'a [PathBuf],
+    /// The focus distance (m) of each frame the solver was given.
+    pub calibration: &'a FocusCalibration,
+    /// The solver parameters.
+    pub params: &'a DffParams,
+    /// The solver's result.
+    pub result: &'a DepthResult,
+}
+
+/// A file of the folder, written by one task.
+type Job<'a> = Box<dyn Fn() -> Result<()> + Send + Sync + 'a>;
+
+/// Writes every output file of `s` into the existing folder `dir`, the files in parallel in the
+/// current rayon pool (each file is written by one task, so the bytes do not depend on the
+/// thread count), then `solve.json`.
+pub fn write_solution(dir: &Path, s: &Solution<'_>) -> Result<()> {
+    let r = s.result;
+    let (w, h) = (r.width, r.height);
+    let jobs: Vec<Job<'_>> = vec![
+        Box::new(|| {
+            let depth = DepthMap {
+                width: w,
+                height: h,
+                data: r.depth_m.clone(),
+            };
+            write_depth_exr(&dir.join("depth.exr"), &depth)
+        }),
+        Box::new(|| {
+            let cv = crate::viz::depth_with_scale_bar(&r.depth_m, w, h)?;
+            let img = Image8 {
+                width: cv.w,
+                height: cv.h,
+                data: &cv.rgb,
+                color: image::ExtendedColorType::Rgb8,
+            };
+            write_png(&dir.join("depth.png"), &img)
+        }),
+        Box::new(|| write_aif(&dir.join("aif.png"), r)),
+        Box::new(|| {
+            let conf: Vec<u8> = r.confidence.iter().map(|v| to_u8(v * 255.0)).collect();
+            let img = Image8 {
+                width: w,
+                height: h,
+                data: &conf,
+                color: image::ExtendedColorType::L8,
+            };
+            write_png(&dir.join("confidence.png"), &img)
+        }),
+        Box::new(|| {
+            write_npy_f32(&dir.join("depth.npy"), &[h, w], &r.depth_m)?;
+            write_npy_f32(&dir.join("index.npy"), &[h, w], &r.depth_index)?;
+            write_npy_f32(&dir.join("confidence.npy"), &[h, w], &r.confidence)
+        }),
+    ];
+    let results: Vec<Result<()>> = jobs.par_iter().map(|job| job()).collect();
+    for res in results {
+        res?;
+    }
+    write_json(&dir.join("solve.json"), &summary(s))
+}
+
+/// An 8-bit sample: `v` rounded and clamped to 0–255.
+fn to_u8(v: f32) -> u8 {
+    v.round().clamp(0.0, 255.0) as u8
+}
+
+/// `aif.png`: the all-in-focus image, gray or RGB like the frames.
+fn write_aif(path: &Path, r: &DepthResult) -> Result<()> {
+    let aif: Vec<u8> = r.aif.data.iter().map(|&v| to_u8(v)).collect();
+    let color = match r.aif.channels {
+        Channels::Gray => image::ExtendedColorType::L8,
+        Channels::Rgb => image::ExtendedColorType::Rgb8,
+    };
+    let img = Image8 {
+        width: r.width,
+        height: r.height,
+        data: &aif,
+        color,
+    };
+    write_png(path, &img)
+}
+
+/// The contents of `solve.json`.
+fn summary(s: &Solution<'_>) -> serde_json::Value {
+    let r = s.result;
+    serde_json::json!({
+        "schema_version": 1,
+        "software_version": env!("CARGO_PKG_VERSION"),
+        "input": s.input.display().to_string(),
+        "frames": s.frames.iter().map(|f| f.display().to_string()).collect::<Vec<_>>(),
+        "focus_distance_m": s.calibration.focus_distance_m(),
+        "width": r.width,
+        "height": r.height,
+        "params": s.params,
+        "timing": r.timing,
+        "refine": r.refine,
+        "outputs": {
+            "depth.exr": "Z, f32, metres",
+            "depth.npy": "float32 [H, W], metres",
+            "index.npy": "float32 [H, W], fractional frame index",
+            "confidence.npy": "float32 [H, W], 0..1",
+            "depth.png": "colour-mapped depth with a scale bar (ticks labelled in cm or m)",
+            "aif.png": "all-in-focus image",
+            "confidence.png": "confidence × 255"
+        }
+    })
+}
