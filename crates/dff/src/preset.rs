@@ -2,7 +2,7 @@
 //!
 //! One enum for every place that picks a preset — `lcdepth solve --pipeline`, the base pipeline
 //! of a sweep, the pipelines `lcdepth reproduce` compares. With the `clap` cargo feature it is a
-//! [`clap::ValueEnum`], so command lines take it directly.
+//! `clap::ValueEnum`, so command lines take it directly.
 
 use crate::solve::DffParams;
 use serde::{Deserialize, Serialize};

@@ -150,7 +150,7 @@ impl Calibration {
     }
 }
 
-/// The evaluation scenes, by name (with the `clap` feature a [`clap::ValueEnum`]).
+/// The evaluation scenes, by name (with the `clap` feature a `clap::ValueEnum`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
