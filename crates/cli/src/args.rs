@@ -90,9 +90,9 @@ impl FramesArgs {
 /// `--out DIR`: where a subcommand writes.
 #[derive(Debug, Clone, clap::Args)]
 pub struct OutArgs {
-    /// Output folder, written atomically (solve, render, dataset, sweep: required; reproduce:
-    /// the parent of its run folder `<YYYY-MM-DD>-<host>`, with a suffix -2, -3, … if that
-    /// exists, default runs; scenes: default scenes).
+    /// Output folder: required by solve and render (replaced when complete), dataset and sweep
+    /// (resumed where a run left off); reproduce: the parent of its run folder
+    /// `<YYYY-MM-DD>-<host>` (-2, -3, … if that exists), default runs; scenes: default scenes.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
 }
@@ -139,7 +139,7 @@ mod tests {
         )));
         let reproduce_out = format!("default {};", crate::reproduce::DEFAULT_OUT);
         assert!(help.contains(&reproduce_out), "{help}");
-        let scenes_out = format!("scenes: default {})", crate::scenes::DEFAULT_OUT);
+        let scenes_out = format!("scenes: default {}", crate::scenes::DEFAULT_OUT);
         assert!(help.contains(&scenes_out), "{help}");
         let p = Probe::try_parse_from(["probe"]).expect("no flags needed");
         assert_eq!(p.sampling.spp_or(spp), spp);
