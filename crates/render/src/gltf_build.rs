@@ -1,12 +1,18 @@
-//! A small glTF writer for generated scenes: axis-aligned rectangles ("cards") with a colour
-//! or an embedded PNG texture, optional punctual lights and the scene's ambient radiance.
-//! Everything is embedded as data URIs, so one `.gltf` file is self-contained.
+//! A convenience layer on [`crate::gltf_write`] for generated test scenes: axis-aligned
+//! rectangles ("cards") with a colour or an embedded PNG texture, optional punctual lights and
+//! the scene's ambient radiance. Everything is embedded as data URIs, so one `.gltf` file is
+//! self-contained.
 //!
 //! Rectangles lie in a plane of constant world z and face +Z (towards the default camera at
 //! the origin looking down −Z). UV (0, 0) is the card's top-left corner.
 
-use crate::uri::encode_base64;
-use serde_json::{Value, json};
+use crate::gltf_write::{
+    BufferLocation, Filter, GltfDocument, Image, Light, LightKind, Material, Node, Sampler,
+    Texture, TriangleMesh, WrapMode,
+};
+
+/// `asset.generator` of the documents written here.
+const GENERATOR: &str = "lcdepth-render gltf_build";
 
 /// A card's surface.
 #[derive(Debug, Clone, PartialEq)]
@@ -49,7 +55,7 @@ pub struct Card {
     pub x: [f64; 2],
     /// World y range (m): bottom, top.
     pub y: [f64; 2],
-    /// World z of the plane (negative: in front of the default camera).
+    /// World z of the plane (m; negative: in front of the default camera).
     pub z: f64,
     /// Surface.
     pub material: CardMaterial,
@@ -71,138 +77,83 @@ pub struct SceneBuilder {
     pub cards: Vec<Card>,
     /// Point lights.
     pub lights: Vec<PointLight>,
-    /// `scenes[0].extras.lcdepth.ambient_radiance`.
+    /// `scenes[0].extras.lcdepth.ambient_radiance` (linear RGB radiance).
     pub ambient_radiance: Option<[f32; 3]>,
+}
+
+/// Adds a card's material (its texture, with a sampler of its own, first); returns its index.
+fn add_card_material(doc: &mut GltfDocument, m: &CardMaterial) -> usize {
+    let base_color_texture = m.texture_png.as_ref().map(|png| {
+        let filter = m.nearest.then_some(Filter::Nearest);
+        let sampler = doc.add_sampler(Sampler {
+            mag_filter: filter,
+            min_filter: filter,
+            wrap_s: WrapMode::ClampToEdge,
+            wrap_t: WrapMode::ClampToEdge,
+        });
+        let source = doc.add_image(&Image::embedded_png(png));
+        doc.add_texture(Texture {
+            source,
+            sampler: Some(sampler),
+        })
+    });
+    doc.add_material(&Material {
+        base_color_factor: Some(m.base_color.map(f64::from)),
+        base_color_texture,
+        double_sided: true,
+        unlit: m.unlit,
+        ..Material::diffuse(None)
+    })
+}
+
+/// Adds a card's mesh (four vertices, two triangles, counter-clockwise seen from +Z); returns
+/// its index.
+fn add_card_mesh(doc: &mut GltfDocument, c: &Card, material: usize) -> usize {
+    let (x0, x1, y0, y1, z) = (
+        c.x[0] as f32,
+        c.x[1] as f32,
+        c.y[0] as f32,
+        c.y[1] as f32,
+        c.z as f32,
+    );
+    // Vertices: top-left, top-right, bottom-right, bottom-left.
+    let mesh = TriangleMesh {
+        positions: &[[x0, y1, z], [x1, y1, z], [x1, y0, z], [x0, y0, z]],
+        normals: Some(&[[0.0, 0.0, 1.0]; 4]),
+        texcoords: Some(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]),
+        indices: &[0, 3, 2, 0, 2, 1],
+    };
+    doc.add_triangle_mesh(&c.name, &mesh, Some(material), None)
 }
 
 impl SceneBuilder {
     /// The glTF JSON text.
     pub fn to_gltf_string(&self) -> String {
-        let mut bin: Vec<u8> = Vec::new();
-        let (mut views, mut accessors, mut meshes, mut nodes, mut materials) =
-            (vec![], vec![], vec![], vec![], vec![]);
-        let (mut images, mut textures) = (vec![], vec![]);
-        let mut push_view = |bin: &mut Vec<u8>, bytes: &[u8], target: Option<u32>| -> usize {
-            while !bin.len().is_multiple_of(4) {
-                bin.push(0);
-            }
-            let off = bin.len();
-            bin.extend_from_slice(bytes);
-            let mut v = json!({"buffer": 0, "byteOffset": off, "byteLength": bytes.len()});
-            if let Some(t) = target {
-                v["target"] = json!(t);
-            }
-            views.push(v);
-            views.len() - 1
-        };
-        for (i, c) in self.cards.iter().enumerate() {
-            let (x0, x1, y0, y1, z) = (
-                c.x[0] as f32,
-                c.x[1] as f32,
-                c.y[0] as f32,
-                c.y[1] as f32,
-                c.z as f32,
-            );
-            // Vertices: top-left, top-right, bottom-right, bottom-left.
-            let pos = [[x0, y1, z], [x1, y1, z], [x1, y0, z], [x0, y0, z]];
-            let uv = [[0.0f32, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
-            let idx: [u16; 6] = [0, 3, 2, 0, 2, 1]; // counter-clockwise seen from +Z
-            let pb: Vec<u8> = pos.iter().flatten().flat_map(|f| f.to_le_bytes()).collect();
-            let nb: Vec<u8> = [[0f32, 0.0, 1.0]; 4]
-                .iter()
-                .flatten()
-                .flat_map(|f| f.to_le_bytes())
-                .collect();
-            let ub: Vec<u8> = uv.iter().flatten().flat_map(|f| f.to_le_bytes()).collect();
-            let ib: Vec<u8> = idx.iter().flat_map(|v| v.to_le_bytes()).collect();
-            let vp = push_view(&mut bin, &pb, Some(34962));
-            let vn = push_view(&mut bin, &nb, Some(34962));
-            let vu = push_view(&mut bin, &ub, Some(34962));
-            let vi = push_view(&mut bin, &ib, Some(34963));
-            let a = accessors.len();
-            accessors.push(
-                json!({"bufferView": vp, "componentType": 5126, "count": 4, "type": "VEC3",
-                "min": [x0.min(x1), y0.min(y1), z], "max": [x0.max(x1), y0.max(y1), z]}),
-            );
-            accessors
-                .push(json!({"bufferView": vn, "componentType": 5126, "count": 4, "type": "VEC3"}));
-            accessors
-                .push(json!({"bufferView": vu, "componentType": 5126, "count": 4, "type": "VEC2"}));
-            accessors.push(
-                json!({"bufferView": vi, "componentType": 5123, "count": 6, "type": "SCALAR"}),
-            );
-            let m = &c.material;
-            let mut pbr = json!({"baseColorFactor": m.base_color, "metallicFactor": 0.0, "roughnessFactor": 1.0});
-            if let Some(png) = &m.texture_png {
-                images
-                    .push(json!({"uri": format!("data:image/png;base64,{}", encode_base64(png))}));
-                let mut sampler = json!({"wrapS": 33071, "wrapT": 33071});
-                if m.nearest {
-                    sampler["magFilter"] = json!(9728);
-                    sampler["minFilter"] = json!(9728);
-                }
-                textures.push(json!({"source": images.len() - 1, "sampler": textures.len()}));
-                pbr["baseColorTexture"] = json!({"index": textures.len() - 1});
-                // One sampler per texture keeps indices aligned.
-                let _ = &sampler;
-                materials.push((pbr, m.unlit, Some(sampler)));
-            } else {
-                materials.push((pbr, m.unlit, None));
-            }
-            meshes.push(json!({"name": c.name, "primitives": [{"attributes": {"POSITION": a, "NORMAL": a + 1, "TEXCOORD_0": a + 2},
-                "indices": a + 3, "material": i}]}));
-            nodes.push(json!({"name": c.name, "mesh": i}));
+        let mut doc = GltfDocument::new(GENERATOR);
+        for c in &self.cards {
+            let material = add_card_material(&mut doc, &c.material);
+            let mesh = add_card_mesh(&mut doc, c, material);
+            doc.add_root_node(&Node {
+                mesh: Some(mesh),
+                ..Node::named(c.name.clone())
+            });
         }
-        let mut samplers = vec![];
-        let mats: Vec<Value> = materials
-            .into_iter()
-            .map(|(pbr, unlit, sampler)| {
-                if let Some(s) = sampler {
-                    samplers.push(s);
-                }
-                let mut m = json!({"pbrMetallicRoughness": pbr, "doubleSided": true});
-                if unlit {
-                    m["extensions"] = json!({"KHR_materials_unlit": {}});
-                }
-                m
-            })
-            .collect();
-        let mut ext_used = vec![];
-        if mats.iter().any(|m| m.get("extensions").is_some()) {
-            ext_used.push("KHR_materials_unlit");
-        }
-        let mut lights = vec![];
         for (k, l) in self.lights.iter().enumerate() {
-            lights
-                .push(json!({"type": "point", "intensity": l.intensity, "color": [1.0, 1.0, 1.0]}));
-            nodes.push(
-                json!({"name": format!("light{k}"), "translation": l.position,
-                "extensions": {"KHR_lights_punctual": {"light": k}}}),
-            );
-        }
-        let mut root = json!({
-            "asset": {"version": "2.0", "generator": "lcdepth-render gltf_build"},
-            "scene": 0,
-            "scenes": [{"nodes": (0..nodes.len()).collect::<Vec<_>>()}],
-            "nodes": nodes, "meshes": meshes, "materials": mats, "accessors": accessors, "bufferViews": views,
-            "buffers": [{"byteLength": bin.len(), "uri": format!("data:application/octet-stream;base64,{}", encode_base64(&bin))}],
-        });
-        if !images.is_empty() {
-            root["images"] = json!(images);
-            root["textures"] = json!(textures);
-            root["samplers"] = json!(samplers);
-        }
-        if !lights.is_empty() {
-            ext_used.push("KHR_lights_punctual");
-            root["extensions"] = json!({"KHR_lights_punctual": {"lights": lights}});
-        }
-        if !ext_used.is_empty() {
-            root["extensionsUsed"] = json!(ext_used);
+            let light = doc.add_light(Light {
+                kind: LightKind::Point,
+                intensity: l.intensity,
+                color: [1.0; 3],
+            });
+            doc.add_root_node(&Node {
+                translation: Some(l.position),
+                light: Some(light),
+                ..Node::named(format!("light{k}"))
+            });
         }
         if let Some(a) = self.ambient_radiance {
-            root["scenes"][0]["extras"] = json!({"lcdepth": {"ambient_radiance": a}});
+            doc.set_ambient_radiance(a.map(f64::from));
         }
-        serde_json::to_string_pretty(&root).expect("JSON values serialise")
+        doc.finish(&BufferLocation::Embedded).0
     }
 }
 

@@ -39,6 +39,7 @@ pub mod film;
 pub mod formation;
 pub mod gltf_build;
 pub mod gltf_load;
+pub mod gltf_write;
 pub mod io;
 pub mod packet;
 pub mod psf_conv;
