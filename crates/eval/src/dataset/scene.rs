@@ -173,6 +173,11 @@ fn rotate(v: V3, axis: V3, angle: f64) -> V3 {
     )
 }
 
+/// A point or direction of the camera frame (z = depth) in the glTF frame (`Z = −z`).
+fn to_gltf(p: V3) -> V3 {
+    [p[0], p[1], -p[2]]
+}
+
 /// A quaternion [x, y, z, w] applied to `v`.
 pub(crate) fn quat_rotate(q: [f64; 4], v: V3) -> V3 {
     let u = [q[0], q[1], q[2]];
@@ -260,30 +265,80 @@ impl GeneratorContext {
     pub fn recipe(&self, index: usize, seed: u64) -> SceneRecipe {
         let mut rng = Rng::new(seed);
         let range = self.far_m - self.near_m;
-        let mut objects = Vec::new();
+        let (background, bg_near) = self.background(&mut rng);
+        let mut objects = vec![background];
+        // Foreground: cards and models strictly in front of the whole visible background.
+        let front = bg_near - 0.08 * range;
+        let count = if front > self.near_m + 0.05 * range && self.max_objects > 0 {
+            1 + rng.below(self.max_objects)
+        } else {
+            0
+        };
+        for k in 1..=count {
+            let model = !self.models.is_empty() && rng.unit() < 0.5;
+            for _attempt in 0..16 {
+                let g = &self.geometry;
+                let col = rng.range(0.1, 0.9) * g.width_px as f64;
+                let row = rng.range(0.1, 0.9) * g.height_px as f64;
+                let z = rng.range(self.near_m, front);
+                let c = [
+                    g.slope_x(col) * (z - g.stop_depth_m),
+                    g.slope_y(row) * (z - g.stop_depth_m),
+                    z,
+                ];
+                let drawn = if model {
+                    self.draw_model(&mut rng, k, c, front)
+                } else {
+                    self.draw_card(&mut rng, k, c, front)
+                };
+                if let Some(obj) = drawn {
+                    objects.push(obj);
+                    break;
+                }
+            }
+        }
+        SceneRecipe {
+            index,
+            seed,
+            objects,
+        }
+    }
 
-        // Background: its chief-ray depths stay in the far part of the range.
+    /// The background plane's tilt (rad, reduced from `tilt` until the chief-ray depths of the
+    /// image corners lie in `[lo, hi]`), its axes and those depths (m).
+    fn fit_background(
+        &self,
+        mut tilt: f64,
+        phi: f64,
+        centre: V3,
+        (lo, hi): (f64, f64),
+    ) -> (f64, (V3, V3, V3), [Option<f64>; 4]) {
+        loop {
+            let axes = plane_axes(tilt, phi);
+            let depths = self
+                .corners()
+                .map(|(c, r)| self.chief_ray_depth(c, r, centre, axes.2));
+            if depths.iter().all(|d| d.is_some_and(|d| d >= lo && d <= hi)) || tilt < 1e-3 {
+                return (tilt, axes, depths);
+            }
+            tilt *= 0.8;
+        }
+    }
+
+    /// Draws the background: a plane whose chief-ray depths stay in the far part of the
+    /// range; returns it and its nearest chief-ray depth (m).
+    fn background(&self, rng: &mut Rng) -> (SceneObject, f64) {
+        let range = self.far_m - self.near_m;
         let zc = rng.range(self.near_m + 0.45 * range, self.far_m - 0.05 * range);
-        let mut tilt = if rng.unit() < 0.5 {
+        let tilt = if rng.unit() < 0.5 {
             0.0
         } else {
             rng.range(10.0, MAX_BACKGROUND_TILT_DEG).to_radians()
         };
         let phi = rng.range(0.0, std::f64::consts::TAU);
         let centre = [0.0, 0.0, zc];
-        let (lo, hi) = (self.near_m + 0.3 * range, self.far_m);
-        let (mut u, mut v, mut n);
-        let mut depths;
-        loop {
-            (u, v, n) = plane_axes(tilt, phi);
-            depths = self
-                .corners()
-                .map(|(c, r)| self.chief_ray_depth(c, r, centre, n));
-            if depths.iter().all(|d| d.is_some_and(|d| d >= lo && d <= hi)) || tilt < 1e-3 {
-                break;
-            }
-            tilt *= 0.8;
-        }
+        let bounds = (self.near_m + 0.3 * range, self.far_m);
+        let (tilt, (u, v, _n), depths) = self.fit_background(tilt, phi, centre, bounds);
         let depths = depths.map(|d| d.unwrap_or(zc));
         let bg_near = depths.iter().cloned().fold(f64::INFINITY, f64::min);
         let bg_far = depths.iter().cloned().fold(0.0, f64::max);
@@ -301,103 +356,86 @@ impl GeneratorContext {
             au = au.max(dot(rel, u).abs());
             av = av.max(dot(rel, v).abs());
         }
-        let texture = self.texture_for(&mut rng);
-        objects.push(SceneObject::Plane {
+        let texture = self.texture_for(rng);
+        let plane = SceneObject::Plane {
             name: "background".into(),
             centre_m: centre,
             u_axis: u,
             v_axis: v,
             half_size_m: [au + reach, av + reach],
             tilt_deg: tilt.to_degrees(),
-            texel_m: self.texel_for(&mut rng, zc),
+            texel_m: self.texel_for(rng, zc),
             texture_file: "tex_0.png".into(),
             texture,
             depth_range_m: [bg_near, bg_far],
-        });
-
-        // Foreground: cards and models strictly in front of the whole visible background.
-        let front = bg_near - 0.08 * range;
-        let count = if front > self.near_m + 0.05 * range && self.max_objects > 0 {
-            1 + rng.below(self.max_objects)
-        } else {
-            0
         };
-        for k in 1..=count {
-            let model = !self.models.is_empty() && rng.unit() < 0.5;
-            for _attempt in 0..16 {
-                let col = rng.range(0.1, 0.9) * g.width_px as f64;
-                let row = rng.range(0.1, 0.9) * g.height_px as f64;
-                let z = rng.range(self.near_m, front);
-                let c = [
-                    g.slope_x(col) * (z - g.stop_depth_m),
-                    g.slope_y(row) * (z - g.stop_depth_m),
-                    z,
-                ];
-                if model {
-                    let m = &self.models[rng.below(self.models.len())];
-                    let size = rng.range(0.3, 0.6) * self.view_height_m(z);
-                    let q = rng.rotation();
-                    let ext: Vec<f64> = (0..3).map(|i| m.bounds.1[i] - m.bounds.0[i]).collect();
-                    let largest = ext.iter().cloned().fold(0.0, f64::max);
-                    if !(largest.is_finite() && largest > 0.0) {
-                        continue;
-                    }
-                    let s = size / largest;
-                    let half_diag = 0.5 * s * ext.iter().map(|e| e * e).sum::<f64>().sqrt();
-                    if z - half_diag < self.near_m || z + half_diag > front {
-                        continue;
-                    }
-                    objects.push(SceneObject::Model {
-                        name: format!("model_{k}"),
-                        file: m.name.clone(),
-                        centre_m: c,
-                        rotation_xyzw: q,
-                        scale: s,
-                        size_m: size,
-                        depth_range_m: [z - half_diag, z + half_diag],
-                    });
-                    break;
-                }
-                let half_w = 0.5 * rng.range(0.2, 0.5) * self.view_width_m(z);
-                let half_h = half_w * rng.range(0.6, 1.4);
-                let tilt = if rng.unit() < 0.4 {
-                    0.0
-                } else {
-                    rng.range(5.0, MAX_CARD_TILT_DEG).to_radians()
-                };
-                let (u, v, _n) = plane_axes(tilt, rng.range(0.0, std::f64::consts::TAU));
-                let zs: Vec<f64> = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
-                    .iter()
-                    .map(|(a, b)| add(c, add(scale(u, a * half_w), scale(v, b * half_h)))[2])
-                    .collect();
-                let (zmin, zmax) = (
-                    zs.iter().cloned().fold(f64::INFINITY, f64::min),
-                    zs.iter().cloned().fold(0.0, f64::max),
-                );
-                if zmin < self.near_m || zmax > front {
-                    continue;
-                }
-                let texture = self.texture_for(&mut rng);
-                objects.push(SceneObject::Plane {
-                    name: format!("card_{k}"),
-                    centre_m: c,
-                    u_axis: u,
-                    v_axis: v,
-                    half_size_m: [half_w, half_h],
-                    tilt_deg: tilt.to_degrees(),
-                    texel_m: self.texel_for(&mut rng, z),
-                    texture_file: format!("tex_{k}.png"),
-                    texture,
-                    depth_range_m: [zmin, zmax],
-                });
-                break;
-            }
+        (plane, bg_near)
+    }
+
+    /// Draws foreground model `k` centred at `c` (camera frame, m); `None` if it does not fit
+    /// between the near end of the range and `front` (m).
+    fn draw_model(&self, rng: &mut Rng, k: usize, c: V3, front: f64) -> Option<SceneObject> {
+        let z = c[2];
+        let m = &self.models[rng.below(self.models.len())];
+        let size = rng.range(0.3, 0.6) * self.view_height_m(z);
+        let q = rng.rotation();
+        let ext: Vec<f64> = (0..3).map(|i| m.bounds.1[i] - m.bounds.0[i]).collect();
+        let largest = ext.iter().cloned().fold(0.0, f64::max);
+        if !(largest.is_finite() && largest > 0.0) {
+            return None;
         }
-        SceneRecipe {
-            index,
-            seed,
-            objects,
+        let s = size / largest;
+        let half_diag = 0.5 * s * ext.iter().map(|e| e * e).sum::<f64>().sqrt();
+        if z - half_diag < self.near_m || z + half_diag > front {
+            return None;
         }
+        Some(SceneObject::Model {
+            name: format!("model_{k}"),
+            file: m.name.clone(),
+            centre_m: c,
+            rotation_xyzw: q,
+            scale: s,
+            size_m: size,
+            depth_range_m: [z - half_diag, z + half_diag],
+        })
+    }
+
+    /// Draws foreground card `k` centred at `c` (camera frame, m); `None` if it does not fit
+    /// between the near end of the range and `front` (m).
+    fn draw_card(&self, rng: &mut Rng, k: usize, c: V3, front: f64) -> Option<SceneObject> {
+        let z = c[2];
+        let half_w = 0.5 * rng.range(0.2, 0.5) * self.view_width_m(z);
+        let half_h = half_w * rng.range(0.6, 1.4);
+        let tilt = if rng.unit() < 0.4 {
+            0.0
+        } else {
+            rng.range(5.0, MAX_CARD_TILT_DEG).to_radians()
+        };
+        let (u, v, _n) = plane_axes(tilt, rng.range(0.0, std::f64::consts::TAU));
+        let zs: Vec<f64> = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+            .iter()
+            .map(|(a, b)| add(c, add(scale(u, a * half_w), scale(v, b * half_h)))[2])
+            .collect();
+        let (zmin, zmax) = (
+            zs.iter().cloned().fold(f64::INFINITY, f64::min),
+            zs.iter().cloned().fold(0.0, f64::max),
+        );
+        if zmin < self.near_m || zmax > front {
+            return None;
+        }
+        let texture = self.texture_for(rng);
+        Some(SceneObject::Plane {
+            name: format!("card_{k}"),
+            centre_m: c,
+            u_axis: u,
+            v_axis: v,
+            half_size_m: [half_w, half_h],
+            tilt_deg: tilt.to_degrees(),
+            texel_m: self.texel_for(rng, z),
+            texture_file: format!("tex_{k}.png"),
+            texture,
+            depth_range_m: [zmin, zmax],
+        })
     }
 
     /// The texels of a plane's texture.
@@ -420,62 +458,108 @@ impl GeneratorContext {
         }
     }
 
+    /// Adds a textured plane (its material and its quad node) to `b`; returns its texture
+    /// file (name, PNG bytes).
+    #[allow(clippy::too_many_arguments)]
+    fn add_plane(
+        &self,
+        b: &mut GltfBuilder,
+        name: &str,
+        centre_m: V3,
+        (u_axis, v_axis): (V3, V3),
+        [a, bb]: [f64; 2],
+        texel_m: f64,
+        texture_file: &str,
+        texture: &TextureSource,
+    ) -> Result<(String, Vec<u8>)> {
+        let tex = self.texture_texels(texture)?;
+        let png = tex.png_bytes(Path::new(texture_file))?;
+        let material = b.textured_material(name, texture_file);
+        let n = to_gltf(cross(v_axis, u_axis));
+        let (tw, th) = (tex.width as f64 * texel_m, tex.height as f64 * texel_m);
+        let corner = |su: f64, sv: f64| {
+            let off = to_gltf(add(scale(u_axis, su * a), scale(v_axis, sv * bb)));
+            Vertex {
+                position: off.map(|x| x as f32),
+                normal: n.map(|x| x as f32),
+                uv: Some([((su + 1.0) * a / tw) as f32, ((1.0 - sv) * bb / th) as f32]),
+            }
+        };
+        let quad = [
+            corner(-1.0, -1.0),
+            corner(1.0, -1.0),
+            corner(1.0, 1.0),
+            corner(-1.0, 1.0),
+        ];
+        b.quad_node(name, quad, material, to_gltf(centre_m));
+        Ok((texture_file.to_owned(), png))
+    }
+
+    /// Merges the model of the model folder named `file` into `b`, its bounding-box centre
+    /// at `centre_m` (camera frame, m).
+    fn add_model(
+        &self,
+        b: &mut GltfBuilder,
+        name: &str,
+        file: &str,
+        centre_m: V3,
+        rotation_xyzw: [f64; 4],
+        s: f64,
+    ) -> Result<()> {
+        let asset =
+            self.models.iter().find(|m| m.name == file).ok_or_else(|| {
+                EvalError::Spec(format!("model '{file}' is not in the model folder"))
+            })?;
+        let c = [
+            0.5 * (asset.bounds.0[0] + asset.bounds.1[0]),
+            0.5 * (asset.bounds.0[1] + asset.bounds.1[1]),
+            0.5 * (asset.bounds.0[2] + asset.bounds.1[2]),
+        ];
+        // p ↦ t + R·s·p must map the box centre c to the target point.
+        let rc = quat_rotate(rotation_xyzw, scale(c, s));
+        let t = add(to_gltf(centre_m), scale(rc, -1.0));
+        let place = MergedModel {
+            name: name.to_owned(),
+            translation: t,
+            rotation_xyzw,
+            scale: s,
+        };
+        merge_model(&mut b.doc, &asset.path, &place)?;
+        Ok(())
+    }
+
     /// The scene's files: `scene.gltf`, `scene.bin` and the texture PNGs, (name, bytes).
+    /// Planes come first in the document, then the models.
     pub fn scene_files(&self, recipe: &SceneRecipe) -> Result<Vec<(String, Vec<u8>)>> {
-        let mut b = GltfBuilder::default();
+        let mut b = GltfBuilder::new(&format!("dataset scene {}", recipe.index));
         let mut files = Vec::new();
-        let to_gltf = |p: V3| [p[0], p[1], -p[2]];
-        let mut models = Vec::new();
         for obj in &recipe.objects {
-            match obj {
-                SceneObject::Plane {
+            if let SceneObject::Plane {
+                name,
+                centre_m,
+                u_axis,
+                v_axis,
+                half_size_m,
+                texel_m,
+                texture_file,
+                texture,
+                ..
+            } = obj
+            {
+                let axes = (*u_axis, *v_axis);
+                files.push(self.add_plane(
+                    &mut b,
                     name,
-                    centre_m,
-                    u_axis,
-                    v_axis,
-                    half_size_m,
-                    texel_m,
+                    *centre_m,
+                    axes,
+                    *half_size_m,
+                    *texel_m,
                     texture_file,
                     texture,
-                    ..
-                } => {
-                    let tex = self.texture_texels(texture)?;
-                    files.push((
-                        texture_file.clone(),
-                        tex.png_bytes(Path::new(texture_file))?,
-                    ));
-                    let material = b.textured_material(name, texture_file);
-                    let n = to_gltf(cross(*v_axis, *u_axis));
-                    let (tw, th) = (tex.width as f64 * texel_m, tex.height as f64 * texel_m);
-                    let [a, bb] = *half_size_m;
-                    let corner = |su: f64, sv: f64| {
-                        let off = to_gltf(add(scale(*u_axis, su * a), scale(*v_axis, sv * bb)));
-                        Vertex {
-                            position: off.map(|x| x as f32),
-                            normal: n.map(|x| x as f32),
-                            uv: Some([((su + 1.0) * a / tw) as f32, ((1.0 - sv) * bb / th) as f32]),
-                        }
-                    };
-                    let quad = [
-                        corner(-1.0, -1.0),
-                        corner(1.0, -1.0),
-                        corner(1.0, 1.0),
-                        corner(-1.0, 1.0),
-                    ];
-                    b.quad_node(name, quad, material, to_gltf(*centre_m));
-                }
-                SceneObject::Model { .. } => models.push(obj),
+                )?);
             }
         }
-        let extras = serde_json::json!({ "lcdepth": { "ambient_radiance": [1.0, 1.0, 1.0] } });
-        let (text, mut bin) = b.finish(
-            &format!("dataset scene {}", recipe.index),
-            "scene.bin",
-            extras,
-        );
-        let mut doc: serde_json::Value = serde_json::from_str(&text)
-            .map_err(|e| EvalError::Spec(format!("generated glTF does not parse: {e}")))?;
-        for obj in models {
+        for obj in &recipe.objects {
             if let SceneObject::Model {
                 name,
                 file,
@@ -485,36 +569,10 @@ impl GeneratorContext {
                 ..
             } = obj
             {
-                let asset = self
-                    .models
-                    .iter()
-                    .find(|m| &m.name == file)
-                    .ok_or_else(|| {
-                        EvalError::Spec(format!("model '{file}' is not in the model folder"))
-                    })?;
-                let c = [
-                    0.5 * (asset.bounds.0[0] + asset.bounds.1[0]),
-                    0.5 * (asset.bounds.0[1] + asset.bounds.1[1]),
-                    0.5 * (asset.bounds.0[2] + asset.bounds.1[2]),
-                ];
-                // p ↦ t + R·s·p must map the box centre c to the target point.
-                let rc = quat_rotate(*rotation_xyzw, scale(c, *s));
-                let t = add(to_gltf(*centre_m), scale(rc, -1.0));
-                merge_model(
-                    &mut doc,
-                    &mut bin,
-                    &asset.path,
-                    &MergedModel {
-                        name: name.clone(),
-                        translation: t,
-                        rotation_xyzw: *rotation_xyzw,
-                        scale: *s,
-                    },
-                )?;
+                self.add_model(&mut b, name, file, *centre_m, *rotation_xyzw, *s)?;
             }
         }
-        let mut text = serde_json::to_string_pretty(&doc).expect("JSON values always serialise");
-        text.push('\n');
+        let (text, bin) = b.finish("scene.bin");
         files.insert(0, ("scene.gltf".into(), text.into_bytes()));
         files.insert(1, ("scene.bin".into(), bin));
         Ok(files)

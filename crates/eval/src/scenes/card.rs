@@ -2,7 +2,7 @@
 
 use super::gltf::{GltfBuilder, Vertex};
 use super::texture::scene_card;
-use super::{NEAR_FOCUS_M, SAFETY_MARGIN_M, SceneFiles, ambient_extras};
+use super::{NEAR_FOCUS_M, SAFETY_MARGIN_M, SceneFiles};
 use crate::error::Result;
 use crate::geometry::ViewGeometry;
 use crate::regions::{COORDINATES, EvalRegions, PixelBox, REGIONS_FORMAT, Roi};
@@ -102,7 +102,7 @@ pub fn card_layout(g: &ViewGeometry) -> Vec<CardLayout> {
 pub(super) fn build() -> Result<SceneFiles> {
     let g = ViewGeometry::paper();
     let cards = card_layout(&g);
-    let mut b = GltfBuilder::default();
+    let mut b = GltfBuilder::new("card");
     let mut files = Vec::new();
     let normal = [0.0f32, 0.0, 1.0];
     for (i, card) in cards.iter().enumerate() {
@@ -154,7 +154,7 @@ pub(super) fn build() -> Result<SceneFiles> {
         centre,
     );
 
-    let (gltf, bin) = b.finish("card", "card.bin", ambient_extras());
+    let (gltf, bin) = b.finish("card.bin");
     let regions = EvalRegions {
         format: REGIONS_FORMAT.into(),
         scene: "card.gltf".into(),

@@ -27,11 +27,6 @@ pub const NEAR_FOCUS_M: f64 = 0.08;
 /// Extra size (m) added to every object beyond the computed ray reach.
 pub const SAFETY_MARGIN_M: f64 = 0.2e-3;
 
-/// The scene-level extras: a uniform dome light of radiance 1 in every channel.
-fn ambient_extras() -> serde_json::Value {
-    serde_json::json!({ "lcdepth": { "ambient_radiance": [1.0, 1.0, 1.0] } })
-}
-
 /// A generated scene: file names and their bytes.
 pub struct SceneFiles {
     /// (file name, bytes), in writing order.

@@ -3,7 +3,7 @@
 
 use super::gltf::{GltfBuilder, Vertex};
 use super::texture::wallpaper;
-use super::{NEAR_FOCUS_M, SAFETY_MARGIN_M, SceneFiles, ambient_extras};
+use super::{NEAR_FOCUS_M, SAFETY_MARGIN_M, SceneFiles};
 use crate::error::Result;
 use crate::geometry::ViewGeometry;
 use crate::regions::{COORDINATES, EvalRegions, PixelBox, Profile, REGIONS_FORMAT};
@@ -113,7 +113,7 @@ pub fn wallpaper_layout(g: &ViewGeometry) -> WallpaperLayout {
 pub(super) fn build() -> Result<SceneFiles> {
     let g = ViewGeometry::paper();
     let w = wallpaper_layout(&g);
-    let mut b = GltfBuilder::default();
+    let mut b = GltfBuilder::new("wallpaper");
     let png = "wallpaper.png".to_string();
     let tex = wallpaper(0x3A11_9A9E, TILE_W, TILE_H, SCREEN_U, SCREEN_V);
     let png_bytes = tex.png_bytes(Path::new(&png))?;
@@ -149,7 +149,7 @@ pub(super) fn build() -> Result<SceneFiles> {
         material,
         centre,
     );
-    let (gltf, bin) = b.finish("wallpaper", "wallpaper.bin", ambient_extras());
+    let (gltf, bin) = b.finish("wallpaper.bin");
     let regions = EvalRegions {
         format: REGIONS_FORMAT.into(),
         scene: "wallpaper.gltf".into(),
