@@ -1,9 +1,14 @@
 //! Bad scene input: each case gives a one-line error that names the file and the glTF element,
 //! and never panics.
 
+#![allow(clippy::unwrap_used)]
+
+use lcdepth_render::gltf_write::{
+    BufferLocation, GltfDocument, Image, Material, Node, PrimitiveMode, Texture, TriangleMesh,
+};
 use lcdepth_render::load_gltf;
 use lcdepth_render::uri::encode_base64;
-use serde_json::{Value, json};
+use serde_json::Value;
 use std::path::{Path, PathBuf};
 
 fn tmp_dir(tag: &str) -> PathBuf {
@@ -26,37 +31,44 @@ fn triangle_buffer(positions: [[f32; 3]; 3], indices: [u16; 3]) -> Vec<u8> {
 }
 
 const GOOD: [[f32; 3]; 3] = [[0.0, 0.0, -0.1], [0.001, 0.0, -0.1], [0.0, 0.001, -0.1]];
+const TRIANGLES: PrimitiveMode = PrimitiveMode::Triangles;
 
+/// The test document: one triangle (node `tri_node`, mesh `tri`) drawn with `mode`, optionally
+/// with a material and one image for its base-colour texture. Its buffer holds GOOD and the
+/// indices [0, 1, 2] (44 bytes).
+fn document(mode: PrimitiveMode, texture: Option<(Material, Image)>) -> GltfDocument {
+    let mut d = GltfDocument::new("lcdepth bad_input test");
+    let material = texture.map(|(m, image)| {
+        let source = d.add_image(&image);
+        d.add_texture(Texture {
+            source,
+            sampler: None,
+        });
+        d.add_material(&m)
+    });
+    let triangle = TriangleMesh {
+        positions: &GOOD,
+        normals: None,
+        texcoords: None,
+        indices: &[0, 1, 2],
+    };
+    let mesh = d.add_triangle_mesh("tri", &triangle, material, Some(mode));
+    d.add_root_node(&Node {
+        mesh: Some(mesh),
+        ..Node::named("tri_node")
+    });
+    d
+}
+
+/// [`document`] as JSON, its buffer at `buffer_uri` with `byteLength` `byte_length`.
 fn doc(
     buffer_uri: &str,
     byte_length: usize,
-    mode: u32,
-    material: Option<Value>,
-    images: Option<Value>,
+    mode: PrimitiveMode,
+    texture: Option<(Material, Image)>,
 ) -> Value {
-    let mut d = json!({
-        "asset": {"version": "2.0"},
-        "scene": 0, "scenes": [{"nodes": [0]}],
-        "nodes": [{"name": "tri_node", "mesh": 0}],
-        "meshes": [{"name": "tri", "primitives": [{"attributes": {"POSITION": 0}, "indices": 1, "mode": mode}]}],
-        "accessors": [
-            {"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0.0, 0.0, -0.1], "max": [0.001, 0.001, -0.1]},
-            {"bufferView": 1, "componentType": 5123, "count": 3, "type": "SCALAR"}
-        ],
-        "bufferViews": [
-            {"buffer": 0, "byteOffset": 0, "byteLength": 36},
-            {"buffer": 0, "byteOffset": 36, "byteLength": 6}
-        ],
-        "buffers": [{"uri": buffer_uri, "byteLength": byte_length}]
-    });
-    if let Some(m) = material {
-        d["materials"] = json!([m]);
-        d["meshes"][0]["primitives"][0]["material"] = json!(0);
-    }
-    if let Some(i) = images {
-        d["images"] = i;
-        d["textures"] = json!([{"source": 0}]);
-    }
+    let mut d = document(mode, texture).to_json(&BufferLocation::External(buffer_uri.into()));
+    d["buffers"][0]["byteLength"] = byte_length.into();
     d
 }
 
@@ -89,11 +101,19 @@ fn expect_error(p: &Path, element: &str, what: &str) -> String {
     e
 }
 
-fn textured(image: Value) -> (Option<Value>, Option<Value>) {
-    (
-        Some(json!({"name": "card", "pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}})),
-        Some(json!([image])),
-    )
+/// A material named `card` whose base colour is a texture of the image at `uri`.
+fn textured(uri: &str) -> Option<(Material, Image)> {
+    let material = Material {
+        name: Some("card".into()),
+        base_color_texture: Some(0),
+        ..Material::default()
+    };
+    let image = Image {
+        name: None,
+        uri: uri.into(),
+        mime_type: None,
+    };
+    Some((material, image))
 }
 
 /// A PNG whose header claims `w`×`h` pixels (valid signature, IHDR with CRC, no data).
@@ -140,14 +160,14 @@ fn a_good_triangle_loads() {
     let s = load_gltf(&write(
         &dir,
         "ext.gltf",
-        &doc("tri.bin", b.len(), 4, None, None),
+        &doc("tri.bin", b.len(), TRIANGLES, None),
     ))
     .unwrap();
     assert_eq!(s.triangles.len(), 1);
     let s = load_gltf(&write(
         &dir,
         "data.gltf",
-        &doc(&data_uri(&b), b.len(), 4, None, None),
+        &doc(&data_uri(&b), b.len(), TRIANGLES, None),
     ))
     .unwrap();
     assert_eq!(s.triangles.len(), 1);
@@ -157,7 +177,7 @@ fn a_good_triangle_loads() {
 #[test]
 fn missing_buffer_file() {
     let dir = tmp_dir("missing");
-    let p = write(&dir, "s.gltf", &doc("nothere.bin", 44, 4, None, None));
+    let p = write(&dir, "s.gltf", &doc("nothere.bin", 44, TRIANGLES, None));
     expect_error(&p, "buffer 0 'nothere.bin'", "cannot read");
     std::fs::remove_dir_all(dir).unwrap();
 }
@@ -182,14 +202,14 @@ fn uris_that_escape_the_scene_folder() {
         let p = write(
             &inner,
             &format!("s{i}.gltf"),
-            &doc(uri, b.len(), 4, None, None),
+            &doc(uri, b.len(), TRIANGLES, None),
         );
         expect_error(&p, &format!("buffer 0 '{uri}'"), "scene's folder");
     }
     // Images too.
     std::fs::write(inner.join("tri.bin"), &b).unwrap();
-    let (m, im) = textured(json!({"uri": "../secret.png"}));
-    let p = write(&inner, "img.gltf", &doc("tri.bin", b.len(), 4, m, im));
+    let tex = textured("../secret.png");
+    let p = write(&inner, "img.gltf", &doc("tri.bin", b.len(), TRIANGLES, tex));
     expect_error(&p, "image 0 '../secret.png'", "scene's folder");
     std::fs::remove_dir_all(dir).unwrap();
 }
@@ -199,15 +219,15 @@ fn unsupported_primitive_modes() {
     let dir = tmp_dir("mode");
     let b = triangle_buffer(GOOD, [0, 1, 2]);
     for (mode, name) in [
-        (0, "POINTS"),
-        (1, "LINES"),
-        (2, "LINE_LOOP"),
-        (3, "LINE_STRIP"),
+        (PrimitiveMode::Points, "POINTS"),
+        (PrimitiveMode::Lines, "LINES"),
+        (PrimitiveMode::LineLoop, "LINE_LOOP"),
+        (PrimitiveMode::LineStrip, "LINE_STRIP"),
     ] {
         let p = write(
             &dir,
-            &format!("m{mode}.gltf"),
-            &doc(&data_uri(&b), b.len(), mode, None, None),
+            &format!("m{}.gltf", mode.code()),
+            &doc(&data_uri(&b), b.len(), mode, None),
         );
         let e = expect_error(&p, "mesh 0 'tri' primitive 0", "not supported");
         assert!(e.contains(name), "{e}");
@@ -229,7 +249,7 @@ fn non_finite_positions() {
         let p = write(
             &dir,
             &format!("n{k}.gltf"),
-            &doc(&data_uri(&b), b.len(), 4, None, None),
+            &doc(&data_uri(&b), b.len(), TRIANGLES, None),
         );
         expect_error(&p, "mesh 0 'tri' primitive 0", "not finite");
     }
@@ -240,7 +260,7 @@ fn non_finite_positions() {
     let p = write(
         &dir,
         "far.gltf",
-        &doc(&data_uri(&b), b.len(), 4, None, None),
+        &doc(&data_uri(&b), b.len(), TRIANGLES, None),
     );
     let e = expect_error(&p, "mesh 0 'tri' primitive 0", "beyond ±1e12 m");
     assert!(e.contains("vertex 2"), "{e}");
@@ -251,12 +271,16 @@ fn non_finite_positions() {
 fn index_out_of_range() {
     let dir = tmp_dir("index");
     let b = triangle_buffer(GOOD, [0, 1, 7]);
-    let p = write(&dir, "i.gltf", &doc(&data_uri(&b), b.len(), 4, None, None));
+    let p = write(
+        &dir,
+        "i.gltf",
+        &doc(&data_uri(&b), b.len(), TRIANGLES, None),
+    );
     let e = expect_error(&p, "mesh 0 'tri' primitive 0", "only 3 vertices");
     assert!(e.contains("is 7"), "{e}");
     // An accessor that reads past its buffer view is an error too (the buffer is short).
-    let mut d = doc(&data_uri(&b), b.len(), 4, None, None);
-    d["accessors"][0]["count"] = json!(30);
+    let mut d = doc(&data_uri(&b), b.len(), TRIANGLES, None);
+    d["accessors"][0]["count"] = 30.into();
     let p = write(&dir, "short.gltf", &d);
     let e = load_gltf(&p).unwrap_err().to_string();
     assert!(
@@ -274,13 +298,13 @@ fn images_that_do_not_decode() {
         "data:image/png;base64,{}",
         encode_base64(b"\x89PNG\r\n\x1a\nthis is not a png")
     );
-    let (m, im) = textured(json!({"uri": bad_png}));
-    let p = write(&dir, "d.gltf", &doc(&data_uri(&b), b.len(), 4, m, im));
+    let tex = textured(&bad_png);
+    let p = write(&dir, "d.gltf", &doc(&data_uri(&b), b.len(), TRIANGLES, tex));
     expect_error(&p, "material 0 'card': texture 0: image 0", "decode");
     // An external file with garbage.
     std::fs::write(dir.join("junk.png"), b"not an image at all").unwrap();
-    let (m, im) = textured(json!({"uri": "junk.png"}));
-    let p = write(&dir, "e.gltf", &doc(&data_uri(&b), b.len(), 4, m, im));
+    let tex = textured("junk.png");
+    let p = write(&dir, "e.gltf", &doc(&data_uri(&b), b.len(), TRIANGLES, tex));
     expect_error(&p, "image 0 'junk.png'", "not a png or jpeg");
     std::fs::remove_dir_all(dir).unwrap();
 }
@@ -290,8 +314,8 @@ fn absurd_image_dimensions_are_rejected_before_decoding() {
     let dir = tmp_dir("huge");
     let b = triangle_buffer(GOOD, [0, 1, 2]);
     std::fs::write(dir.join("huge.png"), png_header_only(100_000, 100_000)).unwrap();
-    let (m, im) = textured(json!({"uri": "huge.png"}));
-    let p = write(&dir, "h.gltf", &doc(&data_uri(&b), b.len(), 4, m, im));
+    let tex = textured("huge.png");
+    let p = write(&dir, "h.gltf", &doc(&data_uri(&b), b.len(), TRIANGLES, tex));
     let e = expect_error(&p, "image 0 'huge.png'", "limit");
     assert!(e.contains("100000×100000"), "{e}");
     std::fs::remove_dir_all(dir).unwrap();
@@ -309,17 +333,25 @@ fn other_malformed_documents() {
     let p = write(
         &dir,
         "short.gltf",
-        &doc(&data_uri(&b[..20]), b.len(), 4, None, None),
+        &doc(&data_uri(&b[..20]), b.len(), TRIANGLES, None),
     );
     expect_error(&p, "buffer 0", "bytelength");
     // A bufferView outside its buffer.
-    let mut d = doc(&data_uri(&b), b.len(), 4, None, None);
-    d["bufferViews"][1]["byteOffset"] = json!(40);
+    let mut d = doc(&data_uri(&b), b.len(), TRIANGLES, None);
+    d["bufferViews"][1]["byteOffset"] = 40.into();
     let p = write(&dir, "view.gltf", &d);
     expect_error(&p, "bufferView 1", "outside buffer 0");
-    // A node cycle.
-    let mut d = doc(&data_uri(&b), b.len(), 4, None, None);
-    d["nodes"] = json!([{"name": "a", "children": [1]}, {"name": "b", "children": [0]}]);
+    // A node cycle (a → b → a) besides the triangle's node.
+    let mut cycle = document(TRIANGLES, None);
+    cycle.add_root_node(&Node {
+        children: vec![2],
+        ..Node::named("a")
+    });
+    cycle.add_node(&Node {
+        children: vec![1],
+        ..Node::named("b")
+    });
+    let d = cycle.to_json(&BufferLocation::External(data_uri(&b)));
     let p = write(&dir, "cycle.gltf", &d);
     let e = load_gltf(&p).unwrap_err().to_string();
     assert!(

@@ -1,6 +1,8 @@
 //! Real glTF sample models load (tests/fixtures/gltf, copied with their licences), and every
 //! model of the shared asset folder either loads or fails with a one-line message.
 
+#![allow(clippy::unwrap_used)]
+
 use lcdepth_render::{CameraPose, load_gltf};
 use std::path::{Path, PathBuf};
 
