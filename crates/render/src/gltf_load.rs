@@ -326,196 +326,9 @@ impl<'a> Loader<'a> {
         for prim in mesh.primitives() {
             let el = format!("{mesh_el} primitive {}", prim.index());
             let mode = prim.mode();
-            if !matches!(
-                mode,
-                Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan
-            ) {
-                let name = match mode {
-                    Mode::Points => "POINTS",
-                    Mode::Lines => "LINES",
-                    Mode::LineLoop => "LINE_LOOP",
-                    Mode::LineStrip => "LINE_STRIP",
-                    _ => "?",
-                };
-                return Err(self.err(&el, format!("mode {name} not supported (only triangles)")));
-            }
-            let bufs = &self.buffers;
-            let reader = prim.reader(|b| bufs.get(b.index()).map(|v| v.as_slice()));
-            let pos_acc = prim
-                .get(&gltf::Semantic::Positions)
-                .ok_or_else(|| self.err(&el, "has no POSITION attribute"))?;
-            let check_acc = |a: &gltf::Accessor<'_>, what: &str| -> Result<()> {
-                if a.count() == 0 {
-                    return Err(self.err(&el, format!("{what} accessor {} is empty", a.index())));
-                }
-                if a.view().is_none() && a.sparse().is_none() {
-                    return Err(self.err(
-                        &el,
-                        format!("{what} accessor {} has no bufferView", a.index()),
-                    ));
-                }
-                Ok(())
-            };
-            check_acc(&pos_acc, "POSITION")?;
-            let positions: Vec<[f32; 3]> = reader
-                .read_positions()
-                .ok_or_else(|| {
-                    self.err(
-                        &el,
-                        format!(
-                            "POSITION accessor {} lies outside its buffer",
-                            pos_acc.index()
-                        ),
-                    )
-                })?
-                .collect();
-            if positions.len() != pos_acc.count() {
-                return Err(self.err(
-                    &el,
-                    format!(
-                        "POSITION accessor {} lies outside its buffer",
-                        pos_acc.index()
-                    ),
-                ));
-            }
-            if let Some(i) = positions
-                .iter()
-                .position(|p| !p.iter().all(|c| c.is_finite()))
-            {
-                return Err(self.err(
-                    &el,
-                    format!(
-                        "POSITION accessor {}: vertex {i} is not finite ({:?})",
-                        pos_acc.index(),
-                        positions[i]
-                    ),
-                ));
-            }
-            let n = positions.len();
-            let read_attr = |sem: gltf::Semantic, what: &str| -> Result<Option<usize>> {
-                match prim.get(&sem) {
-                    None => Ok(None),
-                    Some(a) => {
-                        check_acc(&a, what)?;
-                        if a.count() != n {
-                            return Err(self.err(
-                                &el,
-                                format!(
-                                    "{what} accessor {} has {} elements, POSITION has {n}",
-                                    a.index(),
-                                    a.count()
-                                ),
-                            ));
-                        }
-                        Ok(Some(a.index()))
-                    }
-                }
-            };
-            let oob = |what: &str, idx: usize| {
-                self.err(
-                    &el,
-                    format!("{what} accessor {idx} lies outside its buffer"),
-                )
-            };
-            let normals: Option<Vec<[f32; 3]>> = match read_attr(gltf::Semantic::Normals, "NORMAL")?
-            {
-                None => None,
-                Some(ai) => {
-                    let v: Vec<_> = reader
-                        .read_normals()
-                        .ok_or_else(|| oob("NORMAL", ai))?
-                        .collect();
-                    (v.len() == n)
-                        .then_some(v)
-                        .ok_or_else(|| oob("NORMAL", ai))
-                        .map(Some)?
-                }
-            };
-            let mut uvs: [Option<Vec<[f32; 2]>>; 2] = [None, None];
-            for set in 0..2u32 {
-                if let Some(ai) =
-                    read_attr(gltf::Semantic::TexCoords(set), &format!("TEXCOORD_{set}"))?
-                {
-                    let v: Vec<_> = reader
-                        .read_tex_coords(set)
-                        .ok_or_else(|| oob(&format!("TEXCOORD_{set}"), ai))?
-                        .into_f32()
-                        .collect();
-                    if v.len() != n {
-                        return Err(oob(&format!("TEXCOORD_{set}"), ai));
-                    }
-                    uvs[set as usize] = Some(v);
-                }
-            }
-            let colors: Option<Vec<[f32; 4]>> =
-                match read_attr(gltf::Semantic::Colors(0), "COLOR_0")? {
-                    None => None,
-                    Some(ai) => {
-                        let v: Vec<_> = reader
-                            .read_colors(0)
-                            .ok_or_else(|| oob("COLOR_0", ai))?
-                            .into_rgba_f32()
-                            .collect();
-                        (v.len() == n)
-                            .then_some(v)
-                            .ok_or_else(|| oob("COLOR_0", ai))
-                            .map(Some)?
-                    }
-                };
-            let indices: Vec<u32> = match prim.indices() {
-                None => (0..n as u32).collect(),
-                Some(a) => {
-                    check_acc(&a, "indices")?;
-                    let v: Vec<u32> = reader
-                        .read_indices()
-                        .ok_or_else(|| oob("indices", a.index()))?
-                        .into_u32()
-                        .collect();
-                    if v.len() != a.count() {
-                        return Err(oob("indices", a.index()));
-                    }
-                    if let Some(k) = v.iter().position(|&i| i as usize >= n) {
-                        return Err(self.err(
-                            &el,
-                            format!(
-                                "index {k} of accessor {} is {}, but there are only {n} vertices",
-                                a.index(),
-                                v[k]
-                            ),
-                        ));
-                    }
-                    v
-                }
-            };
-            let tri_idx: Vec<[u32; 3]> = match mode {
-                Mode::Triangles => {
-                    if !indices.len().is_multiple_of(3) {
-                        return Err(self.err(
-                            &el,
-                            format!(
-                                "TRIANGLES with {} vertices (not a multiple of 3)",
-                                indices.len()
-                            ),
-                        ));
-                    }
-                    indices
-                        .chunks_exact(3)
-                        .map(|c| [c[0], c[1], c[2]])
-                        .collect()
-                }
-                Mode::TriangleStrip => (2..indices.len())
-                    .map(|i| {
-                        if i % 2 == 0 {
-                            [indices[i - 2], indices[i - 1], indices[i]]
-                        } else {
-                            [indices[i - 1], indices[i - 2], indices[i]]
-                        }
-                    })
-                    .collect(),
-                _ => (2..indices.len())
-                    .map(|i| [indices[0], indices[i - 1], indices[i]])
-                    .collect(),
-            };
+            self.check_mode(&el, mode)?;
+            let data = self.read_primitive(&el, &prim)?;
+            let tri_idx = self.triangle_indices(&el, mode, &data.indices)?;
             let material = self.material(prim.material()).map_err(|e| match e {
                 RenderError::Scene {
                     path,
@@ -528,34 +341,8 @@ impl<'a> Loader<'a> {
                 },
                 e => e,
             })?;
-            let world_p: Vec<Vec3> = positions
-                .iter()
-                .map(|p| {
-                    world
-                        .transform_point3(DVec3::from_array(p.map(|c| c as f64)))
-                        .as_vec3()
-                })
-                .collect();
-            if let Some(i) = world_p.iter().position(|p| !p.is_finite()) {
-                return Err(self.err(
-                    &el,
-                    format!("vertex {i} is not finite after the node transform"),
-                ));
-            }
-            // The BVH builders sum and multiply f32 extents: keep them far from overflow.
-            if let Some(i) = world_p
-                .iter()
-                .position(|p| p.abs().max_element() > MAX_COORDINATE_M)
-            {
-                return Err(self.err(
-                    &el,
-                    format!(
-                        "vertex {i} lies at {} m after the node transform: beyond ±{MAX_COORDINATE_M:e} m",
-                        world_p[i]
-                    ),
-                ));
-            }
-            let world_n: Option<Vec<Vec3>> = normals.map(|ns| {
+            let world_p = self.world_positions(&el, &data.positions, world)?;
+            let world_n: Option<Vec<Vec3>> = data.normals.as_ref().map(|ns| {
                 ns.iter()
                     .map(|v| {
                         (normal_matrix * DVec3::from_array(v.map(|c| c as f64)))
@@ -564,42 +351,326 @@ impl<'a> Loader<'a> {
                     })
                     .collect()
             });
-            let uv = |set: usize, i: u32| {
-                uvs[set]
-                    .as_ref()
-                    .map_or(Vec2::ZERO, |v| Vec2::from_array(v[i as usize]))
-            };
-            for t in tri_idx {
-                let p = t.map(|i| world_p[i as usize]);
-                if (p[1] - p[0]).cross(p[2] - p[0]).length_squared() == 0.0 {
-                    continue; // degenerate: never hit
-                }
-                if self.triangles.len() >= MAX_TRIANGLES {
-                    return Err(self.err(
-                        &el,
-                        format!("the scene has more than {MAX_TRIANGLES} triangles"),
-                    ));
-                }
-                self.triangles.push(Triangle { p });
-                let normals = world_n.as_ref().and_then(|ns| {
-                    let v = t.map(|i| ns[i as usize]);
-                    v.iter().all(|n| *n != Vec3::ZERO).then_some(v)
-                });
-                self.attributes.push(TriangleAttributes {
-                    normals,
-                    uv0: t.map(|i| uv(0, i)),
-                    uv1: t.map(|i| uv(1, i)),
-                    colors: t.map(|i| {
-                        colors
-                            .as_ref()
-                            .map_or(Vec4::ONE, |c| Vec4::from_array(c[i as usize]))
-                    }),
-                    material,
-                });
-            }
+            self.push_triangles(&el, &tri_idx, &world_p, world_n.as_deref(), &data, material)?;
         }
         Ok(())
     }
+
+    /// Only triangle modes are rendered.
+    fn check_mode(&self, el: &str, mode: Mode) -> Result<()> {
+        if matches!(
+            mode,
+            Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan
+        ) {
+            return Ok(());
+        }
+        let name = match mode {
+            Mode::Points => "POINTS",
+            Mode::Lines => "LINES",
+            Mode::LineLoop => "LINE_LOOP",
+            Mode::LineStrip => "LINE_STRIP",
+            _ => "?",
+        };
+        Err(self.err(el, format!("mode {name} not supported (only triangles)")))
+    }
+
+    /// An accessor must hold elements and read them from a buffer view (or sparse storage).
+    fn check_accessor(&self, el: &str, a: &gltf::Accessor<'_>, what: &str) -> Result<()> {
+        if a.count() == 0 {
+            return Err(self.err(el, format!("{what} accessor {} is empty", a.index())));
+        }
+        if a.view().is_none() && a.sparse().is_none() {
+            return Err(self.err(
+                el,
+                format!("{what} accessor {} has no bufferView", a.index()),
+            ));
+        }
+        Ok(())
+    }
+
+    fn outside(&self, el: &str, what: &str, accessor: usize) -> RenderError {
+        self.err(
+            el,
+            format!("{what} accessor {accessor} lies outside its buffer"),
+        )
+    }
+
+    /// The accessor index of vertex attribute `sem`, if present, checked to have `n` elements
+    /// (the POSITION count).
+    fn attribute(
+        &self,
+        el: &str,
+        prim: &gltf::Primitive<'_>,
+        sem: gltf::Semantic,
+        what: &str,
+        n: usize,
+    ) -> Result<Option<usize>> {
+        let Some(a) = prim.get(&sem) else {
+            return Ok(None);
+        };
+        self.check_accessor(el, &a, what)?;
+        if a.count() != n {
+            return Err(self.err(
+                el,
+                format!(
+                    "{what} accessor {} has {} elements, POSITION has {n}",
+                    a.index(),
+                    a.count()
+                ),
+            ));
+        }
+        Ok(Some(a.index()))
+    }
+
+    /// Reads and checks a primitive's positions, normals, texture coordinates (sets 0 and 1),
+    /// colours and indices (the vertices in order if it has none), in that order.
+    fn read_primitive(&self, el: &str, prim: &gltf::Primitive<'_>) -> Result<PrimitiveData> {
+        let bufs = &self.buffers;
+        let reader = prim.reader(|b| bufs.get(b.index()).map(|v| v.as_slice()));
+        let positions = self.read_positions(el, prim, &reader)?;
+        let n = positions.len();
+        let normals = match self.attribute(el, prim, gltf::Semantic::Normals, "NORMAL", n)? {
+            None => None,
+            Some(ai) => {
+                let v: Vec<_> = reader
+                    .read_normals()
+                    .ok_or_else(|| self.outside(el, "NORMAL", ai))?
+                    .collect();
+                Some(exactly(v, n).ok_or_else(|| self.outside(el, "NORMAL", ai))?)
+            }
+        };
+        let mut uvs: [Option<Vec<[f32; 2]>>; 2] = [None, None];
+        for set in 0..2u32 {
+            let what = format!("TEXCOORD_{set}");
+            if let Some(ai) = self.attribute(el, prim, gltf::Semantic::TexCoords(set), &what, n)? {
+                let v: Vec<_> = reader
+                    .read_tex_coords(set)
+                    .ok_or_else(|| self.outside(el, &what, ai))?
+                    .into_f32()
+                    .collect();
+                uvs[set as usize] = Some(exactly(v, n).ok_or_else(|| self.outside(el, &what, ai))?);
+            }
+        }
+        let colors = match self.attribute(el, prim, gltf::Semantic::Colors(0), "COLOR_0", n)? {
+            None => None,
+            Some(ai) => {
+                let v: Vec<_> = reader
+                    .read_colors(0)
+                    .ok_or_else(|| self.outside(el, "COLOR_0", ai))?
+                    .into_rgba_f32()
+                    .collect();
+                Some(exactly(v, n).ok_or_else(|| self.outside(el, "COLOR_0", ai))?)
+            }
+        };
+        let indices = match prim.indices() {
+            None => (0..n as u32).collect(),
+            Some(a) => self.read_indices(el, &a, &reader, n)?,
+        };
+        Ok(PrimitiveData {
+            positions,
+            normals,
+            uvs,
+            colors,
+            indices,
+        })
+    }
+
+    /// The POSITION attribute: present, inside its buffer, finite.
+    fn read_positions<'r, 's, F>(
+        &self,
+        el: &str,
+        prim: &gltf::Primitive<'_>,
+        reader: &gltf::mesh::Reader<'r, 's, F>,
+    ) -> Result<Vec<[f32; 3]>>
+    where
+        F: Clone + Fn(gltf::Buffer<'r>) -> Option<&'s [u8]>,
+    {
+        let pos_acc = prim
+            .get(&gltf::Semantic::Positions)
+            .ok_or_else(|| self.err(el, "has no POSITION attribute"))?;
+        self.check_accessor(el, &pos_acc, "POSITION")?;
+        let positions: Vec<[f32; 3]> = reader
+            .read_positions()
+            .ok_or_else(|| self.outside(el, "POSITION", pos_acc.index()))?
+            .collect();
+        if positions.len() != pos_acc.count() {
+            return Err(self.outside(el, "POSITION", pos_acc.index()));
+        }
+        if let Some(i) = positions
+            .iter()
+            .position(|p| !p.iter().all(|c| c.is_finite()))
+        {
+            return Err(self.err(
+                el,
+                format!(
+                    "POSITION accessor {}: vertex {i} is not finite ({:?})",
+                    pos_acc.index(),
+                    positions[i]
+                ),
+            ));
+        }
+        Ok(positions)
+    }
+
+    /// The indices of accessor `a`: inside its buffer and below the vertex count `n`.
+    fn read_indices<'r, 's, F>(
+        &self,
+        el: &str,
+        a: &gltf::Accessor<'_>,
+        reader: &gltf::mesh::Reader<'r, 's, F>,
+        n: usize,
+    ) -> Result<Vec<u32>>
+    where
+        F: Clone + Fn(gltf::Buffer<'r>) -> Option<&'s [u8]>,
+    {
+        self.check_accessor(el, a, "indices")?;
+        let v: Vec<u32> = reader
+            .read_indices()
+            .ok_or_else(|| self.outside(el, "indices", a.index()))?
+            .into_u32()
+            .collect();
+        if v.len() != a.count() {
+            return Err(self.outside(el, "indices", a.index()));
+        }
+        if let Some(k) = v.iter().position(|&i| i as usize >= n) {
+            return Err(self.err(
+                el,
+                format!(
+                    "index {k} of accessor {} is {}, but there are only {n} vertices",
+                    a.index(),
+                    v[k]
+                ),
+            ));
+        }
+        Ok(v)
+    }
+
+    /// The vertex triples of the triangles that `indices` form in `mode`.
+    fn triangle_indices(&self, el: &str, mode: Mode, indices: &[u32]) -> Result<Vec<[u32; 3]>> {
+        Ok(match mode {
+            Mode::Triangles => {
+                if !indices.len().is_multiple_of(3) {
+                    return Err(self.err(
+                        el,
+                        format!(
+                            "TRIANGLES with {} vertices (not a multiple of 3)",
+                            indices.len()
+                        ),
+                    ));
+                }
+                indices
+                    .chunks_exact(3)
+                    .map(|c| [c[0], c[1], c[2]])
+                    .collect()
+            }
+            Mode::TriangleStrip => (2..indices.len())
+                .map(|i| {
+                    if i % 2 == 0 {
+                        [indices[i - 2], indices[i - 1], indices[i]]
+                    } else {
+                        [indices[i - 1], indices[i - 2], indices[i]]
+                    }
+                })
+                .collect(),
+            _ => (2..indices.len())
+                .map(|i| [indices[0], indices[i - 1], indices[i]])
+                .collect(),
+        })
+    }
+
+    /// The positions in world space (f32), finite and within ±[`MAX_COORDINATE_M`].
+    fn world_positions(&self, el: &str, positions: &[[f32; 3]], world: DMat4) -> Result<Vec<Vec3>> {
+        let world_p: Vec<Vec3> = positions
+            .iter()
+            .map(|p| {
+                world
+                    .transform_point3(DVec3::from_array(p.map(|c| c as f64)))
+                    .as_vec3()
+            })
+            .collect();
+        if let Some(i) = world_p.iter().position(|p| !p.is_finite()) {
+            return Err(self.err(
+                el,
+                format!("vertex {i} is not finite after the node transform"),
+            ));
+        }
+        // The BVH builders sum and multiply f32 extents: keep them far from overflow.
+        if let Some(i) = world_p
+            .iter()
+            .position(|p| p.abs().max_element() > MAX_COORDINATE_M)
+        {
+            return Err(self.err(
+                el,
+                format!(
+                    "vertex {i} lies at {} m after the node transform: beyond ±{MAX_COORDINATE_M:e} m",
+                    world_p[i]
+                ),
+            ));
+        }
+        Ok(world_p)
+    }
+
+    /// Appends the non-degenerate triangles `tri_idx` (world positions `world_p`, world
+    /// normals `world_n`) with their attributes.
+    fn push_triangles(
+        &mut self,
+        el: &str,
+        tri_idx: &[[u32; 3]],
+        world_p: &[Vec3],
+        world_n: Option<&[Vec3]>,
+        data: &PrimitiveData,
+        material: u32,
+    ) -> Result<()> {
+        let uv = |set: usize, i: u32| {
+            data.uvs[set]
+                .as_ref()
+                .map_or(Vec2::ZERO, |v| Vec2::from_array(v[i as usize]))
+        };
+        for t in tri_idx {
+            let p = t.map(|i| world_p[i as usize]);
+            if (p[1] - p[0]).cross(p[2] - p[0]).length_squared() == 0.0 {
+                continue; // degenerate: never hit
+            }
+            if self.triangles.len() >= MAX_TRIANGLES {
+                return Err(self.err(
+                    el,
+                    format!("the scene has more than {MAX_TRIANGLES} triangles"),
+                ));
+            }
+            self.triangles.push(Triangle { p });
+            let normals = world_n.and_then(|ns| {
+                let v = t.map(|i| ns[i as usize]);
+                v.iter().all(|n| *n != Vec3::ZERO).then_some(v)
+            });
+            self.attributes.push(TriangleAttributes {
+                normals,
+                uv0: t.map(|i| uv(0, i)),
+                uv1: t.map(|i| uv(1, i)),
+                colors: t.map(|i| {
+                    data.colors
+                        .as_ref()
+                        .map_or(Vec4::ONE, |c| Vec4::from_array(c[i as usize]))
+                }),
+                material,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The vertex data of one primitive, read and checked (vertex attributes have one element
+/// per position; indices are below the vertex count).
+struct PrimitiveData {
+    positions: Vec<[f32; 3]>,
+    normals: Option<Vec<[f32; 3]>>,
+    uvs: [Option<Vec<[f32; 2]>>; 2],
+    colors: Option<Vec<[f32; 4]>>,
+    indices: Vec<u32>,
+}
+
+/// `v` if it has exactly `n` elements.
+fn exactly<T>(v: Vec<T>, n: usize) -> Option<Vec<T>> {
+    (v.len() == n).then_some(v)
 }
 
 /// Decodes PNG or JPEG bytes into a linear image, rejecting absurd dimensions before decoding.
