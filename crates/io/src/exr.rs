@@ -1,0 +1,96 @@
+//! The ground-truth and solver depth maps: single-channel EXR, channel "Z", f32 metres.
+
+use crate::error::IoError;
+use std::path::Path;
+
+/// A single-channel f32 image, row-major.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DepthMap {
+    /// Columns.
+    pub width: usize,
+    /// Rows.
+    pub height: usize,
+    /// Depth z (m) per pixel, +∞ where nothing was hit.
+    pub data: Vec<f32>,
+}
+
+/// Writes a depth map as an EXR with one f32 channel named "Z" (metres), losslessly compressed.
+pub fn write_depth_exr(path: &Path, depth: &DepthMap) -> Result<(), IoError> {
+    use exr::prelude::*;
+    if depth.data.len() != depth.width * depth.height {
+        return Err(IoError::new(
+            path,
+            format!(
+                "depth map has {} values for {}×{} pixels",
+                depth.data.len(),
+                depth.width,
+                depth.height
+            ),
+        ));
+    }
+    let channel = AnyChannel::new("Z", FlatSamples::F32(depth.data.clone()));
+    let layer = Layer::new(
+        (depth.width, depth.height),
+        LayerAttributes::named("depth"),
+        Encoding::SMALL_LOSSLESS,
+        AnyChannels::sort(smallvec::smallvec![channel]),
+    );
+    Image::from_layer(layer)
+        .write()
+        .to_file(path)
+        .map_err(|e| IoError::new(path, e))
+}
+
+/// Reads the "Z" channel of an EXR written by [`write_depth_exr`] (or any EXR with a Z channel).
+pub fn read_depth_exr(path: &Path) -> Result<DepthMap, IoError> {
+    use exr::prelude::*;
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .first_valid_layer()
+        .all_attributes()
+        .from_file(path)
+        .map_err(|e| IoError::new(path, e))?;
+    let layer = image.layer_data;
+    let size = layer.size;
+    let ch = layer
+        .channel_data
+        .list
+        .iter()
+        .find(|c| c.name.to_string() == "Z")
+        .ok_or_else(|| IoError::new(path, "no channel named \"Z\""))?;
+    let data: Vec<f32> = ch.sample_data.values_as_f32().collect();
+    Ok(DepthMap {
+        width: size.0,
+        height: size.1,
+        data,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    #[test]
+    fn depth_exr_roundtrips_including_infinity() {
+        let dir = std::env::temp_dir().join(format!("lcdepth-io-exr-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let d = DepthMap {
+            width: 3,
+            height: 2,
+            data: vec![0.1, 0.15, f32::INFINITY, 0.2, 0.25, 0.3],
+        };
+        let p = dir.join("depth.exr");
+        write_depth_exr(&p, &d).unwrap();
+        assert_eq!(read_depth_exr(&p).unwrap(), d);
+        let bad = DepthMap {
+            data: vec![0.0; 5],
+            ..d
+        };
+        let e = write_depth_exr(&p, &bad).unwrap_err().to_string();
+        assert!(e.contains("5 values for 3×2"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
