@@ -3,7 +3,12 @@
 //! Keys carry their units (`aperture_mm`, `exposure_ms`, `pixel_pitch_um`, `focus_from_m`).
 //! Unknown keys, contradictory settings (e.g. both focus and power endpoints) and unphysical
 //! values are errors that name the key. Everything is converted to SI once, by
-//! [`CameraConfig::build`].
+//! [`CameraConfig::build`] (or [`CameraConfig::build_with`] for a measured transient, given
+//! its CSV rows).
+//!
+//! This crate reads no files: the TOML text is parsed into [`CameraConfig`] by
+//! `lcdepth_io::read_toml`, and the measured transient's CSV by
+//! `lcdepth_io::text::read_numeric_csv` into [`MeasuredRows`].
 //!
 //! ```toml
 //! [lens]
@@ -372,20 +377,6 @@ pub struct Camera {
     pub polarizer: bool,
 }
 
-fn toml_error(path: &Path, text: &str, e: &toml::de::Error) -> OpticsError {
-    let line = e
-        .span()
-        .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
-    let msg = e.message().replace('\n', " ");
-    OpticsError::Config {
-        path: path.to_owned(),
-        message: match line {
-            Some(l) => format!("line {l}: {msg}"),
-            None => msg,
-        },
-    }
-}
-
 fn positive(key: &str, v: f64) -> Result<f64> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
@@ -398,36 +389,6 @@ fn positive(key: &str, v: f64) -> Result<f64> {
 }
 
 impl CameraConfig {
-    /// Reads a TOML file (relative paths inside it resolve against its folder) and builds
-    /// nothing yet: call [`Self::build`].
-    pub fn from_toml_file(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| OpticsError::Config {
-            path: path.to_owned(),
-            message: format!("cannot read: {e}"),
-        })?;
-        Self::from_toml_str(&text, path)
-    }
-
-    /// The configuration in `path` and the folder its relative paths resolve against, or the
-    /// paper's camera and `.` when no file is given.
-    pub fn load(path: Option<&Path>) -> Result<(Self, PathBuf)> {
-        match path {
-            Some(p) => {
-                let dir = p
-                    .parent()
-                    .filter(|d| !d.as_os_str().is_empty())
-                    .unwrap_or(Path::new("."));
-                Ok((Self::from_toml_file(p)?, dir.to_owned()))
-            }
-            None => Ok((Self::default(), PathBuf::from("."))),
-        }
-    }
-
-    /// Parses TOML text; `origin` names it in errors.
-    pub fn from_toml_str(text: &str, origin: &Path) -> Result<Self> {
-        toml::from_str(text).map_err(|e| toml_error(origin, text, &e))
-    }
-
     /// The paper's camera driven by its stated LC power endpoints (+5.6 → −4.3 m⁻¹, linear in
     /// power) rather than by its stated focus range: shows what the endpoints really focus.
     pub fn paper_power_endpoints() -> Self {
@@ -481,11 +442,29 @@ impl CameraConfig {
         }
     }
 
-    /// Builds and validates the camera. `base_dir` resolves relative paths (the config's
-    /// folder).
-    pub fn build(&self, base_dir: &Path) -> Result<Camera> {
+    /// Builds and validates a camera whose configuration names no data file (every model
+    /// but `measured`, which needs [`Self::build_with`]).
+    pub fn build(&self) -> Result<Camera> {
+        self.build_with(|rel| {
+            Err(OpticsError::invalid(
+                "transient.measured_csv",
+                format!(
+                    "{}: the measured transient's rows were not read (build the camera with its CSV rows)",
+                    rel.display()
+                ),
+            ))
+        })
+    }
+
+    /// Builds and validates the camera. A `measured` transient takes its samples from
+    /// `read_measured`, called with `transient.measured_csv` as written in the configuration
+    /// (relative to the configuration's folder) once the keys before it are checked.
+    pub fn build_with(
+        &self,
+        read_measured: impl FnOnce(&Path) -> Result<MeasuredRows>,
+    ) -> Result<Camera> {
         let system = self.lens_system()?;
-        let transient = self.build_transient(&system, base_dir)?;
+        let transient = self.build_transient(&system, read_measured)?;
         let s = &self.sensor;
         if s.width_px == 0 || s.height_px == 0 || s.width_px > 65536 || s.height_px > 65536 {
             return Err(OpticsError::invalid(
@@ -557,11 +536,55 @@ impl CameraConfig {
         })
     }
 
-    fn build_transient(&self, system: &LensSystem, base_dir: &Path) -> Result<Transient> {
+    /// The LC transient: endpoint keys checked, the aberration model, the curve shape with
+    /// its endpoints and duration, the switching direction checked, and the endpoints' focus.
+    fn build_transient(
+        &self,
+        system: &LensSystem,
+        read_measured: impl FnOnce(&Path) -> Result<MeasuredRows>,
+    ) -> Result<Transient> {
         let t = &self.transient;
-        let focus_keys = t.focus_from_m.is_some() || t.focus_to_m.is_some();
-        let power_keys = t.p_from_dpt.is_some() || t.p_to_dpt.is_some();
-        if focus_keys && power_keys {
+        let keys = EndpointKeys::check(t)?;
+        let aberration = aberration_model(t)?;
+        let curve = if t.model == TransientModel::Measured {
+            measured_shape(t, keys, read_measured)?
+        } else {
+            modelled_shape(t, system, keys)?
+        };
+        check_direction(t.direction, curve.p_from, curve.p_to)?;
+        let (from_key, to_key) = keys.endpoint_keys();
+        Ok(Transient {
+            direction: t.direction,
+            duration: curve.duration,
+            p_from: curve.p_from,
+            p_to: curve.p_to,
+            focus_from: focus_of(system, from_key, curve.p_from.0)?,
+            focus_to: focus_of(system, to_key, curve.p_to.0)?,
+            shape: curve.shape,
+            aberration,
+            system: *system,
+        })
+    }
+}
+
+/// Which endpoint keys `[transient]` gives.
+#[derive(Debug, Clone, Copy)]
+struct EndpointKeys {
+    /// `focus_from_m` or `focus_to_m`.
+    focus: bool,
+    /// `p_from_dpt` or `p_to_dpt`.
+    power: bool,
+}
+
+impl EndpointKeys {
+    /// The keys given, rejecting focus and power endpoints together and a CSV without the
+    /// measured model.
+    fn check(t: &TransientConfig) -> Result<Self> {
+        let keys = Self {
+            focus: t.focus_from_m.is_some() || t.focus_to_m.is_some(),
+            power: t.p_from_dpt.is_some() || t.p_to_dpt.is_some(),
+        };
+        if keys.focus && keys.power {
             return Err(OpticsError::invalid(
                 "transient.p_from_dpt",
                 "give the endpoints either as focus distances (focus_from_m, focus_to_m) or as powers (p_from_dpt, p_to_dpt), not both",
@@ -573,161 +596,258 @@ impl CameraConfig {
                 "is only used with model = \"measured\"",
             ));
         }
-        let aberration = AberrationModel {
-            from_waves: non_negative("transient.rms_from_waves", t.rms_from_waves)?,
-            to_waves: non_negative("transient.rms_to_waves", t.rms_to_waves)?,
-            peak_waves: non_negative("transient.rms_peak_waves", t.rms_peak_waves)?,
-            wavelength_m: positive(
-                "transient.aberration_wavelength_nm",
-                t.aberration_wavelength_nm,
-            )? * 1e-9,
-        };
-        let focus_of = |key: &str, p: f64| -> Result<Meters> {
-            if !p.is_finite() {
-                return Err(OpticsError::invalid(key, "must be finite"));
-            }
-            system.focus_distance(Diopters(p)).ok_or_else(|| {
-                OpticsError::invalid(
-                    key,
-                    format!("{p} m⁻¹ focuses no real object in front of the lens (the in-focus point would be virtual)"),
-                )
-            })
-        };
-        let power_of = |key: &str, u: f64| -> Result<Diopters> {
-            let u = positive(key, u)?;
-            if u <= system.lc_to_main.0 {
-                return Err(OpticsError::invalid(
-                    key,
-                    format!("{u} m is not in front of the LC lens"),
-                ));
-            }
-            Ok(system.p_lc_for_focus(Meters(u)))
-        };
+        Ok(keys)
+    }
 
-        let (shape, p_from, p_to, duration) = if t.model == TransientModel::Measured {
-            if focus_keys || power_keys || t.duration_s.is_some() {
-                return Err(OpticsError::invalid(
-                    "transient.model",
-                    "a measured transient takes its endpoints and duration from the CSV; remove focus_*/p_*/duration_s",
-                ));
-            }
-            let rel = t.measured_csv.as_ref().ok_or_else(|| {
-                OpticsError::invalid(
-                    "transient.measured_csv",
-                    "model = \"measured\" needs a CSV file",
-                )
-            })?;
-            let curve = MeasuredCurve::from_csv(&base_dir.join(rel))?;
-            let p0 = curve.p_lc_dpt[0];
-            let p1 = *curve.p_lc_dpt.last().unwrap_or(&p0);
-            let dur = *curve.t_s.last().unwrap_or(&0.0);
-            if dur <= 0.0 {
-                return Err(OpticsError::invalid(
-                    "transient.measured_csv",
-                    "the last sample must be after t = 0",
-                ));
-            }
-            (
-                TransientShape::Measured(curve),
-                Diopters(p0),
-                Diopters(p1),
-                Seconds(dur),
-            )
+    /// The keys that name the start and the end state in errors.
+    fn endpoint_keys(self) -> (&'static str, &'static str) {
+        if self.power {
+            ("transient.p_from_dpt", "transient.p_to_dpt")
         } else {
-            let duration = Seconds(positive(
-                "transient.duration_s",
-                t.duration_s.unwrap_or(t.direction.paper_duration().0),
-            )?);
-            let (p_from, p_to) = if power_keys {
-                let p0 = t.p_from_dpt.ok_or_else(|| {
-                    OpticsError::invalid("transient.p_from_dpt", "missing (p_to_dpt is given)")
-                })?;
-                let p1 = t.p_to_dpt.ok_or_else(|| {
-                    OpticsError::invalid("transient.p_to_dpt", "missing (p_from_dpt is given)")
-                })?;
-                (Diopters(p0), Diopters(p1))
+            ("transient.focus_from_m", "transient.focus_to_m")
+        }
+    }
+}
+
+/// The curve of a transient: its shape, endpoint powers and duration.
+struct Curve {
+    shape: TransientShape,
+    p_from: Diopters,
+    p_to: Diopters,
+    duration: Seconds,
+}
+
+fn aberration_model(t: &TransientConfig) -> Result<AberrationModel> {
+    Ok(AberrationModel {
+        from_waves: non_negative("transient.rms_from_waves", t.rms_from_waves)?,
+        to_waves: non_negative("transient.rms_to_waves", t.rms_to_waves)?,
+        peak_waves: non_negative("transient.rms_peak_waves", t.rms_peak_waves)?,
+        wavelength_m: positive(
+            "transient.aberration_wavelength_nm",
+            t.aberration_wavelength_nm,
+        )? * 1e-9,
+    })
+}
+
+/// The in-focus depth of LC power `p`; `key` names it in errors.
+fn focus_of(system: &LensSystem, key: &str, p: f64) -> Result<Meters> {
+    if !p.is_finite() {
+        return Err(OpticsError::invalid(key, "must be finite"));
+    }
+    system.focus_distance(Diopters(p)).ok_or_else(|| {
+        OpticsError::invalid(
+            key,
+            format!("{p} m⁻¹ focuses no real object in front of the lens (the in-focus point would be virtual)"),
+        )
+    })
+}
+
+/// The LC power that focuses depth `u` (m); `key` names it in errors.
+fn power_of(system: &LensSystem, key: &str, u: f64) -> Result<Diopters> {
+    let u = positive(key, u)?;
+    if u <= system.lc_to_main.0 {
+        return Err(OpticsError::invalid(
+            key,
+            format!("{u} m is not in front of the LC lens"),
+        ));
+    }
+    Ok(system.p_lc_for_focus(Meters(u)))
+}
+
+/// A measured transient: endpoints and duration come from the CSV's rows.
+fn measured_shape(
+    t: &TransientConfig,
+    keys: EndpointKeys,
+    read_measured: impl FnOnce(&Path) -> Result<MeasuredRows>,
+) -> Result<Curve> {
+    if keys.focus || keys.power || t.duration_s.is_some() {
+        return Err(OpticsError::invalid(
+            "transient.model",
+            "a measured transient takes its endpoints and duration from the CSV; remove focus_*/p_*/duration_s",
+        ));
+    }
+    let rel = t.measured_csv.as_ref().ok_or_else(|| {
+        OpticsError::invalid(
+            "transient.measured_csv",
+            "model = \"measured\" needs a CSV file",
+        )
+    })?;
+    let curve = measured_curve(&read_measured(rel)?)?;
+    let p0 = curve.p_lc_dpt[0];
+    let p1 = *curve.p_lc_dpt.last().unwrap_or(&p0);
+    let dur = *curve.t_s.last().unwrap_or(&0.0);
+    if dur <= 0.0 {
+        return Err(OpticsError::invalid(
+            "transient.measured_csv",
+            "the last sample must be after t = 0",
+        ));
+    }
+    Ok(Curve {
+        shape: TransientShape::Measured(curve),
+        p_from: Diopters(p0),
+        p_to: Diopters(p1),
+        duration: Seconds(dur),
+    })
+}
+
+/// A modelled transient: endpoints from the power or focus keys (default: the paper's focus
+/// range for the direction), duration from `duration_s` (default: the paper's).
+fn modelled_shape(t: &TransientConfig, system: &LensSystem, keys: EndpointKeys) -> Result<Curve> {
+    let duration = Seconds(positive(
+        "transient.duration_s",
+        t.duration_s.unwrap_or(t.direction.paper_duration().0),
+    )?);
+    let (p_from, p_to) = if keys.power {
+        let p0 = t.p_from_dpt.ok_or_else(|| {
+            OpticsError::invalid("transient.p_from_dpt", "missing (p_to_dpt is given)")
+        })?;
+        let p1 = t.p_to_dpt.ok_or_else(|| {
+            OpticsError::invalid("transient.p_to_dpt", "missing (p_from_dpt is given)")
+        })?;
+        (Diopters(p0), Diopters(p1))
+    } else {
+        let (d0, d1) = match t.direction {
+            SwitchDirection::PosToNeg => (0.096, 0.366),
+            SwitchDirection::NegToPos => (0.366, 0.096),
+        };
+        if keys.focus && (t.focus_from_m.is_none() || t.focus_to_m.is_none()) {
+            let missing = if t.focus_from_m.is_none() {
+                "transient.focus_from_m"
             } else {
-                let (d0, d1) = match t.direction {
-                    SwitchDirection::PosToNeg => (0.096, 0.366),
-                    SwitchDirection::NegToPos => (0.366, 0.096),
-                };
-                if focus_keys && (t.focus_from_m.is_none() || t.focus_to_m.is_none()) {
-                    let missing = if t.focus_from_m.is_none() {
-                        "transient.focus_from_m"
-                    } else {
-                        "transient.focus_to_m"
-                    };
-                    return Err(OpticsError::invalid(
-                        missing,
-                        "missing (the other focus endpoint is given)",
-                    ));
-                }
-                (
-                    power_of("transient.focus_from_m", t.focus_from_m.unwrap_or(d0))?,
-                    power_of("transient.focus_to_m", t.focus_to_m.unwrap_or(d1))?,
-                )
+                "transient.focus_to_m"
             };
-            let shape = match t.model {
-                TransientModel::FocusLinear => TransientShape::FocusLinear,
-                TransientModel::PowerLinear => TransientShape::PowerLinear,
-                TransientModel::Exponential => TransientShape::Exponential {
-                    rate: positive("transient.exponential_rate", t.exponential_rate)?,
-                },
-                TransientModel::Logistic => TransientShape::Logistic {
-                    steepness: positive("transient.logistic_steepness", t.logistic_steepness)?,
-                },
-                TransientModel::Measured => unreachable!("handled above"),
-            };
-            (shape, p_from, p_to, duration)
-        };
-        let want_pos = match t.direction {
-            SwitchDirection::PosToNeg => p_from.0 > p_to.0,
-            SwitchDirection::NegToPos => p_from.0 < p_to.0,
-        };
-        if !want_pos {
             return Err(OpticsError::invalid(
-                "transient.direction",
+                missing,
+                "missing (the other focus endpoint is given)",
+            ));
+        }
+        (
+            power_of(
+                system,
+                "transient.focus_from_m",
+                t.focus_from_m.unwrap_or(d0),
+            )?,
+            power_of(system, "transient.focus_to_m", t.focus_to_m.unwrap_or(d1))?,
+        )
+    };
+    let shape = match t.model {
+        TransientModel::FocusLinear => TransientShape::FocusLinear,
+        TransientModel::PowerLinear => TransientShape::PowerLinear,
+        TransientModel::Exponential => TransientShape::Exponential {
+            rate: positive("transient.exponential_rate", t.exponential_rate)?,
+        },
+        TransientModel::Logistic => TransientShape::Logistic {
+            steepness: positive("transient.logistic_steepness", t.logistic_steepness)?,
+        },
+        TransientModel::Measured => {
+            return Err(OpticsError::invalid(
+                "transient.model",
+                "a measured transient has no modelled shape",
+            ));
+        }
+    };
+    Ok(Curve {
+        shape,
+        p_from,
+        p_to,
+        duration,
+    })
+}
+
+/// The LC power must fall from positive to negative, rise the other way.
+fn check_direction(direction: SwitchDirection, p_from: Diopters, p_to: Diopters) -> Result<()> {
+    let want_pos = match direction {
+        SwitchDirection::PosToNeg => p_from.0 > p_to.0,
+        SwitchDirection::NegToPos => p_from.0 < p_to.0,
+    };
+    if want_pos {
+        return Ok(());
+    }
+    Err(OpticsError::invalid(
+        "transient.direction",
+        format!(
+            "{:?} needs the LC power to {} ({} → {} m⁻¹)",
+            direction,
+            if direction == SwitchDirection::PosToNeg {
+                "fall"
+            } else {
+                "rise"
+            },
+            p_from.0,
+            p_to.0
+        ),
+    ))
+}
+
+/// The numeric rows of a measured-transient CSV (`t_s, p_lc_dpt[, rms_waves]`), as read by
+/// the caller (the optics crate reads no files; `lcdepth_io::text::read_numeric_csv` does).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeasuredRows {
+    /// The file they were read from (recorded as the curve's `source`).
+    pub source: PathBuf,
+    /// Each data line: its 1-based line number and its values.
+    pub rows: Vec<(usize, Vec<f64>)>,
+}
+
+/// The measured curve of `rows`: 2 or 3 finite columns, the same count on every line,
+/// strictly increasing times, at least two samples. Errors name the file and the line.
+pub fn measured_curve(rows: &MeasuredRows) -> Result<MeasuredCurve> {
+    let err = |line: usize, message: String| OpticsError::Csv {
+        path: rows.source.clone(),
+        line,
+        message,
+    };
+    let (mut t, mut p, mut a) = (Vec::new(), Vec::new(), Vec::new());
+    let mut ncols: Option<usize> = None;
+    for (line, nums) in &rows.rows {
+        let line = *line;
+        if !(2..=3).contains(&nums.len()) {
+            return Err(err(
+                line,
                 format!(
-                    "{:?} needs the LC power to {} ({} → {} m⁻¹)",
-                    t.direction,
-                    if t.direction == SwitchDirection::PosToNeg {
-                        "fall"
-                    } else {
-                        "rise"
-                    },
-                    p_from.0,
-                    p_to.0
+                    "expected 2 or 3 columns (t_s, p_lc_dpt[, rms_waves]), got {}",
+                    nums.len()
                 ),
             ));
         }
-        let focus_from = focus_of(
-            if power_keys {
-                "transient.p_from_dpt"
-            } else {
-                "transient.focus_from_m"
-            },
-            p_from.0,
-        )?;
-        let focus_to = focus_of(
-            if power_keys {
-                "transient.p_to_dpt"
-            } else {
-                "transient.focus_to_m"
-            },
-            p_to.0,
-        )?;
-        Ok(Transient {
-            direction: t.direction,
-            duration,
-            p_from,
-            p_to,
-            focus_from,
-            focus_to,
-            shape,
-            aberration,
-            system: *system,
-        })
+        if let Some(n) = ncols
+            && n != nums.len()
+        {
+            return Err(err(
+                line,
+                format!(
+                    "expected {n} columns like the lines before, got {}",
+                    nums.len()
+                ),
+            ));
+        }
+        ncols = Some(nums.len());
+        if nums.iter().any(|v| !v.is_finite()) {
+            return Err(err(line, "non-finite value".into()));
+        }
+        if let Some(&last) = t.last()
+            && nums[0] <= last
+        {
+            return Err(err(
+                line,
+                format!("times must increase strictly ({} after {last})", nums[0]),
+            ));
+        }
+        t.push(nums[0]);
+        p.push(nums[1]);
+        if nums.len() == 3 {
+            a.push(nums[2]);
+        }
     }
+    if t.len() < 2 {
+        return Err(err(0, "need at least two samples".into()));
+    }
+    Ok(MeasuredCurve {
+        source: Some(rows.source.clone()),
+        t_s: t,
+        p_lc_dpt: p,
+        rms_waves: (!a.is_empty()).then_some(a),
+    })
 }
 
 fn non_negative(key: &str, v: f64) -> Result<f64> {
@@ -741,9 +861,7 @@ fn non_negative(key: &str, v: f64) -> Result<f64> {
 impl Camera {
     /// The paper's camera with every default.
     pub fn paper() -> Self {
-        CameraConfig::default()
-            .build(Path::new("."))
-            .expect("defaults are valid")
+        CameraConfig::default().build().expect("defaults are valid")
     }
 
     /// Sensor size (m).
@@ -787,8 +905,11 @@ impl Camera {
 mod tests {
     use super::*;
 
-    fn build(text: &str) -> Result<Camera> {
-        CameraConfig::from_toml_str(text, Path::new("lens.toml"))?.build(Path::new("."))
+    /// Parses `text` as `lens.toml` (as `lcdepth_io` reads the file) and builds it.
+    fn build(text: &str) -> std::result::Result<Camera, String> {
+        let cfg: CameraConfig =
+            lcdepth_io::parse_toml(text, Path::new("lens.toml")).map_err(|e| e.to_string())?;
+        cfg.build().map_err(|e| e.to_string())
     }
 
     #[test]
@@ -830,9 +951,7 @@ mod tests {
 
     #[test]
     fn power_endpoints_focus_where_the_exact_system_says() {
-        let cam = CameraConfig::paper_power_endpoints()
-            .build(Path::new("."))
-            .unwrap();
+        let cam = CameraConfig::paper_power_endpoints().build().unwrap();
         assert!((cam.transient.focus_from.cm() - 8.947).abs() < 1e-3);
         assert!((cam.transient.focus_to.cm() - 50.32).abs() < 1e-2);
     }
@@ -840,9 +959,9 @@ mod tests {
     #[test]
     fn config_roundtrips_through_toml() {
         let c = CameraConfig::paper_power_endpoints();
-        let text = toml::to_string(&c).unwrap();
+        let text = lcdepth_io::text::to_toml_string(&c).unwrap();
         assert_eq!(
-            CameraConfig::from_toml_str(&text, Path::new("x")).unwrap(),
+            lcdepth_io::parse_toml::<CameraConfig>(&text, Path::new("x")).unwrap(),
             c
         );
     }
@@ -908,25 +1027,57 @@ mod tests {
         }
     }
 
+    fn measured(rows: &[(usize, &[f64])]) -> MeasuredRows {
+        MeasuredRows {
+            source: PathBuf::from("m.csv"),
+            rows: rows.iter().map(|(l, v)| (*l, v.to_vec())).collect(),
+        }
+    }
+
     #[test]
     fn measured_csv_transient_is_used() {
-        let dir = std::env::temp_dir().join(format!("lcdepth-csv-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        std::fs::write(
-            dir.join("m.csv"),
-            "t_s,p_lc_dpt,rms_waves\n0,5.6,0.087\n1.0,2.0,0.09\n2.0,-4.3,0.088\n",
-        )
-        .unwrap();
-        let cfg = CameraConfig::from_toml_str(
+        let cfg: CameraConfig = lcdepth_io::parse_toml(
             "[transient]\nmodel = \"measured\"\nmeasured_csv = \"m.csv\"\n",
             Path::new("lens.toml"),
         )
         .unwrap();
-        let cam = cfg.build(&dir).unwrap();
+        let rows = [
+            (2, &[0.0, 5.6, 0.087][..]),
+            (3, &[1.0, 2.0, 0.09]),
+            (4, &[2.0, -4.3, 0.088]),
+        ];
+        let mut asked = None;
+        let cam = cfg
+            .build_with(|rel| {
+                asked = Some(rel.to_owned());
+                Ok(measured(&rows))
+            })
+            .unwrap();
+        assert_eq!(asked.as_deref(), Some(Path::new("m.csv")));
         assert!((cam.transient.duration.0 - 2.0).abs() < 1e-12);
         assert!((cam.transient.p_lc(Seconds(1.0)).0 - 2.0).abs() < 1e-12);
         assert!((cam.transient.rms_aberration(Seconds(1.0)) - 0.09).abs() < 1e-12);
-        std::fs::remove_dir_all(&dir).unwrap();
+        let e = cfg.build().unwrap_err().to_string();
+        assert!(e.starts_with("transient.measured_csv: m.csv: "), "{e}");
+    }
+
+    #[test]
+    fn measured_rows_errors_name_the_line() {
+        let e = |rows: &[(usize, &[f64])]| measured_curve(&measured(rows)).unwrap_err().to_string();
+        assert_eq!(
+            e(&[(1, &[0.0, 5.6]), (2, &[0.0, 1.0])]),
+            "m.csv:2: times must increase strictly (0 after 0)"
+        );
+        assert_eq!(
+            e(&[(1, &[0.0, 5.6]), (3, &[1.0, 1.0, 0.1])]),
+            "m.csv:3: expected 2 columns like the lines before, got 3"
+        );
+        assert_eq!(
+            e(&[(4, &[0.0, 5.6, 0.1, 0.2])]),
+            "m.csv:4: expected 2 or 3 columns (t_s, p_lc_dpt[, rms_waves]), got 4"
+        );
+        assert_eq!(e(&[(5, &[0.0, f64::NAN])]), "m.csv:5: non-finite value");
+        assert_eq!(e(&[(1, &[0.0, 5.6])]), "m.csv:0: need at least two samples");
     }
 
     #[test]

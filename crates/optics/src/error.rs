@@ -14,14 +14,6 @@ pub enum OpticsError {
         /// What is wrong with it.
         message: String,
     },
-    /// A config file could not be read or parsed.
-    #[error("{}: {message}", path.display())]
-    Config {
-        /// The file.
-        path: PathBuf,
-        /// What is wrong (with the line and the key where known).
-        message: String,
-    },
     /// A measured-transient CSV is malformed.
     #[error("{}:{line}: {message}", path.display())]
     Csv {

@@ -428,7 +428,7 @@ mod tests {
         ] {
             let mut cfg = CameraConfig::default();
             cfg.transient.model = model;
-            let cam = cfg.build(Path::new(".")).expect("camera");
+            let cam = cfg.build().expect("camera");
             let tr = &cam.transient;
             let mut windows: Vec<TimeWindow> = (0..cam.timing.frame_count)
                 .flat_map(|f| [0, cam.height_px - 1].map(|r| cam.timing.row_window(f, r)))
