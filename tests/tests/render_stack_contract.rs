@@ -47,7 +47,7 @@ fn dff_reads_a_rendered_stack_with_the_optics_focus_distances() {
     .unwrap();
 
     let input = lcdepth_dff::input::open_stack_json(&out).unwrap();
-    let cam = cfg.build(Path::new(".")).unwrap();
+    let cam = cfg.build().unwrap();
     let expect: Vec<f64> = cam
         .frame_calibration()
         .iter()

@@ -173,7 +173,7 @@ impl RenderCamera {
         cfg.transient.p_to_dpt = Some(p_lc_dpt - 1e-6);
         cfg.capture.frame_count = 1;
         Ok(Self {
-            optics: cfg.build(std::path::Path::new("."))?,
+            optics: cfg.build()?,
             pose: CameraPose::default(),
         })
     }

@@ -2,7 +2,7 @@
 //! scene errors, the glTF element (e.g. `scenes/x.gltf: mesh 2 'foo' primitive 0: mode LINES
 //! not supported`).
 
-use crate::io::IoError;
+use lcdepth_io::IoError;
 use lcdepth_optics::OpticsError;
 use std::path::PathBuf;
 

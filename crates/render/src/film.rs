@@ -7,13 +7,13 @@
 //! (seed, frame, pixel), so the image does not depend on the thread count.
 
 use crate::camera::{FastCamera, RenderCamera};
-use crate::io::DepthMap;
 use crate::sampler::{PixelSampler, concentric_disk_f32};
 use crate::scene::Scene;
 use crate::shading::{
     Footprint, FootprintModel, PacketFootprints, ShadingSettings, radiance_f32, shade_packet,
 };
 use glam::{DVec2, DVec3, Vec3};
+use lcdepth_io::DepthMap;
 use lcdepth_optics::Diopters;
 use lcdepth_optics::transient::PowerTable;
 use rayon::prelude::*;

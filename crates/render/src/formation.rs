@@ -18,9 +18,10 @@
 
 use crate::error::{RenderError, Result};
 use crate::film::RadianceImage;
-use crate::io::IoError;
 use crate::psf_conv::channel_wavelengths_m;
 use crate::sampler::mix64;
+use lcdepth_io::IoError;
+use lcdepth_io::raster::{ImageRef, PixelLayout, PngCompression, SampleSlice, write_png};
 use lcdepth_optics::sensor::{
     ColorMode, SensorModel, irradiance_from_radiance, mean_electrons, photon_energy_j,
     standard_normal,
@@ -75,7 +76,7 @@ impl Radiometry {
     /// The radiometry of `camera` with the given exposure scale (fraction of the default
     /// sensor's full well per unit radiance at the default exposure).
     pub fn new(camera: &Camera, exposure_scale: f64) -> Result<Self> {
-        let reference = CameraConfig::default().build(Path::new("."))?;
+        let reference = CameraConfig::default().build()?;
         let n_ref = working_f_number(&reference)?;
         let lam_ref = channel_wavelengths_m(&reference)[1];
         let e_per_watt_ref = mean_electrons(
@@ -129,35 +130,27 @@ pub struct SensorFrame {
 
 impl SensorFrame {
     /// Writes a PNG: 8-bit for `bit_depth ≤ 8`, otherwise 16-bit holding the DN unscaled
-    /// (a 12-bit frame stores 0 … 4095). Grey for mono, RGB otherwise.
+    /// (a 12-bit frame stores 0 … 4095). Grey for mono, RGB otherwise. The `image` crate's
+    /// default PNG settings.
     pub fn write_png(&self, path: &Path) -> std::result::Result<(), IoError> {
-        let (w, h) = (self.width as u32, self.height as u32);
-        let err = |e: image::ImageError| IoError::new(path, e);
-        let size_err = || IoError::new(path, "image buffer does not match its size");
-        if self.bit_depth <= 8 {
-            let raw: Vec<u8> = self.data.iter().map(|&v| v as u8).collect();
-            if self.channels == 1 {
-                image::GrayImage::from_raw(w, h, raw)
-                    .ok_or_else(size_err)?
-                    .save_with_format(path, image::ImageFormat::Png)
-                    .map_err(err)
-            } else {
-                image::RgbImage::from_raw(w, h, raw)
-                    .ok_or_else(size_err)?
-                    .save_with_format(path, image::ImageFormat::Png)
-                    .map_err(err)
-            }
-        } else if self.channels == 1 {
-            image::ImageBuffer::<image::Luma<u16>, _>::from_raw(w, h, self.data.clone())
-                .ok_or_else(size_err)?
-                .save_with_format(path, image::ImageFormat::Png)
-                .map_err(err)
+        let narrow: Vec<u8>;
+        let samples = if self.bit_depth <= 8 {
+            narrow = self.data.iter().map(|&v| v as u8).collect();
+            SampleSlice::U8(&narrow)
         } else {
-            image::ImageBuffer::<image::Rgb<u16>, _>::from_raw(w, h, self.data.clone())
-                .ok_or_else(size_err)?
-                .save_with_format(path, image::ImageFormat::Png)
-                .map_err(err)
-        }
+            SampleSlice::U16(&self.data)
+        };
+        let img = ImageRef {
+            width: self.width,
+            height: self.height,
+            layout: if self.channels == 1 {
+                PixelLayout::Gray
+            } else {
+                PixelLayout::Rgb
+            },
+            samples,
+        };
+        write_png(path, img, PngCompression::Default)
     }
 }
 
@@ -368,7 +361,7 @@ mod tests {
 
     #[test]
     fn default_white_card_fills_80_percent_of_the_well() {
-        let cam = CameraConfig::default().build(Path::new(".")).unwrap();
+        let cam = CameraConfig::default().build().unwrap();
         let r = Radiometry::new(&cam, 0.8).unwrap();
         for c in 0..3 {
             assert!(
@@ -388,7 +381,7 @@ mod tests {
         // Exposure time acts physically: 5 ms gives half the electrons.
         let mut cfg = CameraConfig::default();
         cfg.capture.exposure_ms = 5.0;
-        let half = Radiometry::new(&cfg.build(Path::new(".")).unwrap(), 0.8).unwrap();
+        let half = Radiometry::new(&cfg.build().unwrap(), 0.8).unwrap();
         assert!((half.electrons_per_unit[1] / r.electrons_per_unit[1] - 0.5).abs() < 1e-12);
     }
 
@@ -400,7 +393,7 @@ mod tests {
         cfg.sensor.width_px = 8;
         cfg.sensor.height_px = 6;
         cfg.sensor.noise = false;
-        let cam = cfg.build(Path::new(".")).unwrap();
+        let cam = cfg.build().unwrap();
         let img = RadianceImage {
             width: 8,
             height: 6,

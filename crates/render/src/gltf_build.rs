@@ -208,9 +208,13 @@ impl SceneBuilder {
 
 /// Encodes 8-bit sRGB RGB pixels (row-major, row 0 = top) as PNG.
 pub fn png_rgb8(width: u32, height: u32, rgb: Vec<u8>) -> Vec<u8> {
-    let img = image::RgbImage::from_raw(width, height, rgb).expect("pixel count matches");
-    let mut out = std::io::Cursor::new(Vec::new());
-    img.write_to(&mut out, image::ImageFormat::Png)
-        .expect("PNG encoding to memory succeeds");
-    out.into_inner()
+    use lcdepth_io::raster::{PixelLayout, PngCompression, Raster, encode_png};
+    let img = Raster {
+        width: width as usize,
+        height: height as usize,
+        layout: PixelLayout::Rgb,
+        data: rgb,
+    };
+    assert!(img.is_consistent(), "pixel count matches");
+    encode_png((&img).into(), PngCompression::Default).expect("PNG encoding to memory succeeds")
 }

@@ -604,37 +604,16 @@ impl<'a> Loader<'a> {
 
 /// Decodes PNG or JPEG bytes into a linear image, rejecting absurd dimensions before decoding.
 pub fn decode_image(bytes: &[u8]) -> std::result::Result<Image, String> {
-    use image::ImageReader;
-    let reader = ImageReader::new(std::io::Cursor::new(bytes))
-        .with_guessed_format()
-        .map_err(|e| format!("cannot read: {e}"))?;
-    if reader.format().is_none() {
-        return Err("not a PNG or JPEG image".into());
-    }
-    let (w, h) = reader
-        .into_dimensions()
-        .map_err(|e| format!("cannot decode: {e}"))?;
-    if w == 0 || h == 0 || w > MAX_IMAGE_SIDE || h > MAX_IMAGE_SIDE {
-        return Err(format!(
-            "image is {w}×{h} px; the limit is 1..={MAX_IMAGE_SIDE} per side"
-        ));
-    }
-    let mut reader = ImageReader::new(std::io::Cursor::new(bytes))
-        .with_guessed_format()
-        .map_err(|e| format!("cannot read: {e}"))?;
-    let mut limits = image::Limits::default();
-    limits.max_image_width = Some(MAX_IMAGE_SIDE);
-    limits.max_image_height = Some(MAX_IMAGE_SIDE);
-    limits.max_alloc = Some(MAX_IMAGE_BYTES);
-    reader.limits(limits);
-    let img = reader.decode().map_err(|e| format!("cannot decode: {e}"))?;
-    let (w, h) = (img.width() as usize, img.height() as usize);
-    Ok(match img {
-        image::DynamicImage::ImageLuma16(_)
-        | image::DynamicImage::ImageLumaA16(_)
-        | image::DynamicImage::ImageRgb16(_)
-        | image::DynamicImage::ImageRgba16(_) => Image::from_srgb16(w, h, img.to_rgba16().as_raw()),
-        _ => Image::from_srgb8(w, h, img.to_rgba8().as_raw()),
+    let limits = lcdepth_io::raster::DecodeLimits {
+        max_side: MAX_IMAGE_SIDE,
+        max_alloc_bytes: MAX_IMAGE_BYTES,
+    };
+    let img = lcdepth_io::raster::decode_image_limited(bytes, &limits).map_err(|e| e.0)?;
+    let h = img.header();
+    Ok(if h.bits_per_sample == 16 {
+        Image::from_srgb16(h.width, h.height, &img.to_rgba16().data)
+    } else {
+        Image::from_srgb8(h.width, h.height, &img.to_rgba8().data)
     })
 }
 

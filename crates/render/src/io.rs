@@ -1,200 +1,85 @@
-//! File formats shared by stacks, solver outputs and evaluations: single-channel depth EXR
-//! ("Z", metres, f32), 8/16-bit PNG, and atomic output folders.
+//! The renderer's file edge for camera configurations: the TOML file and the data file it
+//! names (a measured transient's CSV), read through [`lcdepth_io`] — the optics crate reads
+//! no files. Every other file of a stack is written through [`lcdepth_io`] by
+//! [`crate::stack`].
 
+use lcdepth_io::IoError;
+use lcdepth_io::text::{CsvFormat, CsvProblem, read_numeric_csv};
+use lcdepth_optics::config::MeasuredRows;
+use lcdepth_optics::{Camera, CameraConfig, OpticsError};
 use std::path::{Path, PathBuf};
 
-/// An I/O failure, naming the file.
-#[derive(Debug, thiserror::Error)]
-#[error("{}: {message}", path.display())]
-pub struct IoError {
-    /// The file or folder.
-    pub path: PathBuf,
-    /// What went wrong.
-    pub message: String,
-}
-
-impl IoError {
-    /// Builds an error for `path`.
-    pub fn new(path: &Path, message: impl std::fmt::Display) -> Self {
-        Self {
-            path: path.to_owned(),
-            message: message.to_string(),
+/// The camera configuration in `path` (TOML) and the folder its relative paths resolve
+/// against, or the paper's camera and `.` when no file is given.
+pub fn load_camera_config(path: Option<&Path>) -> Result<(CameraConfig, PathBuf), IoError> {
+    match path {
+        Some(p) => {
+            let dir = p
+                .parent()
+                .filter(|d| !d.as_os_str().is_empty())
+                .unwrap_or(Path::new("."));
+            Ok((lcdepth_io::read_toml(p)?, dir.to_owned()))
         }
+        None => Ok((CameraConfig::default(), PathBuf::from("."))),
     }
 }
 
-/// A single-channel f32 image, row-major.
-#[derive(Debug, Clone, PartialEq)]
-pub struct DepthMap {
-    /// Columns.
-    pub width: usize,
-    /// Rows.
-    pub height: usize,
-    /// Depth z (m) per pixel, +∞ where nothing was hit.
-    pub data: Vec<f32>,
+/// Builds the camera of `cfg`; a measured transient's CSV (`transient.measured_csv`) is read
+/// relative to `config_dir`, the configuration file's folder.
+pub fn build_camera(cfg: &CameraConfig, config_dir: &Path) -> Result<Camera, OpticsError> {
+    cfg.build_with(|rel| read_measured_rows(&config_dir.join(rel)))
 }
 
-/// Writes a depth map as an EXR with one f32 channel named "Z" (metres), losslessly compressed.
-pub fn write_depth_exr(path: &Path, depth: &DepthMap) -> Result<(), IoError> {
-    use exr::prelude::*;
-    if depth.data.len() != depth.width * depth.height {
-        return Err(IoError::new(
-            path,
-            format!(
-                "depth map has {} values for {}×{} pixels",
-                depth.data.len(),
-                depth.width,
-                depth.height
-            ),
-        ));
-    }
-    let channel = AnyChannel::new("Z", FlatSamples::F32(depth.data.clone()));
-    let layer = Layer::new(
-        (depth.width, depth.height),
-        LayerAttributes::named("depth"),
-        Encoding::SMALL_LOSSLESS,
-        AnyChannels::sort(smallvec::smallvec![channel]),
-    );
-    Image::from_layer(layer)
-        .write()
-        .to_file(path)
-        .map_err(|e| IoError::new(path, e))
-}
-
-/// Reads the "Z" channel of an EXR written by [`write_depth_exr`] (or any EXR with a Z channel).
-pub fn read_depth_exr(path: &Path) -> Result<DepthMap, IoError> {
-    use exr::prelude::*;
-    let image = read()
-        .no_deep_data()
-        .largest_resolution_level()
-        .all_channels()
-        .first_valid_layer()
-        .all_attributes()
-        .from_file(path)
-        .map_err(|e| IoError::new(path, e))?;
-    let layer = image.layer_data;
-    let size = layer.size;
-    let ch = layer
-        .channel_data
-        .list
-        .iter()
-        .find(|c| c.name.to_string() == "Z")
-        .ok_or_else(|| IoError::new(path, "no channel named \"Z\""))?;
-    let data: Vec<f32> = ch.sample_data.values_as_f32().collect();
-    Ok(DepthMap {
-        width: size.0,
-        height: size.1,
-        data,
+/// Reads the numeric rows of a measured-transient CSV (`t_s, p_lc_dpt[, rms_waves]`; a
+/// header line and `#` comments are allowed). Errors: `FILE:LINE: not a number in "…"`,
+/// `FILE:0: cannot read: …`.
+pub fn read_measured_rows(path: &Path) -> Result<MeasuredRows, OpticsError> {
+    let csv = read_numeric_csv(path, &CsvFormat::COLUMNS).map_err(|e| OpticsError::Csv {
+        path: e.path,
+        line: e.line,
+        message: match e.problem {
+            CsvProblem::Read(m) => format!("cannot read: {m}"),
+            CsvProblem::NotANumber { text } => format!("not a number in {text:?}"),
+        },
+    })?;
+    Ok(MeasuredRows {
+        source: path.to_owned(),
+        rows: csv.rows.into_iter().map(|r| (r.line, r.values)).collect(),
     })
-}
-
-/// A folder written under a temporary name and renamed into place by [`StagingDir::commit`].
-/// Dropped without committing, it is removed: an interrupted or failed write never leaves a
-/// folder that looks complete.
-#[derive(Debug)]
-pub struct StagingDir {
-    tmp: PathBuf,
-    target: PathBuf,
-    committed: bool,
-}
-
-impl StagingDir {
-    /// Creates `<parent>/.<name>.partial-<pid>` for the final folder `target`.
-    pub fn new(target: &Path) -> Result<Self, IoError> {
-        let name = target
-            .file_name()
-            .ok_or_else(|| IoError::new(target, "output path has no folder name"))?
-            .to_string_lossy()
-            .into_owned();
-        let parent = target
-            .parent()
-            .filter(|p| !p.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
-        std::fs::create_dir_all(parent).map_err(|e| IoError::new(parent, e))?;
-        let tmp = parent.join(format!(".{name}.partial-{}", std::process::id()));
-        if tmp.exists() {
-            std::fs::remove_dir_all(&tmp).map_err(|e| IoError::new(&tmp, e))?;
-        }
-        std::fs::create_dir_all(&tmp).map_err(|e| IoError::new(&tmp, e))?;
-        Ok(Self {
-            tmp,
-            target: target.to_owned(),
-            committed: false,
-        })
-    }
-
-    /// The temporary folder to write into.
-    pub fn path(&self) -> &Path {
-        &self.tmp
-    }
-
-    /// Moves the finished folder to its final name, replacing an older one.
-    pub fn commit(mut self) -> Result<PathBuf, IoError> {
-        if self.target.exists() {
-            let old = self.tmp.with_extension("old");
-            std::fs::rename(&self.target, &old).map_err(|e| IoError::new(&self.target, e))?;
-            std::fs::rename(&self.tmp, &self.target).map_err(|e| IoError::new(&self.target, e))?;
-            let _ = std::fs::remove_dir_all(&old);
-        } else {
-            std::fs::rename(&self.tmp, &self.target).map_err(|e| IoError::new(&self.target, e))?;
-        }
-        self.committed = true;
-        Ok(self.target.clone())
-    }
-}
-
-impl Drop for StagingDir {
-    fn drop(&mut self) {
-        if !self.committed {
-            let _ = std::fs::remove_dir_all(&self.tmp);
-        }
-    }
-}
-
-/// Writes `bytes` to `path` via a temporary sibling and a rename.
-pub fn write_file_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
-    let tmp = path.with_extension(format!(
-        "{}.partial-{}",
-        path.extension().and_then(|e| e.to_str()).unwrap_or(""),
-        std::process::id()
-    ));
-    std::fs::write(&tmp, bytes).map_err(|e| IoError::new(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| IoError::new(path, e))
 }
 
 #[cfg(test)]
 mod tests {
+    #![allow(clippy::unwrap_used)]
     use super::*;
+    use lcdepth_optics::Seconds;
 
     #[test]
-    fn depth_exr_roundtrips_including_infinity() {
-        let dir = std::env::temp_dir().join(format!("lcdepth-io-{}", std::process::id()));
+    fn a_measured_transient_is_read_beside_its_config() {
+        let dir = std::env::temp_dir().join(format!("lcdepth-render-cfg-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let d = DepthMap {
-            width: 3,
-            height: 2,
-            data: vec![0.1, 0.15, f32::INFINITY, 0.2, 0.25, 0.3],
-        };
-        let p = dir.join("depth.exr");
-        write_depth_exr(&p, &d).unwrap();
-        assert_eq!(read_depth_exr(&p).unwrap(), d);
+        std::fs::write(
+            dir.join("m.csv"),
+            "t_s,p_lc_dpt,rms_waves\n0,5.6,0.087\n1.0,2.0,0.09 # mid\n2.0,-4.3,0.088\n",
+        )
+        .unwrap();
+        let toml = dir.join("lens.toml");
+        std::fs::write(
+            &toml,
+            "[transient]\nmodel = \"measured\"\nmeasured_csv = \"m.csv\"\n",
+        )
+        .unwrap();
+        let (cfg, base) = load_camera_config(Some(&toml)).unwrap();
+        assert_eq!(base, dir);
+        let cam = build_camera(&cfg, &base).unwrap();
+        assert!((cam.transient.p_lc(Seconds(1.0)).0 - 2.0).abs() < 1e-12);
+        std::fs::write(dir.join("m.csv"), "t_s,p_lc_dpt\n0,5.6\n0.5,x\n").unwrap();
+        let e = build_camera(&cfg, &base).unwrap_err().to_string();
+        assert!(e.ends_with("m.csv:3: not a number in \"0.5,x\""), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
-    }
-
-    #[test]
-    fn staging_dir_vanishes_unless_committed() {
-        let base = std::env::temp_dir().join(format!("lcdepth-stage-{}", std::process::id()));
-        let target = base.join("out");
-        {
-            let s = StagingDir::new(&target).unwrap();
-            std::fs::write(s.path().join("a"), b"x").unwrap();
-        }
-        assert!(!target.exists());
-        assert_eq!(std::fs::read_dir(&base).unwrap().count(), 0);
-        let s = StagingDir::new(&target).unwrap();
-        std::fs::write(s.path().join("a"), b"x").unwrap();
-        s.commit().unwrap();
-        assert!(target.join("a").exists());
-        std::fs::remove_dir_all(&base).unwrap();
+        let e = build_camera(&cfg, &base).unwrap_err().to_string();
+        assert!(e.contains("m.csv:0: cannot read: "), "{e}");
+        let (paper, dot) = load_camera_config(None).unwrap();
+        assert_eq!((paper, dot), (CameraConfig::default(), PathBuf::from(".")));
     }
 }

@@ -17,8 +17,10 @@
 //! - [`psf_conv`]: the in-focus diffraction + aberration PSF per channel, FFT convolution;
 //! - [`formation`]: radiometry and the EMVA 1288 sensor (noise, saturation, bit depth, gamma,
 //!   mono/RGB/Bayer) → DN (docs/image-formation.md);
-//! - [`sensor`]: the ideal 8-bit sensor (no noise) and PNG output;
-//! - [`stack`]: the stack folder on disk (docs/stack-format.md).
+//! - [`sensor`]: the ideal 8-bit sensor (no noise);
+//! - [`stack`]: the stack folder on disk (docs/stack-format.md), written through
+//!   [`lcdepth_io`], the workspace's one crate for files and formats;
+//! - [`io`]: the camera configuration file and the data file it names.
 //!
 //! ```no_run
 //! use lcdepth_render::{stack::{render_stack, RenderOptions, StackJob}};
@@ -60,5 +62,6 @@ pub use scene::Scene;
 pub use sensor::IdealSensor;
 pub use shading::{ShadingSettings, TextureFilter};
 pub use stack::{
-    QualityOptions, RenderOptions, StackJob, StackManifest, render_stack, render_stack_with,
+    QualityOptions, RenderOptions, StackJob, StackManifest, StackPhysics, render_stack,
+    render_stack_with,
 };

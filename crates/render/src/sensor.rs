@@ -5,8 +5,7 @@
 //! (the all-in-focus image with diffraction and noise off).
 
 use crate::film::RadianceImage;
-use crate::io::IoError;
-use std::path::Path;
+use lcdepth_io::raster::{PixelLayout, Raster};
 
 /// An ideal linear sensor with a fixed exposure: `DN = round(255 · clamp(exposure_scale · L, 0, 1))`.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -36,21 +35,19 @@ impl IdealSensor {
         }
     }
 
-    /// Exposes a radiance image to 8-bit RGB.
-    pub fn expose(&self, img: &RadianceImage) -> image::RgbImage {
-        let mut raw = Vec::with_capacity(img.data.len() * 3);
+    /// Exposes a radiance image to 8-bit RGB (row-major, interleaved).
+    pub fn expose(&self, img: &RadianceImage) -> Raster<u8> {
+        let mut data = Vec::with_capacity(img.data.len() * 3);
         for v in &img.data {
-            raw.extend_from_slice(&[self.dn(v.x), self.dn(v.y), self.dn(v.z)]);
+            data.extend_from_slice(&[self.dn(v.x), self.dn(v.y), self.dn(v.z)]);
         }
-        image::RgbImage::from_raw(img.width as u32, img.height as u32, raw)
-            .expect("buffer matches the image size")
+        Raster {
+            width: img.width,
+            height: img.height,
+            layout: PixelLayout::Rgb,
+            data,
+        }
     }
-}
-
-/// Writes an 8-bit RGB PNG.
-pub fn write_png(path: &Path, img: &image::RgbImage) -> Result<(), IoError> {
-    img.save_with_format(path, image::ImageFormat::Png)
-        .map_err(|e| IoError::new(path, e))
 }
 
 #[cfg(test)]

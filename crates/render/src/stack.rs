@@ -1,24 +1,27 @@
 //! A focal stack on disk (docs/stack-format.md): `stack.json`, `frames/NNNN.png`,
-//! `depth.exr`, `aif.png`, written into a staging folder that is renamed into place only when
-//! everything succeeded.
+//! `depth.exr`, `aif.png`, written through [`lcdepth_io`] into a staging folder that is
+//! renamed into place only when everything succeeded.
+//!
+//! The schema of `stack.json` is [`lcdepth_io::stack::StackManifest`]; the renderer's part of
+//! it (camera configuration, render record, transient, timing) is [`StackPhysics`], and
+//! [`StackManifest`] is the whole file as this crate writes and reads it.
 
 use crate::camera::{CameraPose, RenderCamera};
 use crate::error::{RenderError, Result};
 use crate::film::{AdaptiveSampling, FrameRenderer, SampleSettings};
 use crate::formation::{Radiometry, SensorPipeline};
-use crate::io::{IoError, StagingDir, write_depth_exr, write_file_atomic};
 use crate::psf_conv::{PsfBank, RMS_STEP_WAVES};
 use crate::scene::{AmbientSource, Scene};
 use crate::sensor::IdealSensor;
 use crate::shading::{ShadingSettings, TextureFilter};
 use glam::Vec3;
+use lcdepth_io::{IoError, StagingDir, write_depth_exr};
 use lcdepth_optics::sensor::{ColorMode, SensorModel};
 use lcdepth_optics::{CameraConfig, CaptureTiming, Transient};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-/// The stack.json schema version written by this crate.
-pub const SCHEMA_VERSION: u32 = 1;
+pub use lcdepth_io::stack::{AdaptiveTarget, FrameRecord, SCHEMA_VERSION, Software};
 
 /// Default samples per pixel.
 pub const DEFAULT_SPP: u32 = 16;
@@ -97,15 +100,6 @@ impl RenderOptions {
     }
 }
 
-/// `software` in stack.json.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Software {
-    /// "lcdepth".
-    pub name: String,
-    /// Crate version.
-    pub version: String,
-}
-
 fn point_filter() -> TextureFilter {
     TextureFilter::Point
 }
@@ -146,17 +140,6 @@ pub struct RenderRecord {
     pub image_formation: Option<FormationRecord>,
 }
 
-/// Adaptive sampling target (see [`crate::film::FrameRenderer::pixel_adaptive`]).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct AdaptiveTarget {
-    /// First batch of samples per pixel (a power of two).
-    pub min_spp: u32,
-    /// Most samples per pixel (a power of two).
-    pub max_spp: u32,
-    /// Target Monte-Carlo standard error per pixel (DN of the output).
-    pub target_dn: f64,
-}
-
 /// Quality options of [`render_stack_with`] (beyond [`RenderOptions`]).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct QualityOptions {
@@ -187,51 +170,10 @@ pub struct FormationRecord {
     pub adaptive: Option<AdaptiveTarget>,
 }
 
-/// One entry of `frames` in stack.json.
+/// The renderer's record in stack.json, flattened between `pixel_pitch_m` and `frames`:
+/// how the stack was made.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct FrameRecord {
-    /// Frame index (0-based).
-    pub index: usize,
-    /// Reference time: middle of the exposure at the middle row (s from the start of the switch).
-    pub t_s: f64,
-    /// LC power at `t_s` (m⁻¹).
-    pub p_lc_dpt: f64,
-    /// Total power by the paper's eq. 2 (m⁻¹).
-    pub total_power_dpt: f64,
-    /// Exact in-focus depth (m); `null` if the power focuses no real object.
-    pub focus_distance_m: Option<f64>,
-    /// In-focus depth by the paper's eq. 1–2 (m); `null` if none.
-    pub focus_distance_paper_m: Option<f64>,
-    /// Exposure time of every row (s).
-    pub exposure_s: f64,
-    /// Rolling-shutter delay between rows (s); 0 for a global shutter.
-    pub row_time_s: f64,
-    /// RMS wavefront error of the LC lens at `t_s` (waves at the transient's wavelength).
-    pub rms_aberration_waves: f64,
-    /// Mean samples per pixel of an adaptive render (absent otherwise).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub mean_spp: Option<f64>,
-    /// Image file, relative to the stack folder.
-    pub file: String,
-}
-
-/// The whole stack.json.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct StackManifest {
-    /// [`SCHEMA_VERSION`].
-    pub schema_version: u32,
-    /// Who wrote it.
-    pub software: Software,
-    /// Seed of the render.
-    pub seed: u64,
-    /// The scene path as given.
-    pub scene: String,
-    /// Columns.
-    pub width: usize,
-    /// Rows.
-    pub height: usize,
-    /// Pixel pitch (m).
-    pub pixel_pitch_m: f64,
+pub struct StackPhysics {
     /// The full camera configuration, after command-line overrides.
     pub camera_config: CameraConfig,
     /// Render options and facts.
@@ -240,32 +182,10 @@ pub struct StackManifest {
     pub transient: Transient,
     /// The capture schedule as built (SI units).
     pub timing: CaptureTiming,
-    /// Per-frame metadata.
-    pub frames: Vec<FrameRecord>,
-    /// Ground-truth depth file ("depth.exr": one f32 channel "Z", m, +inf on misses).
-    pub depth: String,
-    /// All-in-focus image ("aif.png").
-    pub aif: String,
 }
 
-impl StackManifest {
-    /// Reads `DIR/stack.json`.
-    pub fn read(dir: &Path) -> Result<Self, IoError> {
-        let p = dir.join("stack.json");
-        let text = std::fs::read_to_string(&p).map_err(|e| IoError::new(&p, e))?;
-        let m: Self = serde_json::from_str(&text).map_err(|e| IoError::new(&p, e))?;
-        if m.schema_version != SCHEMA_VERSION {
-            return Err(IoError::new(
-                &p,
-                format!(
-                    "schema_version {} is not supported (expected {SCHEMA_VERSION})",
-                    m.schema_version
-                ),
-            ));
-        }
-        Ok(m)
-    }
-}
+/// The whole stack.json as the renderer writes it (read it with `StackManifest::read(dir)`).
+pub type StackManifest = lcdepth_io::stack::StackManifest<StackPhysics>;
 
 /// Progress events of [`render_stack`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -331,7 +251,7 @@ pub fn render_stack_with(
             });
         }
     }
-    let optics = job.camera_config.build(job.config_dir)?;
+    let optics = crate::io::build_camera(job.camera_config, job.config_dir)?;
     let mut scene = crate::load_gltf(job.scene_path)?;
     if let Some(a) = job.options.ambient_radiance {
         scene.set_ambient(Vec3::from_array(a));
@@ -368,7 +288,8 @@ fn check_replaceable(out: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Renders into an already created staging folder (see [`render_stack`]).
+/// Renders into an already created staging folder (see [`render_stack`]): the ground truth,
+/// the frames, then stack.json.
 fn write_stack(
     staging: &StagingDir,
     job: &StackJob<'_>,
@@ -379,7 +300,7 @@ fn write_stack(
 ) -> Result<()> {
     let dir = staging.path();
     let frames_dir = dir.join("frames");
-    std::fs::create_dir_all(&frames_dir).map_err(|e| IoError::new(&frames_dir, e))?;
+    lcdepth_io::fs::create_dir_all(&frames_dir)?;
     let opt = job.options;
     let renderer = FrameRenderer {
         scene,
@@ -396,15 +317,7 @@ fn write_stack(
     let optics = &camera.optics;
     let sensor = SensorPipeline::new(optics, opt.exposure_scale as f64, opt.seed)?;
     let bank = optics.psf.enabled.then(|| PsfBank::new(optics));
-    let adaptive = quality.adaptive.map(|a| AdaptiveSampling {
-        min_spp: a.min_spp,
-        max_spp: a.max_spp,
-        target_dn: a.target_dn,
-        // The steepest channel's slope: the error target holds for every channel.
-        dn_per_unit: (0..3).map(|c| sensor.dn_per_unit(c)).fold(0.0, f64::max),
-    });
-    let n = optics.timing.frame_count;
-    let total = n + 1;
+    let total = optics.timing.frame_count + 1;
     // Ground truth first: a scene problem shows up before the long part. The AIF image has
     // no diffraction and no noise (the ideal all-in-focus radiance through the sensor's
     // radiometry and quantisation).
@@ -413,26 +326,95 @@ fn write_stack(
         .expose(&renderer.all_in_focus(), u64::MAX, false)
         .write_png(&dir.join("aif.png"))?;
     progress(StackEvent::Step { done: 1, total });
-    let mut mean_spp = vec![None; n];
-    for (i, spp) in mean_spp.iter_mut().enumerate() {
-        let mut img = match &adaptive {
-            Some(a) => {
-                let (img, s) = renderer.frame_adaptive(i, a);
-                *spp = Some(s);
-                img
+    let frames = FrameStage {
+        dir,
+        renderer: &renderer,
+        sensor: &sensor,
+        bank: bank.as_ref(),
+        adaptive: adaptive_sampling(quality, &sensor),
+    };
+    let mean_spp = frames.write_all(progress)?;
+    let made = Made {
+        scene,
+        camera,
+        sensor: &sensor,
+        psf: bank.is_some(),
+        mean_spp,
+    };
+    stack_manifest(job, quality, &made).write(dir)?;
+    Ok(())
+}
+
+/// The adaptive sampling of the frames, if asked for.
+fn adaptive_sampling(
+    quality: &QualityOptions,
+    sensor: &SensorPipeline,
+) -> Option<AdaptiveSampling> {
+    quality.adaptive.map(|a| AdaptiveSampling {
+        min_spp: a.min_spp,
+        max_spp: a.max_spp,
+        target_dn: a.target_dn,
+        // The steepest channel's slope: the error target holds for every channel.
+        dn_per_unit: (0..3).map(|c| sensor.dn_per_unit(c)).fold(0.0, f64::max),
+    })
+}
+
+/// Renders, convolves, digitises and writes the frames.
+struct FrameStage<'a> {
+    dir: &'a Path,
+    renderer: &'a FrameRenderer<'a>,
+    sensor: &'a SensorPipeline,
+    bank: Option<&'a PsfBank>,
+    adaptive: Option<AdaptiveSampling>,
+}
+
+impl FrameStage<'_> {
+    /// Writes `frames/NNNN.png` for every frame; returns each frame's mean samples per pixel
+    /// (adaptive sampling only).
+    fn write_all(&self, progress: &mut impl FnMut(StackEvent)) -> Result<Vec<Option<f64>>> {
+        let optics = &self.renderer.camera.optics;
+        let n = optics.timing.frame_count;
+        let mut mean_spp = vec![None; n];
+        for (i, spp) in mean_spp.iter_mut().enumerate() {
+            let mut img = match &self.adaptive {
+                Some(a) => {
+                    let (img, s) = self.renderer.frame_adaptive(i, a);
+                    *spp = Some(s);
+                    img
+                }
+                None => self.renderer.frame(i),
+            };
+            if let Some(bank) = self.bank {
+                bank.apply(&mut img, optics.timing.frame_mid_time(i))?;
             }
-            None => renderer.frame(i),
-        };
-        if let Some(bank) = &bank {
-            bank.apply(&mut img, optics.timing.frame_mid_time(i))?;
+            self.sensor
+                .expose(&img, i as u64, true)
+                .write_png(&self.dir.join(frame_file(i)))?;
+            progress(StackEvent::Step {
+                done: i + 2,
+                total: n + 1,
+            });
         }
-        sensor
-            .expose(&img, i as u64, true)
-            .write_png(&dir.join(frame_file(i)))?;
-        progress(StackEvent::Step { done: i + 2, total });
+        Ok(mean_spp)
     }
+}
+
+/// What the render used and measured, for stack.json.
+struct Made<'a> {
+    scene: &'a Scene,
+    camera: &'a RenderCamera,
+    sensor: &'a SensorPipeline,
+    /// Whether the in-focus PSF was applied.
+    psf: bool,
+    /// Mean samples per pixel of each frame (adaptive sampling only).
+    mean_spp: Vec<Option<f64>>,
+}
+
+/// The per-frame records of stack.json.
+fn frame_records(made: &Made<'_>) -> Vec<FrameRecord> {
+    let optics = &made.camera.optics;
     let finite = |x: f64| x.is_finite().then_some(x);
-    let frames = optics
+    optics
         .frame_calibration()
         .into_iter()
         .map(|f| FrameRecord {
@@ -445,56 +427,63 @@ fn write_stack(
             exposure_s: optics.timing.exposure.0,
             row_time_s: optics.timing.line_time.0,
             rms_aberration_waves: f.rms_aberration_waves,
-            mean_spp: mean_spp.get(f.index).copied().flatten(),
+            mean_spp: made.mean_spp.get(f.index).copied().flatten(),
             file: frame_file(f.index),
         })
-        .collect();
-    let manifest = StackManifest {
+        .collect()
+}
+
+/// The `render` record of stack.json.
+fn render_record(opt: &RenderOptions, quality: &QualityOptions, made: &Made<'_>) -> RenderRecord {
+    let (scene, optics, sensor) = (made.scene, &made.camera.optics, made.sensor);
+    RenderRecord {
+        spp: opt.spp,
+        seed: opt.seed,
+        sampler: "owen_scrambled_sobol".into(),
+        texture_filter: opt.texture_filter,
+        ambient_radiance: scene.ambient_radiance.to_array(),
+        ambient_source: scene.ambient_source,
+        background_radiance: opt.background_radiance,
+        exposure_scale: opt.exposure_scale,
+        sensor: "emva1288".into(),
+        camera_node: opt.camera_node.clone(),
+        camera_pose: made.camera.pose,
+        triangles: scene.triangles.len(),
+        lights: scene.lights.len(),
+        image_formation: Some(FormationRecord {
+            radiometry: sensor.radiometry,
+            sensor_model: sensor.model,
+            color: sensor.color,
+            bit_depth: sensor.model.bit_depth,
+            psf: made.psf,
+            psf_rms_step_waves: RMS_STEP_WAVES,
+            polarizer: optics.polarizer,
+            line_time_s: optics.timing.line_time.0,
+            adaptive: quality.adaptive,
+        }),
+    }
+}
+
+/// The whole stack.json.
+fn stack_manifest(job: &StackJob<'_>, quality: &QualityOptions, made: &Made<'_>) -> StackManifest {
+    let optics = &made.camera.optics;
+    let opt = job.options;
+    StackManifest {
         schema_version: SCHEMA_VERSION,
-        software: Software {
-            name: "lcdepth".into(),
-            version: env!("CARGO_PKG_VERSION").into(),
-        },
+        software: Software::lcdepth(env!("CARGO_PKG_VERSION")),
         seed: opt.seed,
         scene: job.scene_path.display().to_string(),
         width: optics.width_px,
         height: optics.height_px,
         pixel_pitch_m: optics.pixel_pitch.0,
-        camera_config: job.camera_config.clone(),
-        render: RenderRecord {
-            spp: opt.spp,
-            seed: opt.seed,
-            sampler: "owen_scrambled_sobol".into(),
-            texture_filter: opt.texture_filter,
-            ambient_radiance: scene.ambient_radiance.to_array(),
-            ambient_source: scene.ambient_source,
-            background_radiance: opt.background_radiance,
-            exposure_scale: opt.exposure_scale,
-            sensor: "emva1288".into(),
-            camera_node: opt.camera_node.clone(),
-            camera_pose: camera.pose,
-            triangles: scene.triangles.len(),
-            lights: scene.lights.len(),
-            image_formation: Some(FormationRecord {
-                radiometry: sensor.radiometry,
-                sensor_model: sensor.model,
-                color: sensor.color,
-                bit_depth: sensor.model.bit_depth,
-                psf: bank.is_some(),
-                psf_rms_step_waves: RMS_STEP_WAVES,
-                polarizer: optics.polarizer,
-                line_time_s: optics.timing.line_time.0,
-                adaptive: quality.adaptive,
-            }),
+        physics: StackPhysics {
+            camera_config: job.camera_config.clone(),
+            render: render_record(opt, quality, made),
+            transient: optics.transient.clone(),
+            timing: optics.timing,
         },
-        transient: optics.transient.clone(),
-        timing: optics.timing,
-        frames,
+        frames: frame_records(made),
         depth: "depth.exr".into(),
         aif: "aif.png".into(),
-    };
-    let json = serde_json::to_string_pretty(&manifest)
-        .map_err(|e| IoError::new(&dir.join("stack.json"), e))?;
-    write_file_atomic(&dir.join("stack.json"), json.as_bytes())?;
-    Ok(())
+    }
 }

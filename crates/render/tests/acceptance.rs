@@ -8,7 +8,7 @@ use lcdepth_render::film::{FrameRenderer, RadianceImage, SampleSettings};
 use lcdepth_render::gltf_build::{Card, CardMaterial, SceneBuilder, png_rgb8};
 use lcdepth_render::shading::ShadingSettings;
 use lcdepth_render::{Scene, load_gltf};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 fn tmp_dir(tag: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("lcdepth-render-{tag}-{}", std::process::id()));
@@ -32,7 +32,7 @@ fn camera(width: usize, height: usize, frames: usize) -> RenderCamera {
     // Keep the paper's frame rate (80 frames over the 3.3 s switch) only when frames = 80;
     // fewer frames spread over the same switch.
     RenderCamera {
-        optics: cfg.build(Path::new(".")).unwrap(),
+        optics: cfg.build().unwrap(),
         pose: CameraPose::default(),
     }
 }

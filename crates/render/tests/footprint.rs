@@ -12,7 +12,6 @@ use lcdepth_render::gltf_build::{Card, CardMaterial, SceneBuilder, png_rgb8};
 use lcdepth_render::sampler::hash;
 use lcdepth_render::shading::ShadingSettings;
 use lcdepth_render::{Scene, TextureFilter, load_gltf};
-use std::path::Path;
 
 /// The paper camera, `w`×`h` px, LC power held at `p_lc` m⁻¹ for the whole frame.
 fn camera(w: usize, h: usize, p_lc: f64) -> RenderCamera {
@@ -24,7 +23,7 @@ fn camera(w: usize, h: usize, p_lc: f64) -> RenderCamera {
     cfg.transient.p_from_dpt = Some(p_lc);
     cfg.transient.p_to_dpt = Some(p_lc - 1e-9);
     RenderCamera {
-        optics: cfg.build(Path::new(".")).unwrap(),
+        optics: cfg.build().unwrap(),
         pose: CameraPose::default(),
     }
 }

@@ -15,7 +15,9 @@ use lcdepth_render::formation::SensorPipeline;
 use lcdepth_render::gltf_build::{Card, CardMaterial, SceneBuilder, png_rgb8};
 use lcdepth_render::psf_conv::PsfBank;
 use lcdepth_render::shading::ShadingSettings;
-use lcdepth_render::stack::{AdaptiveTarget, QualityOptions, RenderOptions, StackJob};
+use lcdepth_render::stack::{
+    AdaptiveTarget, QualityOptions, RenderOptions, StackJob, StackManifest,
+};
 use lcdepth_render::{Scene, load_gltf, render_stack_with};
 use std::path::{Path, PathBuf};
 
@@ -35,7 +37,7 @@ fn load(b: &SceneBuilder, tag: &str) -> (Scene, PathBuf) {
 
 fn build(cfg: &CameraConfig) -> RenderCamera {
     RenderCamera {
-        optics: cfg.build(Path::new(".")).unwrap(),
+        optics: cfg.build().unwrap(),
         pose: CameraPose::default(),
     }
 }
@@ -622,23 +624,27 @@ fn all_effects_on_same_seed_gives_identical_bytes_with_1_and_2_threads() {
         assert!(da == db, "{na} differs between 1 and 2 threads");
     }
     // 16-bit PNGs holding 12-bit values; stack.json records the line time and the chain.
-    let f0 = image::open(dir.join("one/frames/0000.png")).unwrap();
-    let f0 = f0.as_rgb16().expect("16-bit RGB");
-    assert!(f0.pixels().all(|p| p.0.iter().all(|&v| v <= 4095)));
-    let json: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(dir.join("one/stack.json")).unwrap()).unwrap();
-    let fm = &json["render"]["image_formation"];
-    assert!((fm["line_time_s"].as_f64().unwrap() - 30e-6).abs() < 1e-15);
-    assert!((json["frames"][1]["row_time_s"].as_f64().unwrap() - 30e-6).abs() < 1e-15);
-    assert_eq!(fm["bit_depth"], 12);
-    assert_eq!(fm["color"], "bayer_rggb");
-    assert_eq!(fm["polarizer"], false);
+    let f0 = lcdepth_io::raster::read_image(&dir.join("one/frames/0000.png")).unwrap();
+    assert_eq!(f0.header().layout, lcdepth_io::PixelLayout::Rgb);
+    let f0 = f0.into_u16().expect("16-bit RGB");
+    assert!(f0.data.iter().all(|&v| v <= 4095));
+    let m = StackManifest::read(&dir.join("one")).unwrap();
+    let fm = m
+        .physics
+        .render
+        .image_formation
+        .expect("image formation recorded");
+    assert!((fm.line_time_s - 30e-6).abs() < 1e-15);
+    assert!((m.frames[1].row_time_s - 30e-6).abs() < 1e-15);
+    assert_eq!(fm.bit_depth, 12);
+    assert_eq!(fm.color, ColorMode::BayerRggb);
+    assert!(!fm.polarizer);
+    assert!(fm.radiometry.radiance_unit_w_per_m2_sr[1] > 0.0);
     assert!(
-        fm["radiometry"]["radiance_unit_w_per_m2_sr"][1]
-            .as_f64()
-            .unwrap()
-            > 0.0
+        m.frames[0]
+            .mean_spp
+            .expect("adaptive frames record their spp")
+            >= 4.0
     );
-    assert!(json["frames"][0]["mean_spp"].as_f64().unwrap() >= 4.0);
     std::fs::remove_dir_all(dir).unwrap();
 }

@@ -66,7 +66,7 @@ fn camera(polarizer: bool) -> RenderCamera {
     c.capture.frame_count = 3;
     c.lens.polarizer = polarizer;
     RenderCamera {
-        optics: c.build(std::path::Path::new(".")).unwrap(),
+        optics: c.build().unwrap(),
         pose: CameraPose::default(),
     }
 }

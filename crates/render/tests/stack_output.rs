@@ -1,10 +1,12 @@
 //! The stack on disk: layout, stack.json contents, determinism across thread counts, and no
 //! folder left behind on failure.
 
+use lcdepth_io::raster::{PixelLayout, read_image_header};
+use lcdepth_io::read_depth_exr;
 use lcdepth_optics::CameraConfig;
 use lcdepth_render::gltf_build::{Card, CardMaterial, SceneBuilder, png_rgb8};
-use lcdepth_render::io::read_depth_exr;
 use lcdepth_render::stack::{RenderOptions, StackJob, StackManifest, render_stack};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 fn tmp_dir(tag: &str) -> PathBuf {
@@ -156,43 +158,34 @@ fn stack_json_describes_the_frames() {
     render(&scene, &out, 2, &opts).unwrap();
     let m = StackManifest::read(&out).unwrap();
     let cfg = small_config();
-    let cam = cfg.build(Path::new(".")).unwrap();
+    let cam = cfg.build().unwrap();
     assert_eq!(m.schema_version, 1);
     assert_eq!((m.width, m.height, m.seed), (40, 30, 7));
-    assert_eq!(m.camera_config, cfg);
-    assert_eq!(m.render.ambient_radiance, [0.9, 0.9, 0.9]);
+    assert_eq!(m.physics.camera_config, cfg);
+    assert_eq!(m.physics.render.ambient_radiance, [0.9, 0.9, 0.9]);
     assert_eq!(m.frames.len(), 4);
     for (f, c) in m.frames.iter().zip(cam.frame_calibration()) {
         assert_eq!(f.t_s, c.t_s);
         assert_eq!(f.p_lc_dpt, c.p_lc_dpt);
         assert_eq!(f.focus_distance_m, Some(c.focus_distance_m));
         assert_eq!(f.exposure_s, 0.01);
-        let img = image::open(out.join(&f.file)).unwrap();
-        assert_eq!((img.width(), img.height()), (40, 30));
-        assert_eq!(img.color(), image::ColorType::Rgb8);
+        let img = read_image_header(&out.join(&f.file)).unwrap();
+        assert_eq!((img.width, img.height), (40, 30));
+        assert_eq!((img.layout, img.bits_per_sample), (PixelLayout::Rgb, 8));
     }
-    // The raw JSON has the agreed keys.
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("stack.json")).unwrap()).unwrap();
-    for k in [
-        "schema_version",
-        "software",
-        "seed",
-        "scene",
-        "width",
-        "height",
-        "pixel_pitch_m",
-        "camera_config",
-        "render",
-        "transient",
-        "frames",
-        "depth",
-        "aif",
-    ] {
-        assert!(v.get(k).is_some(), "missing key {k}");
-    }
-    assert_eq!(v["frames"][0]["file"], "frames/0000.png");
-    assert_eq!(v["software"]["name"], "lcdepth");
+    // The written JSON has the agreed keys: the envelope's are the schema's fields, the
+    // renderer's record is read here as a map of its keys.
+    type Raw = lcdepth_io::stack::StackManifest<BTreeMap<String, serde_json::Value>>;
+    let raw = Raw::read(&out).unwrap();
+    assert_eq!(
+        raw.physics.keys().collect::<Vec<_>>(),
+        ["camera_config", "render", "timing", "transient"]
+    );
+    assert_eq!(raw.frames, m.frames);
+    assert_eq!(m.frames[0].file, "frames/0000.png");
+    assert_eq!(m.software.name, "lcdepth");
+    assert_eq!((m.depth.as_str(), m.aif.as_str()), ("depth.exr", "aif.png"));
+    assert!(m.pixel_pitch_m > 0.0 && !m.scene.is_empty());
     // Depth: the near card at 12 cm on the left, the far one at 20 cm elsewhere (image is
     // upright: the near card spans world x < 0, the left half of the image).
     let d = read_depth_exr(&out.join(m.depth)).unwrap();
