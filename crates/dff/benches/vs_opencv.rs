@@ -11,8 +11,10 @@
 //! `<workspace>/../shared/bench/dff_ref.py`), `LCDEPTH_BENCH_RUNS` (repetitions, default 5,
 //! median reported). Peak memory comes from `/usr/bin/time -f %M` when it exists.
 
-use lcdepth_dff::npy::{NpyData, encode_npy};
 use lcdepth_dff::synth::{BlurModel, render_layered, texture};
+use lcdepth_io::npy::{NpyData, encode_npy};
+use lcdepth_io::raster::{ImageRef, PixelLayout, PngCompression, SampleSlice, write_png};
+use lcdepth_io::solve::SolveSummary;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
@@ -79,12 +81,16 @@ fn prepare(dir: &Path) -> std::io::Result<()> {
     let frames = render_layered(&tex, W, H, &layer, &depths, &focus, MODEL, MAX_SIGMA_PX);
     let mut stack = Vec::with_capacity(K * W * H);
     for (i, f) in frames.iter().enumerate() {
-        image::save_buffer(
-            dir.join(format!("frame_{i:03}.png")),
-            f,
-            W as u32,
-            H as u32,
-            image::ExtendedColorType::L8,
+        let img = ImageRef {
+            width: W,
+            height: H,
+            layout: PixelLayout::Gray,
+            samples: SampleSlice::U8(f),
+        };
+        write_png(
+            &dir.join(format!("frame_{i:03}.png")),
+            img,
+            PngCompression::Default,
         )
         .map_err(std::io::Error::other)?;
         stack.extend_from_slice(f);
@@ -367,17 +373,14 @@ fn main() {
     println!("{}", ours1.line());
     println!("{}", full.line());
     let refine_extra = full.median() - ours.median();
-    let solve_json: serde_json::Value = std::fs::read_to_string(work.join("out-full/solve.json"))
-        .ok()
-        .and_then(|t| serde_json::from_str(&t).ok())
-        .unwrap_or_default();
+    type Summary = SolveSummary<serde_json::Value, serde_json::Value, serde_json::Value>;
+    let solve = lcdepth_io::json::read_json::<Summary>(&work.join("out-full/solve.json")).ok();
+    let (timing, refine) = solve.map_or_else(Default::default, |s| (s.timing, s.refine));
     println!(
         "refinement extra: {:.3} s (process medians); in-process refine stage {:.3} s, {} CG iterations",
         refine_extra,
-        solve_json["timing"]["refine_s"]
-            .as_f64()
-            .unwrap_or(f64::NAN),
-        solve_json["refine"]["iterations"]
+        timing["refine_s"].as_f64().unwrap_or(f64::NAN),
+        refine["iterations"]
     );
     if py.is_some() {
         println!("{}", reference.line());

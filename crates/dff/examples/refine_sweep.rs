@@ -2,7 +2,6 @@
 //! map (`true_index.npy`, float32 H×W), printing the mean absolute error in frames.
 //! `cargo run --release -p lcdepth-dff --example refine_sweep -- DIR FOCUS.csv`
 use lcdepth_dff::input::open_folder;
-use lcdepth_dff::npy::decode_npy_f32;
 use lcdepth_dff::{DffParams, RefineParams, solve};
 use std::path::Path;
 
@@ -12,8 +11,7 @@ fn main() {
     let csv = args.next().expect("usage: refine_sweep DIR FOCUS.csv");
     let input = open_folder(Path::new(&dir), Path::new(&csv)).expect("open");
     let tp = Path::new(&dir).join("true_index.npy");
-    let (_, truth) =
-        decode_npy_f32(&std::fs::read(&tp).expect("true_index.npy"), &tp).expect("npy");
+    let (_, truth) = lcdepth_io::npy::read_npy_f32(&tp).expect("true_index.npy");
     let mae = |d: &[f32]| {
         d.iter()
             .zip(&truth)

@@ -88,6 +88,20 @@ impl DffError {
             message: e.to_string(),
         }
     }
+    /// An image error of the I/O crate (decoding, headers).
+    pub(crate) fn from_image(e: lcdepth_io::IoError) -> Self {
+        Self::Image {
+            path: e.path,
+            message: e.message,
+        }
+    }
+    /// A file-system error of the I/O crate.
+    pub(crate) fn from_io(e: lcdepth_io::IoError) -> Self {
+        Self::Io {
+            path: e.path,
+            message: e.message,
+        }
+    }
     pub(crate) fn param(name: &'static str, message: impl Into<String>) -> Self {
         Self::Param {
             name,

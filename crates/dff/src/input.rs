@@ -6,7 +6,9 @@
 
 use crate::DffError;
 use crate::frame::{Channels, FocusCalibration, Frame, FrameSource};
-use image::{ColorType, DynamicImage, ImageDecoder, ImageReader};
+use lcdepth_io::raster::{DecodedImage, ImageHeader, PixelLayout, read_image, read_image_header};
+use lcdepth_io::stack::{STACK_JSON, StackManifest};
+use lcdepth_io::text::{CsvFormat, CsvProblem, read_numeric_csv};
 use std::path::{Component, Path, PathBuf};
 
 /// A stack of image files, decoded on demand.
@@ -25,16 +27,8 @@ fn is_frame_file(p: &Path) -> bool {
         .unwrap_or(false)
 }
 
-fn header(path: &Path) -> Result<(usize, usize, ColorType), DffError> {
-    let reader = ImageReader::open(path)
-        .map_err(|e| DffError::image(path, e))?
-        .with_guessed_format()
-        .map_err(|e| DffError::image(path, e))?;
-    let decoder = reader
-        .into_decoder()
-        .map_err(|e| DffError::image(path, e))?;
-    let (w, h) = decoder.dimensions();
-    Ok((w as usize, h as usize, decoder.color_type()))
+fn header(path: &Path) -> Result<ImageHeader, DffError> {
+    read_image_header(path).map_err(DffError::from_image)
 }
 
 impl ImageFolder {
@@ -62,21 +56,22 @@ impl ImageFolder {
                 min: 3,
             });
         }
-        let (width, height, c0) = header(&files[0])?;
-        let mut color = c0.has_color();
+        let h0 = header(&files[0])?;
+        let (width, height) = (h0.width, h0.height);
+        let mut color = h0.layout.has_color();
         for (i, f) in files.iter().enumerate().skip(1) {
-            let (w, h, c) = header(f)?;
-            if (w, h) != (width, height) {
+            let h = header(f)?;
+            if (h.width, h.height) != (width, height) {
                 return Err(DffError::FrameSize {
                     what: f.display().to_string(),
                     index: i,
-                    width: w,
-                    height: h,
+                    width: h.width,
+                    height: h.height,
                     expected_width: width,
                     expected_height: height,
                 });
             }
-            color |= c.has_color();
+            color |= h.layout.has_color();
         }
         if width == 0 || height == 0 {
             return Err(DffError::image(&files[0], "empty image"));
@@ -98,48 +93,38 @@ impl ImageFolder {
 /// Decodes an image file into a [`Frame`] (8-bit units; 16-bit scaled by 255/65535; alpha
 /// dropped).
 pub fn load_frame(path: &Path) -> Result<Frame, DffError> {
-    let img = ImageReader::open(path)
-        .map_err(|e| DffError::image(path, e))?
-        .with_guessed_format()
-        .map_err(|e| DffError::image(path, e))?
-        .decode()
-        .map_err(|e| DffError::image(path, e))?;
-    let (w, h) = (img.width() as usize, img.height() as usize);
+    Ok(frame_of(read_image(path).map_err(DffError::from_image)?))
+}
+
+/// A decoded image as a frame: 8-bit grey and RGB as they are, 16-bit grey and RGB scaled by
+/// 255/65535, grey + alpha as 16-bit grey, anything else as 16-bit RGB.
+fn frame_of(img: DecodedImage) -> Frame {
     const S16: f32 = 255.0 / 65535.0;
-    Ok(match img {
-        DynamicImage::ImageLuma8(b) => Frame::from_gray_u8(w, h, b.as_raw()),
-        DynamicImage::ImageRgb8(b) => Frame::from_rgb_u8(w, h, b.as_raw()),
-        DynamicImage::ImageLuma16(b) => Frame {
-            width: w,
-            height: h,
-            channels: Channels::Gray,
-            data: b.as_raw().iter().map(|&v| v as f32 * S16).collect(),
+    let scaled = |r: lcdepth_io::Raster<u16>, channels| Frame {
+        width: r.width,
+        height: r.height,
+        channels,
+        data: r.data.iter().map(|&v| v as f32 * S16).collect(),
+    };
+    let h = img.header();
+    let channels = if h.layout == PixelLayout::Gray {
+        Channels::Gray
+    } else {
+        Channels::Rgb
+    };
+    match (h.layout, h.bits_per_sample) {
+        (PixelLayout::Gray | PixelLayout::Rgb, 8) => match img.into_u8() {
+            Ok(r) if channels == Channels::Gray => Frame::from_gray_u8(r.width, r.height, &r.data),
+            Ok(r) => Frame::from_rgb_u8(r.width, r.height, &r.data),
+            Err(img) => scaled(img.to_rgb16(), Channels::Rgb),
         },
-        DynamicImage::ImageRgb16(b) => Frame {
-            width: w,
-            height: h,
-            channels: Channels::Rgb,
-            data: b.as_raw().iter().map(|&v| v as f32 * S16).collect(),
+        (PixelLayout::Gray | PixelLayout::Rgb, 16) => match img.into_u16() {
+            Ok(r) => scaled(r, channels),
+            Err(img) => scaled(img.to_rgb16(), Channels::Rgb),
         },
-        DynamicImage::ImageLumaA8(_) | DynamicImage::ImageLumaA16(_) => {
-            let b = img.to_luma16();
-            Frame {
-                width: w,
-                height: h,
-                channels: Channels::Gray,
-                data: b.as_raw().iter().map(|&v| v as f32 * S16).collect(),
-            }
-        }
-        other => {
-            let b = other.to_rgb16();
-            Frame {
-                width: w,
-                height: h,
-                channels: Channels::Rgb,
-                data: b.as_raw().iter().map(|&v| v as f32 * S16).collect(),
-            }
-        }
-    })
+        (PixelLayout::GrayAlpha, _) => scaled(img.to_gray16(), Channels::Gray),
+        _ => scaled(img.to_rgb16(), Channels::Rgb),
+    }
 }
 
 thread_local! {
@@ -151,31 +136,21 @@ thread_local! {
 /// into a per-thread byte buffer and widened into `frame.data` (no per-frame allocation); other
 /// layouts go through [`load_frame`]. Gives the same frame as [`load_frame`].
 pub fn load_frame_into(path: &Path, frame: &mut Frame) -> Result<(), DffError> {
-    let bytes = std::fs::read(path).map_err(|e| DffError::io(path, e))?;
-    let decoder = ImageReader::new(std::io::Cursor::new(bytes))
-        .with_guessed_format()
-        .map_err(|e| DffError::image(path, e))?
-        .into_decoder()
-        .map_err(|e| DffError::image(path, e))?;
-    let channels = match decoder.color_type() {
-        ColorType::L8 => Channels::Gray,
-        ColorType::Rgb8 => Channels::Rgb,
-        _ => {
+    SAMPLES_U8.with_borrow_mut(|buf| {
+        let accept = [PixelLayout::Gray, PixelLayout::Rgb];
+        let Some(h) =
+            lcdepth_io::raster::read_u8_into(path, &accept, buf).map_err(DffError::from_image)?
+        else {
             *frame = load_frame(path)?;
             return Ok(());
-        }
-    };
-    let (w, h) = decoder.dimensions();
-    SAMPLES_U8.with_borrow_mut(|buf| {
-        let n = usize::try_from(decoder.total_bytes())
-            .map_err(|_| DffError::image(path, "image too large"))?;
-        buf.resize(n, 0);
-        decoder
-            .read_image(buf)
-            .map_err(|e| DffError::image(path, e))?;
-        frame.width = w as usize;
-        frame.height = h as usize;
-        frame.channels = channels;
+        };
+        frame.width = h.width;
+        frame.height = h.height;
+        frame.channels = if h.layout == PixelLayout::Gray {
+            Channels::Gray
+        } else {
+            Channels::Rgb
+        };
         frame.data.clear();
         frame.data.extend(buf.iter().map(|&v| v as f32));
         Ok(())
@@ -188,23 +163,9 @@ pub fn load_gray_u8_into(
     path: &Path,
     bytes: &mut Vec<u8>,
 ) -> Result<Option<(usize, usize)>, DffError> {
-    let data = std::fs::read(path).map_err(|e| DffError::io(path, e))?;
-    let decoder = ImageReader::new(std::io::Cursor::new(data))
-        .with_guessed_format()
-        .map_err(|e| DffError::image(path, e))?
-        .into_decoder()
-        .map_err(|e| DffError::image(path, e))?;
-    if decoder.color_type() != ColorType::L8 {
-        return Ok(None);
-    }
-    let (w, h) = decoder.dimensions();
-    let n = usize::try_from(decoder.total_bytes())
-        .map_err(|_| DffError::image(path, "image too large"))?;
-    bytes.resize(n, 0);
-    decoder
-        .read_image(bytes)
-        .map_err(|e| DffError::image(path, e))?;
-    Ok(Some((w as usize, h as usize)))
+    let h = lcdepth_io::raster::read_u8_into(path, &[PixelLayout::Gray], bytes)
+        .map_err(DffError::from_image)?;
+    Ok(h.map(|h| (h.width, h.height)))
 }
 
 impl FrameSource for ImageFolder {
@@ -241,27 +202,30 @@ impl FrameSource for ImageFolder {
 /// Reads focus distances (m), one per line; blank lines and lines starting with `#` are skipped.
 /// Every value must be a finite positive number.
 pub fn read_focus_distances(path: &Path) -> Result<Vec<f64>, DffError> {
-    let text = std::fs::read_to_string(path).map_err(|e| DffError::io(path, e))?;
-    let mut out = Vec::new();
-    for (n, line) in text.lines().enumerate() {
-        let t = line.trim();
-        if t.is_empty() || t.starts_with('#') {
-            continue;
-        }
-        let what = || format!("{}: line {}", path.display(), n + 1);
-        let v: f64 = t.parse().map_err(|_| DffError::Focus {
-            what: what(),
-            message: format!("{t:?} is not a number (one focus distance in metres per line)"),
-        })?;
-        if !v.is_finite() || v <= 0.0 {
-            return Err(DffError::Focus {
-                what: what(),
-                message: format!("focus distance {t} is not a finite positive number"),
-            });
-        }
-        out.push(v);
-    }
-    Ok(out)
+    let what = |line: usize| format!("{}: line {line}", path.display());
+    let csv = read_numeric_csv(path, &CsvFormat::ONE_PER_LINE).map_err(|e| match e.problem {
+        CsvProblem::Read(message) => DffError::Io {
+            path: e.path,
+            message,
+        },
+        CsvProblem::NotANumber { text } => DffError::Focus {
+            what: what(e.line),
+            message: format!("{text:?} is not a number (one focus distance in metres per line)"),
+        },
+    })?;
+    csv.rows
+        .into_iter()
+        .map(|r| {
+            let v = r.values[0];
+            if !v.is_finite() || v <= 0.0 {
+                return Err(DffError::Focus {
+                    what: what(r.line),
+                    message: format!("focus distance {} is not a finite positive number", r.text),
+                });
+            }
+            Ok(v)
+        })
+        .collect()
 }
 
 /// A stack folder: its frames and their calibration.
@@ -303,46 +267,38 @@ pub fn open_folder(dir: &Path, focus_csv: &Path) -> Result<StackInput, DffError>
     })
 }
 
-/// Opens a stack folder described by `dir/stack.json`: reads `frames[].file` (relative to the
-/// folder; paths leaving it are rejected) and `frames[].focus_distance_m`.
+/// Opens a stack folder described by `dir/stack.json` ([`lcdepth_io::stack::StackManifest`],
+/// the schema the renderer writes; its record of the render is not read): takes
+/// `frames[].file` (relative to the folder; paths leaving it are rejected) and
+/// `frames[].focus_distance_m`. Errors name the element (`frames[3].file: …`).
 pub fn open_stack_json(dir: &Path) -> Result<StackInput, DffError> {
-    let path = dir.join("stack.json");
-    let text = std::fs::read_to_string(&path).map_err(|e| DffError::io(&path, e))?;
+    let path = dir.join(STACK_JSON);
+    let text = lcdepth_io::fs::read_text(&path).map_err(DffError::from_io)?;
     let bad = |m: String| DffError::Stack {
         path: path.clone(),
         message: m,
     };
-    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| bad(e.to_string()))?;
-    let frames = v
-        .get("frames")
-        .and_then(|f| f.as_array())
-        .ok_or_else(|| bad("no \"frames\" array".into()))?;
-    let mut files = Vec::with_capacity(frames.len());
-    let mut z = Vec::with_capacity(frames.len());
-    for (i, f) in frames.iter().enumerate() {
-        let file = f
-            .get("file")
-            .and_then(|s| s.as_str())
-            .ok_or_else(|| bad(format!("frames[{i}].file: missing or not a string")))?;
-        let rel = Path::new(file);
+    let manifest: StackManifest = StackManifest::parse(&text, &path).map_err(|e| bad(e.message))?;
+    let mut files = Vec::with_capacity(manifest.frames.len());
+    let mut z = Vec::with_capacity(manifest.frames.len());
+    for (i, f) in manifest.frames.iter().enumerate() {
+        let rel = Path::new(&f.file);
         if rel.as_os_str().is_empty()
             || !rel
                 .components()
                 .all(|c| matches!(c, Component::Normal(_) | Component::CurDir))
         {
             return Err(bad(format!(
-                "frames[{i}].file: {file:?} must be a relative path inside the stack folder"
+                "frames[{i}].file: {:?} must be a relative path inside the stack folder",
+                f.file
             )));
         }
         files.push(dir.join(rel));
-        let d = f
-            .get("focus_distance_m")
-            .and_then(|s| s.as_f64())
-            .ok_or_else(|| {
-                bad(format!(
-                    "frames[{i}].focus_distance_m: missing or not a number"
-                ))
-            })?;
+        let d = f.focus_distance_m.ok_or_else(|| {
+            bad(format!(
+                "frames[{i}].focus_distance_m: missing or not a number"
+            ))
+        })?;
         if !d.is_finite() || d <= 0.0 {
             return Err(bad(format!(
                 "frames[{i}].focus_distance_m: {d} is not a finite positive number"

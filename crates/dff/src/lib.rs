@@ -38,7 +38,6 @@ pub mod focus;
 pub mod frame;
 pub mod guided;
 pub mod input;
-pub mod npy;
 /// The AVX2 dispatch of the hot loops (switch it off for comparisons: `simd::set_enabled(false)`).
 pub use lcdepth_simd as simd;
 pub mod solve;

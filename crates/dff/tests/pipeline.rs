@@ -299,20 +299,31 @@ fn decoding_into_a_reused_frame_gives_the_same_frame_as_a_fresh_decode() {
     use lcdepth_dff::input::{load_frame, load_frame_into};
     let dir = std::env::temp_dir().join(format!("lcdepth-dff-load-into-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
-    let (w, h) = (13u32, 7u32);
-    let v = |i: u32| ((i * 37 + 11) % 256) as u8;
-    let gray = image::GrayImage::from_fn(w, h, |x, y| image::Luma([v(y * w + x)]));
-    let rgb = image::RgbImage::from_fn(w, h, |x, y| {
-        let i = 3 * (y * w + x);
-        image::Rgb([v(i), v(i + 1), v(i + 2)])
-    });
-    let gray16 = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_fn(w, h, |x, y| {
-        image::Luma([(y * w + x) as u16 * 499])
-    });
+    use lcdepth_io::raster::{PixelLayout, PngCompression, Raster, write_png};
+    let (w, h) = (13usize, 7usize);
+    let v = |i: usize| ((i * 37 + 11) % 256) as u8;
+    let gray = Raster {
+        width: w,
+        height: h,
+        layout: PixelLayout::Gray,
+        data: (0..w * h).map(v).collect(),
+    };
+    let rgb = Raster {
+        layout: PixelLayout::Rgb,
+        data: (0..3 * w * h).map(v).collect(),
+        ..gray.clone()
+    };
+    let gray16 = Raster {
+        width: w,
+        height: h,
+        layout: PixelLayout::Gray,
+        data: (0..w * h).map(|i| i as u16 * 499).collect(),
+    };
     let files = [dir.join("g.png"), dir.join("c.png"), dir.join("g16.png")];
-    gray.save(&files[0]).expect("write gray");
-    rgb.save(&files[1]).expect("write rgb");
-    gray16.save(&files[2]).expect("write gray16");
+    let png = PngCompression::Default;
+    write_png(&files[0], (&gray).into(), png).expect("write gray");
+    write_png(&files[1], (&rgb).into(), png).expect("write rgb");
+    write_png(&files[2], (&gray16).into(), png).expect("write gray16");
     // One frame reused across files of different layouts, starting from stale contents.
     let mut frame = load_frame(&files[1]).expect("decode");
     frame.data.iter_mut().for_each(|x| *x = -1.0);
