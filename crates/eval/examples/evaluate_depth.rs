@@ -5,7 +5,7 @@
 use lcdepth_eval::EvalRegions;
 use lcdepth_eval::metrics::DepthView;
 use lcdepth_eval::report::PipelineResults;
-use lcdepth_render::io::read_depth_exr;
+use lcdepth_io::read_depth_exr;
 use std::path::PathBuf;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

@@ -61,9 +61,10 @@ pub enum EvalError {
     /// Rendering a stack failed.
     #[error(transparent)]
     Render(#[from] lcdepth_render::RenderError),
-    /// Reading a stack or its ground truth failed.
+    /// Reading or writing a file through the I/O crate failed (a stack, its ground truth, a
+    /// manifest, a scene file).
     #[error(transparent)]
-    StackIo(#[from] lcdepth_render::io::IoError),
+    StackIo(#[from] lcdepth_io::IoError),
     /// Solving a stack failed.
     #[error(transparent)]
     Dff(#[from] lcdepth_dff::DffError),

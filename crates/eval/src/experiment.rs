@@ -17,8 +17,8 @@ use crate::regions::EvalRegions;
 use crate::report::PipelineResults;
 use lcdepth_dff::input::{StackInput, open_stack_json};
 use lcdepth_dff::{DepthResult, DffParams, FocusCalibration, SolveEvent};
+use lcdepth_io::{DepthMap, read_depth_exr};
 use lcdepth_optics::CameraConfig;
-use lcdepth_render::io::{DepthMap, read_depth_exr};
 use lcdepth_render::stack::{
     AdaptiveTarget, QualityOptions, RenderOptions, StackEvent, StackJob, StackManifest,
     render_stack_with,

@@ -11,7 +11,11 @@
 //! * [`metrics`]: whole-map metrics with the DDFF-12 definitions (MSE, RMSE, AbsRel, SqRel,
 //!   δ-accuracy, bumpiness).
 //! * [`published`]: the paper's Tables 2 and 3 as data; [`report`]: `results.json` types and a
-//!   markdown report printing ours beside them.
+//!   markdown report printing ours beside them (the result records, [`tables::CardRow`] and
+//!   [`metrics::DepthMetrics`], are the `results.json` schema of [`lcdepth_io::results`]).
+//!
+//! Files are read and written through [`lcdepth_io`]: the dataset manifest and `scene.json`
+//! are its [`lcdepth_io::dataset`] schema, textures and NPY copies its codecs.
 //!
 //! ```
 //! use lcdepth_eval::{metrics::{DepthView, depth_metrics}, scenes::card_scene};

@@ -18,7 +18,6 @@
 //! meaning in metres and is left out.
 
 use crate::error::{EvalError, Result};
-use serde::{Deserialize, Serialize};
 
 /// A borrowed depth map: `width × height` values (m), row-major, row 0 at the top.
 #[derive(Debug, Clone, Copy)]
@@ -73,32 +72,9 @@ pub fn is_valid(p: f32, g: f32) -> bool {
     g.is_finite() && g > 0.0 && p.is_finite()
 }
 
-/// The DDFF-12 metrics of one depth map against its ground truth (see the module docs).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct DepthMetrics {
-    /// Pixels evaluated (finite ground truth > 0 and finite estimate).
-    pub valid_px: usize,
-    /// Pixels with valid ground truth but no finite estimate (not evaluated).
-    pub missing_px: usize,
-    /// Mean squared error (m²).
-    pub mse_m2: f64,
-    /// Root mean squared error (m).
-    pub rmse_m: f64,
-    /// RMS of ln p − ln g; `None` if some estimate is ≤ 0.
-    pub log_rmse: Option<f64>,
-    /// Mean of |p − g| / g.
-    pub abs_rel: f64,
-    /// Mean of (p − g)² / g (m).
-    pub sq_rel_m: f64,
-    /// Share of pixels with max(p/g, g/p) < 1.25 (%).
-    pub delta1_pct: f64,
-    /// … < 1.25² (%).
-    pub delta2_pct: f64,
-    /// … < 1.25³ (%).
-    pub delta3_pct: f64,
-    /// Bumpiness (clip 0.05, factor 100; see the module docs).
-    pub bumpiness: f64,
-}
+/// The DDFF-12 metrics of one depth map against its ground truth (see the module docs); the
+/// `results.json` record of [`lcdepth_io::results`].
+pub use lcdepth_io::results::DepthMetrics;
 
 /// Compute [`DepthMetrics`] of `estimate` against `truth`.
 pub fn depth_metrics(estimate: DepthView<'_>, truth: DepthView<'_>) -> Result<DepthMetrics> {

@@ -93,8 +93,7 @@ pub const COORDINATES: &str = "pixels of the upright image; x = column from the 
 impl EvalRegions {
     /// Read and check a sidecar file.
     pub fn from_file(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| EvalError::io(path, e))?;
-        Self::from_json_str(&text, path)
+        Self::from_json_str(&lcdepth_io::fs::read_text(path)?, path)
     }
 
     /// Parse and check sidecar text; `origin` names the file in errors.

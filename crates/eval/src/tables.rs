@@ -14,49 +14,8 @@
 use crate::error::{EvalError, Result};
 use crate::metrics::{DepthView, is_valid};
 use crate::regions::EvalRegions;
-use serde::{Deserialize, Serialize};
 
-/// One row of Table 2.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct CardRow {
-    /// ROI name, e.g. `card_10cm`.
-    pub name: String,
-    /// True depth (m).
-    pub true_m: f64,
-    /// Mean estimated depth in the ROI (m).
-    pub measured_m: f64,
-    /// |measured − true| / true.
-    pub rel_err: f64,
-    /// Pixels of the ROI with a finite estimate.
-    pub valid_px: usize,
-}
-
-/// Table 3, with the profile itself.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct WallpaperRow {
-    /// Largest per-column relative error.
-    pub max_rel_err: f64,
-    /// Mean per-column relative error.
-    pub mean_rel_err: f64,
-    /// Columns evaluated.
-    pub columns: usize,
-    /// Columns of the band without a single valid pixel (not evaluated).
-    pub skipped_columns: usize,
-    /// Per evaluated column: its image column, mean estimate (m), mean ground truth (m).
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub profile: Vec<ProfileColumn>,
-}
-
-/// One column of the wallpaper profile.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct ProfileColumn {
-    /// Image column (px).
-    pub x: usize,
-    /// Mean estimated depth over the band's valid rows (m).
-    pub estimate_m: f64,
-    /// Mean ground-truth depth over the same rows (m).
-    pub true_m: f64,
-}
+pub use lcdepth_io::results::{CardRow, ProfileColumn, WallpaperRow};
 
 fn check_size(regions: &EvalRegions, map: &DepthView<'_>, what: &str) -> Result<()> {
     if map.width != regions.width_px || map.height != regions.height_px {

@@ -5,12 +5,13 @@
 
 #![allow(clippy::unwrap_used)]
 
-use lcdepth_dff::npy::decode_npy_f32;
 use lcdepth_eval::dataset::scene::SceneObject;
 use lcdepth_eval::dataset::{DatasetSpec, Manifest, Shard, generate, merge_shards};
 use lcdepth_eval::geometry::ViewGeometry;
+use lcdepth_io::npy::read_npy_f32;
+use lcdepth_io::raster::read_image;
+use lcdepth_io::{read_depth_exr, read_toml};
 use lcdepth_optics::CameraConfig;
-use lcdepth_render::io::read_depth_exr;
 use std::path::{Path, PathBuf};
 
 fn root() -> PathBuf {
@@ -26,7 +27,7 @@ fn tmp(name: &str) -> PathBuf {
 /// The committed example's camera: 64 × 48 px of 22 µm (the paper's view), few frames.
 fn spec(count: usize, frames: usize, models: bool) -> DatasetSpec {
     let path = root().join("datasets/example/camera.toml");
-    let mut camera = CameraConfig::from_toml_file(&path).unwrap();
+    let mut camera: CameraConfig = read_toml(&path).unwrap();
     camera.capture.frame_count = frames;
     DatasetSpec {
         count,
@@ -114,7 +115,7 @@ fn ground_truth_is_the_analytic_ray_cast_of_the_recipe() {
     let out = tmp("truth");
     let m = generate(&s, None, &out, &mut |_| {}).unwrap();
     let man = Manifest::from_file(&m).unwrap();
-    let cam = s.camera.build(&s.config_dir).unwrap();
+    let cam = lcdepth_render::io::build_camera(&s.camera, &s.config_dir).unwrap();
     let g = ViewGeometry::of(&cam);
     let focus: Vec<f64> = cam
         .frame_calibration()
@@ -237,17 +238,17 @@ fn models_are_merged_whole_and_npy_copies_equal_the_stack() {
         // NPY copies.
         let depth = read_depth_exr(&dir.join("stack/depth.exr")).unwrap();
         let p = dir.join("npy/depth.npy");
-        let (shape, data) = decode_npy_f32(&std::fs::read(&p).unwrap(), &p).unwrap();
+        let (shape, data) = read_npy_f32(&p).unwrap();
         assert_eq!(shape, vec![depth.height, depth.width]);
         assert_eq!(data, depth.data);
         assert!(depth.data.iter().all(|z| z.is_finite()));
         let frames = std::fs::read(dir.join("npy/frames.npy")).unwrap();
         let mut raw = Vec::new();
         for k in 0..3 {
-            let img = image::open(dir.join(format!("stack/frames/{k:04}.png")))
+            let img = read_image(&dir.join(format!("stack/frames/{k:04}.png")))
                 .unwrap()
                 .to_rgb8();
-            raw.extend_from_slice(img.as_raw());
+            raw.extend_from_slice(&img.data);
         }
         assert!(frames.ends_with(&raw) && frames.len() - raw.len() <= 128);
         let header = String::from_utf8_lossy(&frames[..frames.len() - raw.len()]).into_owned();
@@ -306,10 +307,10 @@ fn folder_textures_are_used_texel_for_texel() {
             let lcdepth_eval::dataset::scene::TextureSource::File { name } = texture else {
                 panic!("procedural texture although a folder was given")
             };
-            let written = image::open(out.join(&sc.dir).join("scene").join(texture_file))
+            let written = read_image(&out.join(&sc.dir).join("scene").join(texture_file))
                 .unwrap()
                 .to_rgb8();
-            let source = image::open(tex_dir.join(name)).unwrap().to_rgb8();
+            let source = read_image(&tex_dir.join(name)).unwrap().to_rgb8();
             assert_eq!(written, source, "{name}");
             used += 1;
         }

@@ -33,7 +33,7 @@ fn the_committed_example_matches_its_manifest_and_its_command() {
     let spec = DatasetSpec {
         count: 3,
         seed: 1,
-        camera: CameraConfig::from_toml_file(&dir.join("camera.toml")).unwrap(),
+        camera: lcdepth_io::read_toml::<CameraConfig>(&dir.join("camera.toml")).unwrap(),
         config_dir: dir.clone(),
         spp: 16,
         models_dir: Some(root().join("tests/fixtures/gltf/TextureTransformTest")),

@@ -69,11 +69,13 @@ fn share_above_t1(t: &Texture, k: &PixelPsf) -> f64 {
 }
 
 fn png_texture(bytes: &[u8]) -> Texture {
-    let img = image::load_from_memory(bytes).expect("png").to_rgb8();
+    let img = lcdepth_io::raster::decode_image(bytes)
+        .expect("png")
+        .to_rgb8();
     Texture {
-        width: img.width() as usize,
-        height: img.height() as usize,
-        rgb: img.into_raw(),
+        width: img.width,
+        height: img.height,
+        rgb: img.data,
     }
 }
 

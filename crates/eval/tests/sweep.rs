@@ -187,7 +187,7 @@ fn view(width: usize, height: usize, pitch_um: f64) -> ViewGeometry {
     c.sensor.width_px = width;
     c.sensor.height_px = height;
     c.sensor.pixel_pitch_um = pitch_um;
-    let cam: Camera = c.build(Path::new(".")).unwrap();
+    let cam: Camera = c.build().unwrap();
     ViewGeometry::of(&cam)
 }
 

@@ -28,60 +28,27 @@ pub mod scene;
 use crate::error::{EvalError, Result};
 use crate::geometry::ViewGeometry;
 use crate::scenes::texture::Texture;
-use lcdepth_dff::npy::{NpyData, encode_npy};
+use lcdepth_io::npy::{NpyData, encode_npy};
+use lcdepth_io::raster::{PixelLayout, decode_image, read_image};
+use lcdepth_io::{StagingDir, read_depth_exr, write_file_atomic};
 use lcdepth_optics::CameraConfig;
-use lcdepth_render::io::{StagingDir, read_depth_exr, write_file_atomic};
 use lcdepth_render::stack::{RenderOptions, StackEvent, StackJob, StackManifest, render_stack};
 use scene::{GeneratorContext, ModelAsset, SceneObject, TextureAsset};
-use serde::{Deserialize, Serialize};
-use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 
-/// `format` of the manifest.
-pub const MANIFEST_FORMAT: &str = "lcdepth-dataset";
-/// `version` of the manifest layout.
-pub const MANIFEST_VERSION: u32 = 1;
+pub use lcdepth_io::dataset::{
+    AssetRecord, FileRecord, GeneratorRecord, MANIFEST_FORMAT, MANIFEST_VERSION, Shard, sha256_hex,
+};
+/// `software` of the manifest.
+pub use lcdepth_io::stack::Software as SoftwareRecord;
 
-/// A share of a dataset: the scenes whose index `i` has `i mod count == index`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Shard {
-    /// This shard, 0-based (`SLURM_ARRAY_TASK_ID`, `JOB_COMPLETION_INDEX`).
-    pub index: usize,
-    /// Number of shards.
-    pub count: usize,
-}
+/// `scene.json` of a scene folder, and the scene's entry of the manifest
+/// ([`lcdepth_io::dataset::SceneRecord`] with this crate's camera configuration and objects).
+pub type SceneRecord = lcdepth_io::dataset::SceneRecord<CameraConfig, SceneObject>;
 
-impl Shard {
-    /// Parses `I/N` (0 ≤ I < N).
-    pub fn parse(text: &str) -> Result<Self> {
-        let bad = |m: &str| EvalError::Spec(format!("--shard '{text}': {m}"));
-        let (i, n) = text
-            .split_once('/')
-            .ok_or_else(|| bad("expected I/N, e.g. 0/4"))?;
-        let index: usize = i
-            .trim()
-            .parse()
-            .map_err(|_| bad("I is not a whole number"))?;
-        let count: usize = n
-            .trim()
-            .parse()
-            .map_err(|_| bad("N is not a whole number"))?;
-        if count == 0 || index >= count {
-            return Err(bad("need 0 ≤ I < N (shards are numbered from 0)"));
-        }
-        Ok(Self { index, count })
-    }
-
-    /// Whether scene `i` belongs to this shard.
-    pub fn contains(&self, i: usize) -> bool {
-        i % self.count == self.index
-    }
-
-    /// `manifest-shard-I-of-N.json`.
-    pub fn manifest_name(&self) -> String {
-        format!("manifest-shard-{}-of-{}.json", self.index, self.count)
-    }
-}
+/// `manifest.json` (or `manifest-shard-I-of-N.json`): [`lcdepth_io::dataset::DatasetManifest`]
+/// with this crate's camera configuration and objects.
+pub type Manifest = lcdepth_io::dataset::DatasetManifest<CameraConfig, SceneObject>;
 
 /// What to generate.
 #[derive(Debug, Clone)]
@@ -106,151 +73,6 @@ pub struct DatasetSpec {
     pub max_objects: usize,
 }
 
-/// One file of a dataset.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-pub struct FileRecord {
-    /// Path relative to the dataset folder (in the manifest) or to the scene folder (in
-    /// `scene.json`), `/`-separated.
-    pub path: String,
-    /// Size (bytes).
-    pub bytes: u64,
-    /// SHA-256 of the contents (lower-case hex).
-    pub sha256: String,
-}
-
-/// An asset the generator used (a texture or a model file).
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-pub struct AssetRecord {
-    /// Path relative to its folder.
-    pub name: String,
-    /// SHA-256 of the file.
-    pub sha256: String,
-}
-
-/// `scene.json` of a scene folder, and the scene's entry of the manifest.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SceneRecord {
-    /// Index in the dataset.
-    pub index: usize,
-    /// Seed of the scene's recipe and of its render.
-    pub seed: u64,
-    /// Folder relative to the dataset folder.
-    pub dir: String,
-    /// The camera configuration it was rendered with.
-    pub camera_config: CameraConfig,
-    /// Samples per pixel.
-    pub spp: u32,
-    /// Nearest and farthest depth of the objects (m).
-    pub depth_range_m: [f64; 2],
-    /// The objects: background plane first.
-    pub objects: Vec<SceneObject>,
-    /// Its files: relative to the scene folder in `scene.json` (which is not listed there),
-    /// relative to the dataset folder in the manifest (including `scene.json`).
-    pub files: Vec<FileRecord>,
-}
-
-/// `software` of the manifest.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-pub struct SoftwareRecord {
-    /// "lcdepth".
-    pub name: String,
-    /// Version.
-    pub version: String,
-}
-
-/// How the scenes were drawn.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-pub struct GeneratorRecord {
-    /// Side of procedural textures (texels).
-    pub texture_px: usize,
-    /// Most foreground objects per scene.
-    pub max_objects: usize,
-    /// Textures of the texture folder (empty: procedural textures).
-    pub textures: Vec<AssetRecord>,
-    /// Models of the model folder.
-    pub models: Vec<AssetRecord>,
-}
-
-/// `manifest.json` (or `manifest-shard-I-of-N.json`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Manifest {
-    /// [`MANIFEST_FORMAT`].
-    pub format: String,
-    /// [`MANIFEST_VERSION`].
-    pub version: u32,
-    /// Who wrote it.
-    pub software: SoftwareRecord,
-    /// Dataset seed.
-    pub seed: u64,
-    /// Scenes in the whole dataset.
-    pub count: usize,
-    /// The shard this manifest covers; `null` for the whole dataset.
-    pub shard: Option<Shard>,
-    /// Samples per pixel.
-    pub spp: u32,
-    /// The camera configuration of every scene.
-    pub camera_config: CameraConfig,
-    /// The generator's settings and assets.
-    pub generator: GeneratorRecord,
-    /// The scenes of this manifest, by index.
-    pub scenes: Vec<SceneRecord>,
-}
-
-impl Manifest {
-    /// Pretty JSON ending in a newline.
-    pub fn to_json_string(&self) -> String {
-        let mut s = serde_json::to_string_pretty(self).expect("manifests always serialise");
-        s.push('\n');
-        s
-    }
-
-    /// Reads a manifest file.
-    pub fn from_file(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| EvalError::io(path, e))?;
-        let m: Self = serde_json::from_str(&text).map_err(|e| {
-            EvalError::io(
-                path,
-                format!("line {} column {}: {e}", e.line(), e.column()),
-            )
-        })?;
-        if m.format != MANIFEST_FORMAT || m.version != MANIFEST_VERSION {
-            return Err(EvalError::io(
-                path,
-                format!(
-                    "not a {MANIFEST_FORMAT} manifest of version {MANIFEST_VERSION} (format '{}', version {})",
-                    m.format, m.version
-                ),
-            ));
-        }
-        Ok(m)
-    }
-
-    /// Checks every listed file's size and SHA-256 below the dataset folder `dir`; returns the
-    /// number of files checked.
-    pub fn verify(&self, dir: &Path) -> Result<usize> {
-        let mut n = 0;
-        for s in &self.scenes {
-            for f in &s.files {
-                let p = dir.join(&f.path);
-                let got = file_record(&p, &f.path)?;
-                if got != *f {
-                    return Err(EvalError::io(
-                        &p,
-                        format!(
-                            "differs from the manifest ({} bytes, sha256 {}; expected {} bytes, {})",
-                            got.bytes, got.sha256, f.bytes, f.sha256
-                        ),
-                    ));
-                }
-                n += 1;
-            }
-        }
-        Ok(n)
-    }
-}
-
 /// Progress events of [`generate`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DatasetEvent {
@@ -272,19 +94,8 @@ pub enum DatasetEvent {
     Render(StackEvent),
 }
 
-/// SHA-256 of bytes, lower-case hex.
-pub fn sha256_hex(bytes: &[u8]) -> String {
-    let d = Sha256::digest(bytes);
-    d.iter().map(|b| format!("{b:02x}")).collect()
-}
-
 fn file_record(path: &Path, rel: &str) -> Result<FileRecord> {
-    let bytes = std::fs::read(path).map_err(|e| EvalError::io(path, e))?;
-    Ok(FileRecord {
-        path: rel.to_string(),
-        bytes: bytes.len() as u64,
-        sha256: sha256_hex(&bytes),
-    })
+    Ok(FileRecord::of_file(path, rel)?)
 }
 
 /// Every file below `dir`, relative, `/`-separated, sorted.
@@ -334,17 +145,16 @@ fn load_textures(dir: &Path) -> Result<(Vec<TextureAsset>, Vec<AssetRecord>)> {
     let mut out = Vec::new();
     let mut rec = Vec::new();
     for (name, path) in assets(dir, &["png", "jpg", "jpeg"])? {
-        let bytes = std::fs::read(&path).map_err(|e| EvalError::io(&path, e))?;
-        let img = image::load_from_memory(&bytes)
+        let bytes = lcdepth_io::fs::read_bytes(&path)?;
+        let img = decode_image(&bytes)
             .map_err(|e| EvalError::io(&path, format!("cannot decode: {e}")))?
             .to_rgb8();
-        let (w, h) = img.dimensions();
         out.push(TextureAsset {
             name: name.clone(),
             texture: Texture {
-                width: w as usize,
-                height: h as usize,
-                rgb: img.into_raw(),
+                width: img.width,
+                height: img.height,
+                rgb: img.data,
             },
         });
         rec.push(AssetRecord {
@@ -368,7 +178,7 @@ fn load_models(dir: &Path) -> Result<(Vec<ModelAsset>, Vec<AssetRecord>)> {
             return Err(EvalError::io(&path, "model has no triangles"));
         }
         let (lo, hi) = scene.bounds;
-        let bytes = std::fs::read(&path).map_err(|e| EvalError::io(&path, e))?;
+        let bytes = lcdepth_io::fs::read_bytes(&path)?;
         out.push(ModelAsset {
             name: name.clone(),
             path,
@@ -396,9 +206,7 @@ pub fn prepare(spec: &DatasetSpec) -> Result<(GeneratorContext, GeneratorRecord)
             spec.texture_px
         )));
     }
-    let camera = spec
-        .camera
-        .build(&spec.config_dir)
+    let camera = lcdepth_render::io::build_camera(&spec.camera, &spec.config_dir)
         .map_err(|e| EvalError::Spec(e.to_string()))?;
     // The depths the frames focus: objects stay where the stack can resolve them.
     let focus: Vec<f64> = camera
@@ -461,28 +269,35 @@ fn depth_range(objects: &[SceneObject]) -> [f64; 2] {
     r
 }
 
+/// The samples of one image for its NPY copy: (channels, 8- or 16-bit samples).
+enum NpyPixels {
+    U8(usize, Vec<u8>),
+    U16(usize, Vec<u16>),
+}
+
+/// Decodes a stack image for its NPY copy: 8- and 16-bit grey and RGB as stored, anything
+/// else as 8-bit RGB.
+fn npy_pixels(path: &Path) -> Result<NpyPixels> {
+    let img = read_image(path)
+        .map_err(|e| EvalError::io(path, format!("cannot decode: {}", e.message)))?;
+    let h = img.header();
+    if !matches!(h.layout, PixelLayout::Gray | PixelLayout::Rgb) {
+        return Ok(NpyPixels::U8(3, img.to_rgb8().data));
+    }
+    let c = h.layout.channels();
+    Ok(match img.into_u8() {
+        Ok(r) => NpyPixels::U8(c, r.data),
+        Err(img) => match img.into_u16() {
+            Ok(r) => NpyPixels::U16(c, r.data),
+            Err(img) => NpyPixels::U8(3, img.to_rgb8().data),
+        },
+    })
+}
+
 /// Writes the NPY copies of a rendered stack into `npy_dir`.
 fn write_npy(stack_dir: &Path, npy_dir: &Path) -> Result<()> {
-    std::fs::create_dir_all(npy_dir).map_err(|e| EvalError::io(npy_dir, e))?;
+    lcdepth_io::fs::create_dir_all(npy_dir)?;
     let m = StackManifest::read(stack_dir)?;
-    let decode = |rel: &str| -> Result<image::DynamicImage> {
-        let p = stack_dir.join(rel);
-        image::open(&p).map_err(|e| EvalError::io(&p, format!("cannot decode: {e}")))
-    };
-    enum Px {
-        U8(Vec<u8>),
-        U16(Vec<u16>),
-    }
-    let pixels = |img: image::DynamicImage| -> (usize, Px) {
-        use image::DynamicImage as D;
-        match img {
-            D::ImageLuma8(i) => (1, Px::U8(i.into_raw())),
-            D::ImageRgb8(i) => (3, Px::U8(i.into_raw())),
-            D::ImageLuma16(i) => (1, Px::U16(i.into_raw())),
-            D::ImageRgb16(i) => (3, Px::U16(i.into_raw())),
-            other => (3, Px::U8(other.to_rgb8().into_raw())),
-        }
-    };
     let shape = |k: Option<usize>, c: usize| -> Vec<usize> {
         let mut s: Vec<usize> = k.into_iter().collect();
         s.extend([m.height, m.width]);
@@ -497,11 +312,15 @@ fn write_npy(stack_dir: &Path, npy_dir: &Path) -> Result<()> {
     // Frames: one array, frame-major.
     let (mut c8, mut c16, mut channels) = (Vec::new(), Vec::new(), 0);
     for f in &m.frames {
-        let (c, px) = pixels(decode(&f.file)?);
-        channels = c;
-        match px {
-            Px::U8(v) => c8.extend(v),
-            Px::U16(v) => c16.extend(v),
+        match npy_pixels(&stack_dir.join(&f.file))? {
+            NpyPixels::U8(c, v) => {
+                channels = c;
+                c8.extend(v);
+            }
+            NpyPixels::U16(c, v) => {
+                channels = c;
+                c16.extend(v);
+            }
         }
     }
     let s = shape(Some(m.frames.len()), channels);
@@ -513,13 +332,11 @@ fn write_npy(stack_dir: &Path, npy_dir: &Path) -> Result<()> {
             encode_npy(&s, NpyData::U16(&c16))
         },
     )?;
-    let (c, px) = pixels(decode(&m.aif)?);
-    let s = shape(None, c);
     write(
         "aif.npy",
-        match &px {
-            Px::U8(v) => encode_npy(&s, NpyData::U8(v)),
-            Px::U16(v) => encode_npy(&s, NpyData::U16(v)),
+        match npy_pixels(&stack_dir.join(&m.aif))? {
+            NpyPixels::U8(c, v) => encode_npy(&shape(None, c), NpyData::U8(&v)),
+            NpyPixels::U16(c, v) => encode_npy(&shape(None, c), NpyData::U16(&v)),
         },
     )?;
     let depth = read_depth_exr(&stack_dir.join(&m.depth))?;
@@ -563,9 +380,7 @@ fn make_scene(
     };
     // Resume: a complete folder with the same record is kept.
     let record_path = target.join("scene.json");
-    if let Ok(text) = std::fs::read_to_string(&record_path)
-        && let Ok(old) = serde_json::from_str::<SceneRecord>(&text)
-    {
+    if let Ok(old) = lcdepth_io::json::read_json::<SceneRecord>(&record_path) {
         let same = SceneRecord {
             files: old.files.clone(),
             ..record.clone()
@@ -582,7 +397,7 @@ fn make_scene(
     let staging = StagingDir::new(&target)?;
     let dir = staging.path();
     let scene_dir = dir.join("scene");
-    std::fs::create_dir_all(&scene_dir).map_err(|e| EvalError::io(&scene_dir, e))?;
+    lcdepth_io::fs::create_dir_all(&scene_dir)?;
     for (name, bytes) in ctx.scene_files(&recipe)? {
         write_file_atomic(&scene_dir.join(&name), &bytes)?;
     }
@@ -605,16 +420,14 @@ fn make_scene(
     // the bytes do not depend on where the dataset is written.
     let mut m = StackManifest::read(&stack_dir)?;
     m.scene = "../scene/scene.gltf".into();
-    let p = stack_dir.join("stack.json");
-    let json = serde_json::to_string_pretty(&m).map_err(|e| EvalError::io(&p, e))?;
-    write_file_atomic(&p, json.as_bytes())?;
+    m.write(&stack_dir)?;
     write_npy(&stack_dir, &dir.join("npy"))?;
     for rel in list_files(dir)? {
         record.files.push(file_record(&dir.join(&rel), &rel)?);
     }
-    let mut text = serde_json::to_string_pretty(&record).expect("records always serialise");
-    text.push('\n');
-    write_file_atomic(&dir.join("scene.json"), text.as_bytes())?;
+    let p = dir.join("scene.json");
+    let text = record.to_json_string().map_err(|e| e.at(&p))?;
+    write_file_atomic(&p, text.as_bytes())?;
     staging.commit()?;
     Ok(record)
 }
@@ -641,7 +454,7 @@ pub fn generate(
     progress: &mut dyn FnMut(DatasetEvent),
 ) -> Result<PathBuf> {
     let (ctx, generator) = prepare(spec)?;
-    std::fs::create_dir_all(out).map_err(|e| EvalError::io(out, e))?;
+    lcdepth_io::fs::create_dir_all(out)?;
     let mine: Vec<usize> = (0..spec.count)
         .filter(|&i| shard.is_none_or(|s| s.contains(i)))
         .collect();
@@ -658,10 +471,7 @@ pub fn generate(
     let manifest = Manifest {
         format: MANIFEST_FORMAT.into(),
         version: MANIFEST_VERSION,
-        software: SoftwareRecord {
-            name: "lcdepth".into(),
-            version: env!("CARGO_PKG_VERSION").into(),
-        },
+        software: SoftwareRecord::lcdepth(env!("CARGO_PKG_VERSION")),
         seed: spec.seed,
         count: spec.count,
         shard,
@@ -672,7 +482,8 @@ pub fn generate(
     };
     let name = shard.map_or("manifest.json".to_string(), |s| s.manifest_name());
     let path = out.join(name);
-    write_file_atomic(&path, manifest.to_json_string().as_bytes())?;
+    let text = manifest.to_json_string().map_err(|e| e.at(&path))?;
+    write_file_atomic(&path, text.as_bytes())?;
     Ok(path)
 }
 
@@ -764,6 +575,7 @@ pub fn merge_shards(dir: &Path) -> Result<PathBuf> {
         ..first.clone()
     };
     let path = dir.join("manifest.json");
-    write_file_atomic(&path, merged.to_json_string().as_bytes())?;
+    let text = merged.to_json_string().map_err(|e| e.at(&path))?;
+    write_file_atomic(&path, text.as_bytes())?;
     Ok(path)
 }

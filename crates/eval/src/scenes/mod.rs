@@ -16,7 +16,7 @@ mod wallpaper;
 pub use card::{CARD_DEPTHS_M, CardLayout, card_layout};
 pub use wallpaper::{WallpaperLayout, wallpaper_layout};
 
-use crate::error::{EvalError, Result};
+use crate::error::Result;
 use std::path::{Path, PathBuf};
 
 /// Nearest focus distance (m) the scenes are built for: every object is large enough that the
@@ -42,13 +42,11 @@ impl SceneFiles {
     /// Write every file into `dir` (created if missing), each atomically (temporary file, then
     /// rename). Returns the paths written.
     pub fn write_to(&self, dir: &Path) -> Result<Vec<PathBuf>> {
-        std::fs::create_dir_all(dir).map_err(|e| EvalError::io(dir, e))?;
+        lcdepth_io::fs::create_dir_all(dir)?;
         let mut out = Vec::new();
         for (name, bytes) in &self.files {
             let path = dir.join(name);
-            let tmp = dir.join(format!(".{name}.tmp"));
-            std::fs::write(&tmp, bytes).map_err(|e| EvalError::io(&tmp, e))?;
-            std::fs::rename(&tmp, &path).map_err(|e| EvalError::io(&path, e))?;
+            lcdepth_io::write_file_atomic(&path, bytes)?;
             out.push(path);
         }
         Ok(out)

@@ -2,6 +2,7 @@
 //! sampler continues them without a seam. Every value is a pure function of (seed, texel).
 
 use crate::error::{EvalError, Result};
+use lcdepth_io::raster::{ImageRef, PixelLayout, PngCompression, SampleSlice, encode_png};
 use std::path::Path;
 
 /// An 8-bit sRGB RGB texture.
@@ -39,18 +40,13 @@ impl Texture {
 
     /// PNG bytes (8-bit RGB, best compression, adaptive filters: the same bytes every run).
     pub fn png_bytes(&self, path_for_errors: &Path) -> Result<Vec<u8>> {
-        use image::ImageEncoder;
-        use image::codecs::png::{CompressionType, FilterType, PngEncoder};
-        let mut out = Vec::new();
-        PngEncoder::new_with_quality(&mut out, CompressionType::Best, FilterType::Adaptive)
-            .write_image(
-                &self.rgb,
-                self.width as u32,
-                self.height as u32,
-                image::ExtendedColorType::Rgb8,
-            )
-            .map_err(|e| EvalError::io(path_for_errors, e))?;
-        Ok(out)
+        let img = ImageRef {
+            width: self.width,
+            height: self.height,
+            layout: PixelLayout::Rgb,
+            samples: SampleSlice::U8(&self.rgb),
+        };
+        encode_png(img, PngCompression::Best).map_err(|e| EvalError::io(path_for_errors, e))
     }
 }
 

@@ -142,9 +142,7 @@ impl SweepPlan {
             .collect();
         let d = keys::apply(&self.base, &pairs)?;
         let label = design_label(&self.axes, values);
-        let camera = d
-            .camera
-            .build(&self.config_dir)
+        let camera = lcdepth_render::io::build_camera(&d.camera, &self.config_dir)
             .map_err(|e| EvalError::Spec(format!("design {label}: {e}")))?;
         for s in &self.scenes {
             if let Some(r) = &s.regions {
@@ -490,14 +488,14 @@ impl SweepCsv {
                         t.push_str(&r.join(","));
                         t.push('\n');
                     }
-                    lcdepth_render::io::write_file_atomic(path, t.as_bytes())?;
+                    lcdepth_io::write_file_atomic(path, t.as_bytes())?;
                 }
             }
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
                 if let Some(p) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
                     std::fs::create_dir_all(p).map_err(|e| EvalError::io(p, e))?;
                 }
-                lcdepth_render::io::write_file_atomic(path, format!("{want}\n").as_bytes())?;
+                lcdepth_io::write_file_atomic(path, format!("{want}\n").as_bytes())?;
             }
             Err(e) => return Err(EvalError::io(path, e)),
         }
