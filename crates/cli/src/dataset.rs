@@ -6,7 +6,6 @@
 use crate::progress::Progress;
 use anyhow::{Context, Result, bail};
 use lcdepth_eval::dataset::{DatasetEvent, DatasetSpec, Manifest, Shard, generate, merge_shards};
-use lcdepth_optics::CameraConfig;
 use std::path::PathBuf;
 
 /// Default samples per pixel of dataset renders.
@@ -87,7 +86,7 @@ pub fn run(a: Args) -> Result<()> {
     }
     let count = a.count.context("--count is required")?;
     let shard = a.shard.as_deref().map(Shard::parse).transpose()?;
-    let (mut camera, config_dir) = CameraConfig::load(a.config.as_deref())?;
+    let (mut camera, config_dir) = lcdepth_render::io::load_camera_config(a.config.as_deref())?;
     if let Some(k) = a.frames {
         if k < 2 {
             bail!("--frames {k}: a stack needs at least 2 frames");

@@ -7,7 +7,7 @@ use lcdepth_dff::{Channels, Frame};
 use lcdepth_eval::EvalRegions;
 use lcdepth_eval::published::PAPER_TABLE2;
 use lcdepth_eval::report::{PipelineResults, Results};
-use lcdepth_render::io::{DepthMap, write_file_atomic};
+use lcdepth_io::{DepthMap, write_file_atomic};
 use plotters::prelude::*;
 use std::path::Path;
 

@@ -60,8 +60,8 @@ struct Report {
 }
 
 fn load(config: Option<&Path>) -> Result<(CameraConfig, Camera)> {
-    let (cfg, base) = CameraConfig::load(config)?;
-    let cam = cfg.build(&base).with_context(|| {
+    let (cfg, base) = lcdepth_render::io::load_camera_config(config)?;
+    let cam = lcdepth_render::io::build_camera(&cfg, &base).with_context(|| {
         config.map_or_else(|| "default camera".to_owned(), |p| p.display().to_string())
     })?;
     Ok((cfg, cam))
@@ -235,7 +235,7 @@ fn transient_for(
     if let Some(m) = model {
         c.transient.model = m;
     }
-    Ok(c.build(base)?)
+    Ok(lcdepth_render::io::build_camera(&c, base)?)
 }
 
 fn plots(cfg: &CameraConfig, cam: &Camera, dir: &Path, config: Option<&Path>) -> Result<()> {

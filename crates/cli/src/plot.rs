@@ -135,7 +135,7 @@ pub fn write_chart(dir: &Path, stem: &str, chart: &Chart) -> Result<()> {
     let mut png = Vec::new();
     img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
         .with_context(|| format!("{}: cannot encode", png_path.display()))?;
-    lcdepth_render::io::write_file_atomic(&png_path, &png)?;
+    lcdepth_io::write_file_atomic(&png_path, &png)?;
 
     let svg_path = dir.join(format!("{stem}.svg"));
     let mut svg = String::new();
@@ -144,6 +144,6 @@ pub fn write_chart(dir: &Path, stem: &str, chart: &Chart) -> Result<()> {
         chart,
     )
     .with_context(|| format!("{}: cannot draw the plot", svg_path.display()))?;
-    lcdepth_render::io::write_file_atomic(&svg_path, svg.as_bytes())?;
+    lcdepth_io::write_file_atomic(&svg_path, svg.as_bytes())?;
     Ok(())
 }

@@ -2,7 +2,6 @@
 
 use crate::progress::Progress;
 use anyhow::{Context, Result, bail};
-use lcdepth_optics::CameraConfig;
 use lcdepth_render::TextureFilter;
 use lcdepth_render::stack::{DEFAULT_SPP, RenderOptions, StackEvent, StackJob, render_stack};
 use std::path::PathBuf;
@@ -82,7 +81,7 @@ fn parse_rgb(flag: &str, s: &str) -> Result<[f32; 3]> {
 
 /// Runs the subcommand.
 pub fn run(a: Args) -> Result<()> {
-    let (mut cfg, config_dir) = CameraConfig::load(a.config.as_deref())?;
+    let (mut cfg, config_dir) = lcdepth_render::io::load_camera_config(a.config.as_deref())?;
     if let Some(n) = a.frames {
         cfg.capture.frame_count = n;
     }

@@ -16,7 +16,7 @@ use lcdepth_eval::experiment::{
     Calibration, OpenStack, Pipeline, RunRecord, RunSpec, SceneName, render_scene,
 };
 use lcdepth_eval::report::{PipelineResults, Results, markdown};
-use lcdepth_render::io::{StagingDir, write_file_atomic};
+use lcdepth_io::{StagingDir, write_file_atomic};
 use lcdepth_render::stack::StackEvent;
 use std::path::{Path, PathBuf};
 use std::time::Instant;

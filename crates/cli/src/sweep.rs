@@ -8,7 +8,6 @@ use anyhow::{Context, Result, bail};
 use lcdepth_dff::DffParams;
 use lcdepth_eval::sweep::keys::DesignSettings;
 use lcdepth_eval::sweep::{Axis, SweepEvent, SweepPlan, SweepScene, design_label, run_sweep};
-use lcdepth_optics::CameraConfig;
 use std::path::{Path, PathBuf};
 
 /// Arguments of `lcdepth sweep`.
@@ -64,7 +63,7 @@ pub enum BasePipeline {
 }
 
 fn plan(a: &Args) -> Result<SweepPlan> {
-    let (camera, config_dir) = CameraConfig::load(a.config.as_deref())?;
+    let (camera, config_dir) = lcdepth_render::io::load_camera_config(a.config.as_deref())?;
     let axes: Vec<Axis> = a
         .vary
         .iter()

@@ -121,10 +121,10 @@ fn solves_a_folder_and_writes_every_output() {
     ] {
         assert!(out.join(f).is_file(), "{f} missing");
     }
-    let exr = lcdepth_render::io::read_depth_exr(&out.join("depth.exr")).expect("exr");
+    let exr = lcdepth_io::read_depth_exr(&out.join("depth.exr")).expect("exr");
     let bytes = std::fs::read(out.join("depth.npy")).expect("npy");
     let (shape, npy) =
-        lcdepth_dff::npy::decode_npy_f32(&bytes, &out.join("depth.npy")).expect("npy parse");
+        lcdepth_io::npy::decode_npy_f32(&bytes, &out.join("depth.npy")).expect("npy parse");
     assert_eq!(shape, vec![H, W]);
     assert_eq!(npy, exr.data);
     // The plane is at 0.15 m = frame 2; most interior pixels come back there.
@@ -263,7 +263,7 @@ fn sixteen_bit_and_rgb_frames_are_read_in_8_bit_units() {
         let o = solve(dir, &out, &args);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let bytes = std::fs::read(out.join("depth.npy")).expect("npy");
-        lcdepth_dff::npy::decode_npy_f32(&bytes, &out.join("depth.npy"))
+        lcdepth_io::npy::decode_npy_f32(&bytes, &out.join("depth.npy"))
             .expect("npy")
             .1
     };
