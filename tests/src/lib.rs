@@ -84,10 +84,10 @@ pub fn fixed_power_config(width: usize, height: usize, p_lc_dpt: f64) -> CameraC
     cfg
 }
 
-/// The camera a configuration builds (relative paths resolve against the current folder),
+/// The camera a configuration builds (it may name no data files),
 /// at the default pose (at the origin, looking down −Z).
 pub fn build_camera(cfg: &CameraConfig) -> Camera {
-    cfg.build(Path::new(".")).unwrap()
+    cfg.build().unwrap()
 }
 
 /// A render camera for `cfg` at the default pose.

@@ -10,7 +10,7 @@ use lcdepth_eval::EvalRegions;
 use lcdepth_eval::experiment::Calibration;
 use lcdepth_eval::published::PAPER_TABLE2;
 use lcdepth_eval::report::{PipelineResults, Results};
-use lcdepth_render::io::DepthMap;
+use lcdepth_io::DepthMap;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -214,7 +214,7 @@ pub fn depth_figure(
         width: cw,
         height: ch,
         data: &cv.rgb,
-        color: image::ExtendedColorType::Rgb8,
+        layout: lcdepth_io::PixelLayout::Rgb,
     };
     write_png(path, &img)
 }
@@ -344,12 +344,15 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("depth_card.png");
         depth_figure(&path, &aif, &regions, &truth, &maps, &[0.096, 0.366]).unwrap();
-        let img = image::open(&path).unwrap().to_rgb8();
+        let img = lcdepth_io::raster::read_image(&path).unwrap().to_rgb8();
         let l = Layout::new(w, h, 4);
-        assert_eq!((img.width() as usize, img.height() as usize), l.size());
+        assert_eq!((img.width, img.height), l.size());
         let (ox, oy) = l.origin(0);
         let b = regions.rois[0].bbox;
-        let px = |x: usize, y: usize| img.get_pixel(x as u32, y as u32).0;
+        let px = |x: usize, y: usize| -> [u8; 3] {
+            let i = (y * img.width + x) * 3;
+            [img.data[i], img.data[i + 1], img.data[i + 2]]
+        };
         assert_eq!(px(ox + b.x0, oy + b.y0), [255, 255, 255], "ROI box");
         assert_eq!(px(ox + 1, oy + 1), [90, 90, 90], "AIF");
         let (tx, ty) = l.origin(1);

@@ -3,8 +3,9 @@
 //! either complete or absent.
 
 use anyhow::{Context, Result};
-use lcdepth_dff::npy::{NpyData, encode_npy};
-use lcdepth_render::io::{DepthMap, write_file_atomic};
+use lcdepth_io::npy::{NpyData, encode_npy};
+use lcdepth_io::raster::{ImageRef, PngCompression, SampleSlice, encode_png};
+use lcdepth_io::{DepthMap, PixelLayout, write_file_atomic};
 use std::path::Path;
 
 /// An 8-bit image in memory: `width × height` pixels, row-major, channels interleaved.
@@ -15,17 +16,19 @@ pub struct Image8<'a> {
     pub height: usize,
     /// `width · height · channels` samples.
     pub data: &'a [u8],
-    /// Gray (`L8`) or RGB (`Rgb8`).
-    pub color: image::ExtendedColorType,
+    /// Gray or RGB.
+    pub layout: PixelLayout,
 }
 
-/// Writes `img` as a PNG (fast compression, adaptive filter) to `path`.
+/// Writes `img` as a PNG (the encoder's default: fast compression, adaptive filter) to `path`.
 pub fn write_png(path: &Path, img: &Image8<'_>) -> Result<()> {
-    use image::ImageEncoder;
-    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
-    let mut bytes = Vec::new();
-    PngEncoder::new_with_quality(&mut bytes, CompressionType::Fast, FilterType::Adaptive)
-        .write_image(img.data, img.width as u32, img.height as u32, img.color)
+    let image = ImageRef {
+        width: img.width,
+        height: img.height,
+        layout: img.layout,
+        samples: SampleSlice::U8(img.data),
+    };
+    let bytes = encode_png(image, PngCompression::Default)
         .with_context(|| format!("{}: cannot encode", path.display()))?;
     Ok(write_file_atomic(path, &bytes)?)
 }
@@ -40,7 +43,7 @@ pub fn write_npy_f32(path: &Path, shape: &[usize], data: &[f32]) -> Result<()> {
 
 /// Writes a depth map (m) as the single-channel `Z` OpenEXR file of docs/stack-format.md.
 pub fn write_depth_exr(path: &Path, depth: &DepthMap) -> Result<()> {
-    Ok(lcdepth_render::io::write_depth_exr(path, depth)?)
+    Ok(lcdepth_io::write_depth_exr(path, depth)?)
 }
 
 /// Writes `value` as pretty-printed JSON (no trailing newline) to `path`.

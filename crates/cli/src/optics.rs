@@ -61,7 +61,7 @@ struct Report {
 
 fn load(config: &ConfigArgs) -> Result<(CameraConfig, Camera)> {
     let (cfg, base) = config.load()?;
-    let cam = cfg.build(&base).with_context(|| {
+    let cam = lcdepth_render::io::build_camera(&cfg, &base).with_context(|| {
         config
             .config
             .as_ref()
@@ -238,7 +238,7 @@ fn transient_for(
     if let Some(m) = model {
         c.transient.model = m;
     }
-    Ok(c.build(base)?)
+    Ok(lcdepth_render::io::build_camera(&c, base)?)
 }
 
 /// Samples per curve of the plots.

@@ -17,7 +17,7 @@ use lcdepth_eval::experiment::{
     Calibration, OpenStack, Pipeline, RunRecord, RunSpec, SceneName, render_scene,
 };
 use lcdepth_eval::report::{Results, markdown, result_name};
-use lcdepth_render::io::StagingDir;
+use lcdepth_io::StagingDir;
 use lcdepth_render::stack::StackEvent;
 use std::path::{Path, PathBuf};
 use std::time::Instant;

@@ -5,7 +5,7 @@
 use crate::files::{Image8, write_depth_exr, write_json, write_npy_f32, write_png};
 use anyhow::Result;
 use lcdepth_dff::{Channels, DepthResult, DffParams, FocusCalibration};
-use lcdepth_render::io::DepthMap;
+use lcdepth_io::DepthMap;
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -47,7 +47,7 @@ pub fn write_solution(dir: &Path, s: &Solution<'_>) -> Result<()> {
                 width: cv.w,
                 height: cv.h,
                 data: &cv.rgb,
-                color: image::ExtendedColorType::Rgb8,
+                layout: lcdepth_io::PixelLayout::Rgb,
             };
             write_png(&dir.join("depth.png"), &img)
         }),
@@ -58,7 +58,7 @@ pub fn write_solution(dir: &Path, s: &Solution<'_>) -> Result<()> {
                 width: w,
                 height: h,
                 data: &conf,
-                color: image::ExtendedColorType::L8,
+                layout: lcdepth_io::PixelLayout::Gray,
             };
             write_png(&dir.join("confidence.png"), &img)
         }),
@@ -83,15 +83,15 @@ fn to_u8(v: f32) -> u8 {
 /// `aif.png`: the all-in-focus image, gray or RGB like the frames.
 fn write_aif(path: &Path, r: &DepthResult) -> Result<()> {
     let aif: Vec<u8> = r.aif.data.iter().map(|&v| to_u8(v)).collect();
-    let color = match r.aif.channels {
-        Channels::Gray => image::ExtendedColorType::L8,
-        Channels::Rgb => image::ExtendedColorType::Rgb8,
+    let layout = match r.aif.channels {
+        Channels::Gray => lcdepth_io::PixelLayout::Gray,
+        Channels::Rgb => lcdepth_io::PixelLayout::Rgb,
     };
     let img = Image8 {
         width: r.width,
         height: r.height,
         data: &aif,
-        color,
+        layout,
     };
     write_png(path, &img)
 }

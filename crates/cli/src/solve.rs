@@ -13,7 +13,7 @@ use lcdepth_dff::input::{StackInput, open_folder, open_stack_json};
 use lcdepth_dff::{
     DepthResult, DffParams, FocusMeasure, FrameSource, GuideKind, Pipeline, SolveEvent, solve,
 };
-use lcdepth_render::io::StagingDir;
+use lcdepth_io::StagingDir;
 use std::path::PathBuf;
 use std::time::Instant;
 

@@ -128,7 +128,7 @@ pub fn write_chart(dir: &Path, stem: &str, chart: &Chart) -> Result<()> {
             width: w as usize,
             height: h as usize,
             data: &rgb,
-            color: image::ExtendedColorType::Rgb8,
+            layout: lcdepth_io::PixelLayout::Rgb,
         },
     )?;
 

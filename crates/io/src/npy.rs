@@ -1,9 +1,10 @@
-//! A small writer (and reader, for checks) of NumPy `.npy` files, format version 1.0.
+//! NumPy `.npy` files, format version 1.0: a writer for f32, u8 and u16 arrays and a reader of
+//! f32 arrays.
 
-use crate::DffError;
+use crate::error::IoError;
 use std::path::Path;
 
-/// Element types we write.
+/// A C-order array's elements.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum NpyData<'a> {
     /// `<f4`.
@@ -32,6 +33,9 @@ impl NpyData<'_> {
 }
 
 /// Encodes a C-order array of `shape` as `.npy` bytes.
+///
+/// # Panics
+/// If the product of `shape` is not the number of elements (a programming error).
 pub fn encode_npy(shape: &[usize], data: NpyData<'_>) -> Vec<u8> {
     assert_eq!(
         shape.iter().product::<usize>(),
@@ -69,9 +73,10 @@ pub fn encode_npy(shape: &[usize], data: NpyData<'_>) -> Vec<u8> {
     out
 }
 
-/// Parses a version-1.0 `.npy` of little-endian f32, returning (shape, data).
-pub fn decode_npy_f32(bytes: &[u8], path: &Path) -> Result<(Vec<usize>, Vec<f32>), DffError> {
-    let bad = |m: &str| DffError::io(path, format!("not a v1.0 <f4 .npy file: {m}"));
+/// Parses a version-1.0 `.npy` of little-endian f32, returning (shape, data); `path` names
+/// the file in errors.
+pub fn decode_npy_f32(bytes: &[u8], path: &Path) -> Result<(Vec<usize>, Vec<f32>), IoError> {
+    let bad = |m: &str| IoError::new(path, format!("not a v1.0 <f4 .npy file: {m}"));
     if bytes.len() < 10 || &bytes[..8] != b"\x93NUMPY\x01\x00" {
         return Err(bad("magic"));
     }
@@ -102,6 +107,11 @@ pub fn decode_npy_f32(bytes: &[u8], path: &Path) -> Result<(Vec<usize>, Vec<f32>
     ))
 }
 
+/// Reads and parses a version-1.0 `.npy` file of little-endian f32 (see [`decode_npy_f32`]).
+pub fn read_npy_f32(path: &Path) -> Result<(Vec<usize>, Vec<f32>), IoError> {
+    decode_npy_f32(&crate::fs::read_bytes(path)?, path)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -118,5 +128,7 @@ mod tests {
         assert_eq!(back, data);
         let u = encode_npy(&[5], NpyData::U8(&[1, 2, 3, 4, 5]));
         assert!(String::from_utf8_lossy(&u[10..]).contains("'shape': (5,)"));
+        let e = decode_npy_f32(&u, Path::new("u.npy")).expect_err("not f32");
+        assert_eq!(e.to_string(), "u.npy: not a v1.0 <f4 .npy file: descr");
     }
 }
