@@ -25,8 +25,7 @@ impl TempDir {
     pub fn new(tag: &str) -> Self {
         static NEXT: AtomicUsize = AtomicUsize::new(0);
         let n = NEXT.fetch_add(1, Ordering::Relaxed);
-        let path =
-            std::env::temp_dir().join(format!("lcdepth-{tag}-{}-{n}", std::process::id()));
+        let path = std::env::temp_dir().join(format!("lcdepth-{tag}-{}-{n}", std::process::id()));
         let _ = std::fs::remove_dir_all(&path);
         std::fs::create_dir_all(&path).unwrap();
         Self { path }
@@ -123,7 +122,10 @@ mod tests {
         std::fs::write(a.join("f"), b"x").unwrap();
         let p = a.path().to_owned();
         drop(a);
-        assert_eq!(p.exists(), std::env::var_os("LCDEPTH_KEEP_TEST_DIRS").is_some());
+        assert_eq!(
+            p.exists(),
+            std::env::var_os("LCDEPTH_KEEP_TEST_DIRS").is_some()
+        );
     }
 
     #[test]

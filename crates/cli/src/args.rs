@@ -64,7 +64,9 @@ impl ConfigArgs {
     /// The configuration (the paper's camera without `--config`) and the folder its relative
     /// paths resolve against.
     pub fn load(&self) -> Result<(CameraConfig, PathBuf)> {
-        Ok(lcdepth_render::io::load_camera_config(self.config.as_deref())?)
+        Ok(lcdepth_render::io::load_camera_config(
+            self.config.as_deref(),
+        )?)
     }
 }
 

@@ -1,5 +1,7 @@
 //! `lcdepth optics` end to end: JSON output against the optics crate, and bad configs.
 
+#![allow(clippy::unwrap_used)]
+
 use std::path::PathBuf;
 use std::process::Command;
 

@@ -1,6 +1,8 @@
 //! `lcdepth render` end to end: a small stack, progress lines, and bad input → exit code 2,
 //! one line naming the file and element, no output folder.
 
+#![allow(clippy::unwrap_used)]
+
 use lcdepth_render::gltf_build::{Card, CardMaterial, SceneBuilder};
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -145,7 +145,7 @@ fn frames_of_different_sizes_are_rejected() {
     let csv = write_stack(&d);
     image::save_buffer(
         d.join("frame_3.png"),
-        &vec![100u8; 20 * 10],
+        &[100u8; 20 * 10],
         20,
         10,
         image::ExtendedColorType::L8,

@@ -743,21 +743,21 @@ pub fn solve(
     if width == 0 || height == 0 {
         return Err(DffError::param("frames", "empty frame size"));
     }
-    if let Some(g) = &params.aggregation {
-        if !(g.eps > 0.0 && g.eps.is_finite()) {
-            return Err(DffError::param(
-                "gf eps",
-                format!("{} must be finite and > 0", g.eps),
-            ));
-        }
+    if let Some(g) = &params.aggregation
+        && !(g.eps > 0.0 && g.eps.is_finite())
+    {
+        return Err(DffError::param(
+            "gf eps",
+            format!("{} must be finite and > 0", g.eps),
+        ));
     }
-    if let Some(r) = &params.refine {
-        if !(r.eps > 0.0 && r.eps.is_finite() && r.lambda >= 0.0 && r.lambda.is_finite()) {
-            return Err(DffError::param(
-                "refine",
-                "eps must be > 0 and lambda ≥ 0, both finite",
-            ));
-        }
+    if let Some(r) = &params.refine
+        && !(r.eps > 0.0 && r.eps.is_finite() && r.lambda >= 0.0 && r.lambda.is_finite())
+    {
+        return Err(DffError::param(
+            "refine",
+            "eps must be > 0 and lambda ≥ 0, both finite",
+        ));
     }
     let t0 = Instant::now();
     let channels = source.channels();
@@ -842,15 +842,15 @@ pub fn solve(
             let (fl, fr) = ((s.left as f64).max(floor), (s.right as f64).max(floor));
             let curv = 2.0 * l0 - fl.ln() - fr.ln();
             let mut t = m as f64;
-            if params.subframe {
-                if let Some(mu) = gaussian_peak([verg[m - 1], verg[m], verg[m + 1]], [fl, f0, fr]) {
-                    // Keep the peak between the two neighbouring frames.
-                    t = if (mu - verg[m]) * (verg[m - 1] - verg[m]) > 0.0 {
-                        calibration.index_between(mu, m, m - 1)
-                    } else {
-                        calibration.index_between(mu, m, m + 1)
-                    };
-                }
+            if params.subframe
+                && let Some(mu) = gaussian_peak([verg[m - 1], verg[m], verg[m + 1]], [fl, f0, fr])
+            {
+                // Keep the peak between the two neighbouring frames.
+                t = if (mu - verg[m]) * (verg[m - 1] - verg[m]) > 0.0 {
+                    calibration.index_between(mu, m, m - 1)
+                } else {
+                    calibration.index_between(mu, m, m + 1)
+                };
             }
             (t as f32, curv as f32)
         })

@@ -57,7 +57,7 @@ pub struct SweepCsv {
     pub rows: Vec<Vec<String>>,
 }
 
-fn comma_free<'a>(cells: &'a [String]) -> Option<&'a String> {
+fn comma_free(cells: &[String]) -> Option<&String> {
     cells.iter().find(|c| c.contains(',') || c.contains('\n'))
 }
 

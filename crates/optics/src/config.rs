@@ -506,7 +506,7 @@ impl CameraConfig {
         for &w in &p.wavelengths_nm {
             positive("psf.wavelengths_nm", w)?;
         }
-        if p.oversample == 0 || p.oversample % 2 == 0 {
+        if p.oversample == 0 || p.oversample.is_multiple_of(2) {
             return Err(OpticsError::invalid(
                 "psf.oversample",
                 format!("must be odd, got {}", p.oversample),

@@ -40,6 +40,15 @@ pub mod transient;
 pub mod units;
 pub mod zernike;
 
+pub use calibration::FrameFocus;
+pub use config::{Camera, CameraConfig};
+pub use error::{OpticsError, Result};
+pub use paper::Dof;
+pub use system::{CameraRay, LensSystem, refract_thin_lens};
+pub use timing::{CaptureTiming, TimeWindow};
+pub use transient::{SwitchDirection, Transient, TransientShape};
+pub use units::{Diopters, Meters, Seconds};
+
 #[cfg(test)]
 pub(crate) mod test_util {
     /// Rounds to 4 significant digits (how DESIGN.md states its test values).
@@ -49,12 +58,3 @@ pub(crate) mod test_util {
         (x * s).round() / s
     }
 }
-
-pub use calibration::FrameFocus;
-pub use config::{Camera, CameraConfig};
-pub use error::{OpticsError, Result};
-pub use paper::Dof;
-pub use system::{CameraRay, LensSystem, refract_thin_lens};
-pub use timing::{CaptureTiming, TimeWindow};
-pub use transient::{SwitchDirection, Transient, TransientShape};
-pub use units::{Diopters, Meters, Seconds};

@@ -137,7 +137,7 @@ fn validate(pupil: &PupilSpec, s: &PsfSampling) -> Result<()> {
     pos("psf.pupil_distance", pupil.distance_m)?;
     pos("psf.wavelengths_nm", pupil.wavelength_m)?;
     pos("sensor.pixel_pitch_um", s.pixel_pitch_m)?;
-    if s.oversample == 0 || s.oversample % 2 == 0 {
+    if s.oversample == 0 || s.oversample.is_multiple_of(2) {
         return Err(OpticsError::invalid(
             "psf.oversample",
             format!("must be odd, got {}", s.oversample),

@@ -179,7 +179,7 @@ impl LensSystem {
         let s = self.lc_to_sensor(p_lc);
         // M.b = s.a·x + s.b = 0  →  x = −s.b / s.a.
         let x = -s.b / s.a;
-        (x.is_finite() && x > 0.0).then(|| Meters(x + self.lc_to_main.0))
+        (x.is_finite() && x > 0.0).then_some(Meters(x + self.lc_to_main.0))
     }
 
     /// The LC power that puts depth `z` in focus, in closed form (the inverse of

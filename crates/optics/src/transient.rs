@@ -119,28 +119,28 @@ impl MeasuredCurve {
                     ),
                 ));
             }
-            if let Some(n) = ncols.filter(|_| !t.is_empty()) {
-                if n != nums.len() {
-                    return Err(err(
-                        i + 1,
-                        format!(
-                            "expected {n} columns like the lines before, got {}",
-                            nums.len()
-                        ),
-                    ));
-                }
+            if let Some(n) = ncols.filter(|_| !t.is_empty())
+                && n != nums.len()
+            {
+                return Err(err(
+                    i + 1,
+                    format!(
+                        "expected {n} columns like the lines before, got {}",
+                        nums.len()
+                    ),
+                ));
             }
             ncols = Some(nums.len());
             if nums.iter().any(|v| !v.is_finite()) {
                 return Err(err(i + 1, "non-finite value".into()));
             }
-            if let Some(&last) = t.last() {
-                if nums[0] <= last {
-                    return Err(err(
-                        i + 1,
-                        format!("times must increase strictly ({} after {last})", nums[0]),
-                    ));
-                }
+            if let Some(&last) = t.last()
+                && nums[0] <= last
+            {
+                return Err(err(
+                    i + 1,
+                    format!("times must increase strictly ({} after {last})", nums[0]),
+                ));
             }
             t.push(nums[0]);
             p.push(nums[1]);

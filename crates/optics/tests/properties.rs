@@ -1,5 +1,7 @@
 //! Property tests of the exact lens system over random powers, depths and field points.
 
+#![allow(clippy::unwrap_used)]
+
 use glam::DVec2;
 use lcdepth_optics::{Diopters, LensSystem, Meters};
 use proptest::prelude::*;

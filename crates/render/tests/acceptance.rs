@@ -1,6 +1,8 @@
 //! Acceptance checks of the renderer against independent truth: the optics crate's formulas
 //! (depth, blur diameter, focus distance) and geometric invariants (no focus breathing).
 
+#![allow(clippy::unwrap_used)]
+
 use glam::Vec3;
 use lcdepth_optics::{CameraConfig, Meters};
 use lcdepth_render::camera::{CameraPose, RenderCamera};
@@ -356,7 +358,6 @@ fn point_light_irradiance_and_shadows_follow_the_inverse_square_law() {
         cards: vec![plane.clone()],
         lights: vec![light],
         ambient_radiance: None,
-        ..Default::default()
     };
     let (scene, dir) = load(&b, "light");
     assert_eq!(
@@ -394,7 +395,6 @@ fn point_light_irradiance_and_shadows_follow_the_inverse_square_law() {
             cards,
             lights: vec![side.clone()],
             ambient_radiance: Some([0.25; 3]),
-            ..Default::default()
         };
         let (scene, dir) = load(&b, "shadow");
         let img = renderer(&scene, &cam, 4).all_in_focus();

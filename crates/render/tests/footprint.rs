@@ -3,6 +3,8 @@
 //! equal samples, and converge to it), and the point lookups themselves where the surface is
 //! in focus (bit for bit: a sample's share of an in-focus pixel is below a texel).
 
+#![allow(clippy::unwrap_used)]
+
 use glam::Vec3;
 use lcdepth_optics::config::TransientModel;
 use lcdepth_optics::{CameraConfig, Diopters};

@@ -4,6 +4,8 @@
 //! wave-optics defocus PSF, the sharpest row band of a rolling-shutter frame, the unfocused
 //! ordinary-ray image without a polariser, and byte-identical stacks with 1 and 2 threads.
 
+#![allow(clippy::unwrap_used)]
+
 use glam::Vec3;
 use lcdepth_optics::config::TransientModel;
 use lcdepth_optics::defocus::{esf_from_lsf, lsf_from_radial, radial_psf, w020_for_blur};

@@ -5,6 +5,8 @@
 //! with the same bits as one ray at a time. A test binary of its own: the switch is
 //! process-wide.
 
+#![allow(clippy::unwrap_used)]
+
 use glam::Vec3;
 use lcdepth_optics::CameraConfig;
 use lcdepth_render::camera::{CameraPose, RenderCamera};

@@ -1,6 +1,8 @@
 //! The stack on disk: layout, stack.json contents, determinism across thread counts, and no
 //! folder left behind on failure.
 
+#![allow(clippy::unwrap_used)]
+
 use lcdepth_io::raster::{PixelLayout, read_image_header};
 use lcdepth_io::read_depth_exr;
 use lcdepth_optics::CameraConfig;
