@@ -36,10 +36,6 @@ impl TempDir {
         &self.path
     }
 
-    /// `self.path().join(rel)`.
-    pub fn join(&self, rel: impl AsRef<Path>) -> PathBuf {
-        self.path.join(rel)
-    }
 }
 
 impl Drop for TempDir {
@@ -50,10 +46,34 @@ impl Drop for TempDir {
     }
 }
 
+impl std::ops::Deref for TempDir {
+    type Target = Path;
+
+    fn deref(&self) -> &Path {
+        &self.path
+    }
+}
+
 impl AsRef<Path> for TempDir {
     fn as_ref(&self) -> &Path {
         &self.path
     }
+}
+
+/// `<tmp>/lcdepth-<tag>-<pid>`, emptied and created: a scratch folder the test removes itself
+/// when it passes (left behind on failure, to look at). `tag` must be unique within the test
+/// binary.
+pub fn scratch_dir(tag: &str) -> PathBuf {
+    let d = scratch_path(tag);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// [`scratch_dir`]'s path, removed but not created (for commands that must create it).
+pub fn scratch_path(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("lcdepth-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
 }
 
 /// The workspace root (the folder of the top-level Cargo.toml).

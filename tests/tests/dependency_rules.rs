@@ -32,6 +32,11 @@ const RULES: &[Rule] = &[
         why: "the kernels take buffers, not domain types",
     },
     Rule {
+        from: "lcdepth-io",
+        forbidden: None,
+        why: "files and formats know no physics, so the solver can use them without it",
+    },
+    Rule {
         from: "lcdepth-dff",
         forbidden: Some(&[
             "lcdepth-render",
@@ -157,6 +162,7 @@ fn a_broken_rule_is_reported_even_through_another_crate() {
     edge(&mut g, "lcdepth-eval", &["lcdepth-cli"]);
     let v = violations(&g, RULES);
     assert!(v.iter().any(|l| l.starts_with("lcdepth-dff depends on")));
+    assert!(v.iter().any(|l| l.starts_with("lcdepth-io depends on")));
     assert!(v.iter().any(|l| l.starts_with("lcdepth-eval depends on")));
     assert!(v.iter().any(|l| l.contains("the binary")));
     assert!(violations(&Graph::new(), RULES).is_empty());

@@ -14,7 +14,6 @@ use lcdepth_eval::experiment::{
     Calibration, OpenStack, Pipeline, RunSpec, SceneName, render_scene,
 };
 use lcdepth_eval::report::PipelineResults;
-use std::path::PathBuf;
 use std::sync::OnceLock;
 
 /// Frames of the reduced stacks: the paper's 80 (the frame spacing is part of what is tested).
@@ -29,27 +28,16 @@ const WALL_MEAN: f64 = 0.021;
 const WALL_MAX: f64 = 0.041;
 const CLEARLY: f64 = 0.75;
 
-struct TempDir(PathBuf);
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
 /// Renders `scene` and returns the (paper, refined) results.
 fn run(scene: SceneName) -> (PipelineResults, PipelineResults) {
-    let tmp = TempDir(std::env::temp_dir().join(format!(
-        "lcdepth-accuracy-{}-{}",
-        scene.name(),
-        std::process::id()
-    )));
+    let tmp = lcdepth_tests::TempDir::new(&format!("accuracy-{}", scene.name()));
     let mut spec = RunSpec::paper(SPP);
     spec.frames = FRAMES;
     spec.binning = BINNING;
-    let scenes = tmp.0.join("scenes");
+    let scenes = tmp.join("scenes");
     let gltf = scene.write_to(&scenes).expect("scene");
     let regions = scene.regions(&scenes).expect("regions");
-    let dir = render_scene(&gltf, &spec, &tmp.0.join(scene.name()), |_| {}).expect("render");
+    let dir = render_scene(&gltf, &spec, &tmp.join(scene.name()), |_| {}).expect("render");
     let stack = OpenStack::open(&dir).expect("open stack");
     let mut out = [PipelineResults::default(), PipelineResults::default()];
     for (k, pipeline) in Pipeline::ALL.into_iter().enumerate() {

@@ -10,9 +10,7 @@ use std::path::Path;
 
 #[test]
 fn dff_reads_a_rendered_stack_with_the_optics_focus_distances() {
-    let dir = std::env::temp_dir().join(format!("lcdepth-contract-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = lcdepth_tests::scratch_dir("contract");
     let b = SceneBuilder {
         cards: vec![Card {
             name: "card".into(),

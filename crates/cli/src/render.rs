@@ -48,15 +48,8 @@ pub struct Args {
     /// Texture lookups of camera samples: "footprint" filters each sample's share of what
     /// its pixel sees through the stop (mip pyramid, where the glTF sampler's minFilter
     /// allows mipmaps); "point" looks up the full-resolution texture.
-    #[arg(long, value_enum, default_value_t = TextureFilterArg::Footprint)]
-    texture_filter: TextureFilterArg,
-}
-
-/// `--texture-filter` values.
-#[derive(Clone, Copy, clap::ValueEnum)]
-enum TextureFilterArg {
-    Footprint,
-    Point,
+    #[arg(long, value_enum, default_value_t = TextureFilter::Footprint)]
+    texture_filter: TextureFilter,
 }
 
 fn parse_rgb(flag: &str, s: &str) -> Result<[f32; 3]> {
@@ -94,10 +87,7 @@ pub fn run(a: Args) -> Result<()> {
         background_radiance: parse_rgb("background", &a.background)?,
         exposure_scale: a.exposure_scale,
         camera_node: a.camera.clone(),
-        texture_filter: match a.texture_filter {
-            TextureFilterArg::Footprint => TextureFilter::Footprint,
-            TextureFilterArg::Point => TextureFilter::Point,
-        },
+        texture_filter: a.texture_filter,
     };
     let pool = a.threads.pool()?;
     let start = Instant::now();

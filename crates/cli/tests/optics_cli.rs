@@ -10,9 +10,7 @@ fn lcdepth() -> Command {
 }
 
 fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("lcdepth-optics-cli-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    lcdepth_tests::scratch_dir(&format!("optics-cli-{name}"))
 }
 
 #[test]
@@ -119,7 +117,7 @@ fn plots_are_written() {
             );
         }
     }
-    let img = image::open(dir.join("focus_vs_power.png")).unwrap();
-    assert_eq!((img.width(), img.height()), (900, 560));
+    let img = lcdepth_io::raster::read_image_header(&dir.join("focus_vs_power.png")).unwrap();
+    assert_eq!((img.width, img.height), (900, 560));
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -3,15 +3,14 @@
 
 #![allow(clippy::unwrap_used)]
 
+use lcdepth_render::TextureFilter;
 use lcdepth_render::gltf_build::{Card, CardMaterial, SceneBuilder};
+use lcdepth_render::stack::StackManifest;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn tmp_dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("lcdepth-cli-render-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    lcdepth_tests::scratch_dir(&format!("cli-render-{tag}"))
 }
 
 fn lcdepth(args: &[&str]) -> std::process::Output {
@@ -85,18 +84,18 @@ fn renders_a_small_stack() {
     assert!(o.status.success(), "{err}");
     // Not a terminal: plain progress lines ending with the last step.
     assert!(err.contains("frames: 4/4"), "{err}");
-    let m: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("stack.json")).unwrap()).unwrap();
-    assert_eq!(m["width"], 32);
-    assert_eq!(m["height"], 24);
-    assert_eq!(m["seed"], 5);
-    assert_eq!(m["render"]["spp"], 2);
-    assert_eq!(m["render"]["texture_filter"], "footprint");
-    assert_eq!(m["frames"].as_array().unwrap().len(), 3);
-    assert_eq!(m["camera_config"]["sensor"]["pixel_pitch_um"], 2.2);
+    let m = StackManifest::read(&out).unwrap();
+    assert_eq!((m.width, m.height, m.seed), (32, 24, 5));
+    assert_eq!(m.physics.render.spp, 2);
+    assert_eq!(m.physics.render.texture_filter, TextureFilter::Footprint);
+    assert_eq!(m.frames.len(), 3);
+    assert_eq!(m.physics.camera_config.sensor.pixel_pitch_um, 2.2);
     // A white diffuse card under the default ambient (1.0, no lights) is at 80 % of full scale.
-    let aif = image::open(out.join("aif.png")).unwrap().to_rgb8();
-    assert_eq!(aif.get_pixel(16, 12).0, [204, 204, 204]);
+    let aif = lcdepth_io::raster::read_image(&out.join("aif.png"))
+        .unwrap()
+        .to_rgb8();
+    let i = (12 * aif.width + 16) * 3;
+    assert_eq!(aif.data[i..i + 3], [204, 204, 204]);
     assert_eq!(
         entries(&out),
         ["aif.png", "depth.exr", "frames", "stack.json"]
@@ -127,9 +126,8 @@ fn texture_filter_option_is_recorded() {
         ],
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let m: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("stack.json")).unwrap()).unwrap();
-    assert_eq!(m["render"]["texture_filter"], "point");
+    let m = StackManifest::read(&out).unwrap();
+    assert_eq!(m.physics.render.texture_filter, TextureFilter::Point);
     // An unknown value is a usage error (clap: exit 2) that names the accepted ones.
     let bad = render(&s, &dir.join("bad"), &["--texture-filter", "mipmap"]);
     assert_eq!(bad.status.code(), Some(2));

@@ -2,6 +2,9 @@
 //! written on bad input.
 
 use lcdepth_dff::synth::{BlurModel, render_stack, texture};
+use lcdepth_io::PixelLayout::{self, Gray, Rgb};
+use lcdepth_io::raster::SampleSlice::{self, U8, U16};
+use lcdepth_io::raster::{ImageRef, PngCompression, read_image, read_image_header};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -9,10 +12,18 @@ const W: usize = 40;
 const H: usize = 32;
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("lcdepth-solve-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("temp dir");
-    d
+    lcdepth_tests::scratch_dir(&format!("solve-test-{name}"))
+}
+
+/// Writes a test frame as PNG.
+fn write_png(path: &Path, w: usize, h: usize, layout: PixelLayout, samples: SampleSlice<'_>) {
+    let img = ImageRef {
+        width: w,
+        height: h,
+        layout,
+        samples,
+    };
+    lcdepth_io::raster::write_png(path, img, PngCompression::Default).expect("write frame");
 }
 
 fn focus() -> Vec<f64> {
@@ -35,14 +46,7 @@ fn write_stack(dir: &Path) -> PathBuf {
         },
     );
     for (i, f) in frames.iter().enumerate() {
-        image::save_buffer(
-            dir.join(format!("frame_{i}.png")),
-            f,
-            W as u32,
-            H as u32,
-            image::ExtendedColorType::L8,
-        )
-        .expect("write frame");
+        write_png(&dir.join(format!("frame_{i}.png")), W, H, Gray, U8(f));
     }
     let csv = dir.join("focus.csv");
     let text: String = focus().iter().map(|z| format!("{z}\n")).collect();
@@ -134,23 +138,16 @@ fn solves_a_folder_and_writes_every_output() {
         "{near} of {} pixels near 0.15 m",
         W * H
     );
-    let png = image::open(out.join("depth.png")).expect("depth.png");
-    assert_eq!(png.width() as usize, W);
-    assert!(png.height() as usize > H, "scale bar below the map");
+    let png = read_image_header(&out.join("depth.png")).expect("depth.png");
+    assert_eq!(png.width, W);
+    assert!(png.height > H, "scale bar below the map");
 }
 
 #[test]
 fn frames_of_different_sizes_are_rejected() {
     let d = tmp("sizes");
     let csv = write_stack(&d);
-    image::save_buffer(
-        d.join("frame_3.png"),
-        &[100u8; 20 * 10],
-        20,
-        10,
-        image::ExtendedColorType::L8,
-    )
-    .expect("write");
+    write_png(&d.join("frame_3.png"), 20, 10, Gray, U8(&[100u8; 20 * 10]));
     let out = d.join("out");
     assert_rejected(&solve_csv(&d, &out, &csv), &out, "frame_3.png");
 }
@@ -233,23 +230,15 @@ fn sixteen_bit_and_rgb_frames_are_read_in_8_bit_units() {
     let d16 = tmp("bits16");
     let drgb = tmp("rgb");
     for i in 0..focus().len() {
-        let img = image::open(d8.join(format!("frame_{i}.png")))
+        let img = read_image(&d8.join(format!("frame_{i}.png")))
             .expect("frame")
-            .to_luma8();
-        let wide: Vec<u16> = img.as_raw().iter().map(|&v| v as u16 * 257).collect();
-        let buf = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(W as u32, H as u32, wide)
-            .expect("buffer");
-        buf.save(d16.join(format!("frame_{i}.png")))
-            .expect("write 16-bit");
-        let rgb: Vec<u8> = img.as_raw().iter().flat_map(|&v| [v, v, v]).collect();
-        image::save_buffer(
-            drgb.join(format!("frame_{i}.png")),
-            &rgb,
-            W as u32,
-            H as u32,
-            image::ExtendedColorType::Rgb8,
-        )
-        .expect("write rgb");
+            .into_u8()
+            .expect("8-bit frame");
+        assert_eq!(img.layout, Gray);
+        let wide: Vec<u16> = img.data.iter().map(|&v| v as u16 * 257).collect();
+        write_png(&d16.join(format!("frame_{i}.png")), W, H, Gray, U16(&wide));
+        let rgb: Vec<u8> = img.data.iter().flat_map(|&v| [v, v, v]).collect();
+        write_png(&drgb.join(format!("frame_{i}.png")), W, H, Rgb, U8(&rgb));
     }
     let depth_of = |dir: &Path, extra: &[&str]| {
         let out = dir.join("out");
@@ -282,6 +271,6 @@ fn sixteen_bit_and_rgb_frames_are_read_in_8_bit_units() {
         "{same} of {} pixels agree",
         z8.len()
     );
-    let aif = image::open(drgb.join("out/aif.png")).expect("aif");
-    assert_eq!(aif.color(), image::ColorType::Rgb8);
+    let aif = read_image_header(&drgb.join("out/aif.png")).expect("aif");
+    assert_eq!((aif.layout, aif.bits_per_sample), (Rgb, 8));
 }

@@ -297,8 +297,7 @@ fn refinement_reduces_error_where_texture_is_missing() {
 #[test]
 fn decoding_into_a_reused_frame_gives_the_same_frame_as_a_fresh_decode() {
     use lcdepth_dff::input::{load_frame, load_frame_into};
-    let dir = std::env::temp_dir().join(format!("lcdepth-dff-load-into-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
+    let dir = lcdepth_tests::scratch_dir("dff-load-into");
     use lcdepth_io::raster::{PixelLayout, PngCompression, Raster, write_png};
     let (w, h) = (13usize, 7usize);
     let v = |i: usize| ((i * 37 + 11) % 256) as u8;

@@ -19,9 +19,7 @@ fn root() -> PathBuf {
 }
 
 fn tmp(name: &str) -> PathBuf {
-    let p = std::env::temp_dir().join(format!("lcdepth-dataset-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&p);
-    p
+    lcdepth_tests::scratch_path(&format!("dataset-{name}"))
 }
 
 /// The committed example's camera: 64 × 48 px of 22 µm (the paper's view), few frames.

@@ -24,9 +24,7 @@ fn scenes_dir() -> PathBuf {
 }
 
 fn tmp(name: &str) -> PathBuf {
-    let p = std::env::temp_dir().join(format!("lcdepth-sweep-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&p);
-    p
+    lcdepth_tests::scratch_path(&format!("sweep-{name}"))
 }
 
 fn plan(frames: &str) -> SweepPlan {

@@ -26,6 +26,7 @@ pub struct ShadingSettings {
 
 /// How camera samples look up textures.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "snake_case")]
 pub enum TextureFilter {
     /// Each sample filters the texture over its share of what the pixel sees through the

@@ -4,8 +4,8 @@
 #![allow(clippy::unwrap_used)]
 
 use glam::Vec3;
-use lcdepth_optics::{CameraConfig, Meters};
-use lcdepth_render::camera::{CameraPose, RenderCamera};
+use lcdepth_optics::Meters;
+use lcdepth_render::camera::RenderCamera;
 use lcdepth_render::film::{FrameRenderer, RadianceImage, SampleSettings};
 use lcdepth_render::gltf_build::{Card, CardMaterial, SceneBuilder, png_rgb8};
 use lcdepth_render::shading::ShadingSettings;
@@ -13,10 +13,7 @@ use lcdepth_render::{Scene, load_gltf};
 use std::path::PathBuf;
 
 fn tmp_dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("lcdepth-render-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    lcdepth_tests::scratch_dir(&format!("render-{tag}"))
 }
 
 fn load(b: &SceneBuilder, tag: &str) -> (Scene, PathBuf) {
@@ -27,16 +24,8 @@ fn load(b: &SceneBuilder, tag: &str) -> (Scene, PathBuf) {
 }
 
 fn camera(width: usize, height: usize, frames: usize) -> RenderCamera {
-    let mut cfg = CameraConfig::default();
-    cfg.sensor.width_px = width;
-    cfg.sensor.height_px = height;
-    cfg.capture.frame_count = frames;
-    // Keep the paper's frame rate (80 frames over the 3.3 s switch) only when frames = 80;
-    // fewer frames spread over the same switch.
-    RenderCamera {
-        optics: cfg.build().unwrap(),
-        pose: CameraPose::default(),
-    }
+    // Fewer frames than the paper's 80 spread over the same switch.
+    lcdepth_tests::render_camera(&lcdepth_tests::camera_config(width, height, frames))
 }
 
 fn renderer<'a>(scene: &'a Scene, cam: &'a RenderCamera, spp: u32) -> FrameRenderer<'a> {

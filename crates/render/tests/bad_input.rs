@@ -12,10 +12,7 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 
 fn tmp_dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("lcdepth-bad-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    lcdepth_tests::scratch_dir(&format!("bad-{tag}"))
 }
 
 /// One triangle: positions (3 × VEC3 f32) then indices (3 × u16), as one buffer.

@@ -24,10 +24,7 @@ use lcdepth_render::{Scene, load_gltf, render_stack_with};
 use std::path::{Path, PathBuf};
 
 fn tmp_dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("lcdepth-formation-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    lcdepth_tests::scratch_dir(&format!("formation-{tag}"))
 }
 
 fn load(b: &SceneBuilder, tag: &str) -> (Scene, PathBuf) {

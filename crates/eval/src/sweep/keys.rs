@@ -218,11 +218,9 @@ pub fn apply(base: &DesignSettings, pairs: &[(String, String)]) -> Result<Design
             }
             "sensor.binning" => d.camera = bin_sensor(&d.camera, parse_usize(key, v)?)?,
             "dff.pipeline" => {
-                d.dff = match v.trim() {
-                    "paper" => DffParams::paper(),
-                    "refined" => DffParams::refined(),
-                    _ => return Err(bad(key, v, "expected paper or refined")),
-                }
+                d.dff = lcdepth_dff::Pipeline::by_name(v.trim())
+                    .ok_or_else(|| bad(key, v, "expected paper or refined"))?
+                    .params();
             }
             "dff.measure" => {
                 d.dff.measure = FocusMeasure::by_name(v.trim()).ok_or_else(|| {
