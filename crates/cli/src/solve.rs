@@ -9,10 +9,10 @@ use crate::progress::Progress;
 use anyhow::{Context, Result, bail};
 use clap::ValueEnum;
 use lcdepth_dff::input::{StackInput, open_folder, open_stack_json};
-use lcdepth_io::npy::{NpyData, encode_npy};
 use lcdepth_dff::{
     Channels, DepthResult, DffParams, FocusMeasure, FrameSource, GuideKind, SolveEvent, solve,
 };
+use lcdepth_io::npy::{NpyData, encode_npy};
 use lcdepth_io::{DepthMap, StagingDir, write_depth_exr, write_file_atomic};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};

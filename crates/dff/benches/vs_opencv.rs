@@ -256,6 +256,33 @@ fn python_ok(py: &Path) -> bool {
         .unwrap_or(false)
 }
 
+/// The Python that runs the reference (`LCDEPTH_PYTHON`, if it imports numpy and
+/// cv2.ximgproc) and the reference script (`LCDEPTH_DFF_REF`).
+fn reference_python(root: &Path) -> (Option<PathBuf>, PathBuf) {
+    let py = std::env::var("LCDEPTH_PYTHON").ok().map(PathBuf::from);
+    let script = std::env::var("LCDEPTH_DFF_REF")
+        .map(PathBuf::from)
+        .unwrap_or_else(|_| root.join("../shared/bench/dff_ref.py"));
+    let py = match py {
+        Some(p) if python_ok(&p) && script.is_file() => Some(p),
+        Some(p) => {
+            println!(
+                "reference skipped: {} cannot import numpy + cv2.ximgproc, or {} is missing",
+                p.display(),
+                script.display()
+            );
+            None
+        }
+        None => {
+            println!(
+                "reference skipped: set LCDEPTH_PYTHON to a Python with numpy and opencv-contrib-python-headless"
+            );
+            None
+        }
+    };
+    (py, script)
+}
+
 fn main() {
     // `cargo bench` passes `--bench`; nothing else is accepted.
     let root = workspace_root();
@@ -313,27 +340,7 @@ fn main() {
     let mut ours1 = Series::new("lcdepth solve --no-refine --threads 1");
     let mut full = Series::new(&format!("lcdepth solve (with refinement, {cores} thr.)"));
     let mut reference = Series::new("dff_ref.py --radii 10 --eps 1e-3 --repeat 1");
-    let py = std::env::var("LCDEPTH_PYTHON").ok().map(PathBuf::from);
-    let script = std::env::var("LCDEPTH_DFF_REF")
-        .map(PathBuf::from)
-        .unwrap_or_else(|_| root.join("../shared/bench/dff_ref.py"));
-    let py = match py {
-        Some(p) if python_ok(&p) && script.is_file() => Some(p),
-        Some(p) => {
-            println!(
-                "reference skipped: {} cannot import numpy + cv2.ximgproc, or {} is missing",
-                p.display(),
-                script.display()
-            );
-            None
-        }
-        None => {
-            println!(
-                "reference skipped: set LCDEPTH_PYTHON to a Python with numpy and opencv-contrib-python-headless"
-            );
-            None
-        }
-    };
+    let (py, script) = reference_python(&root);
     let ref_args = vec![
         s(&script),
         "--stack".into(),
@@ -372,6 +379,15 @@ fn main() {
     println!("{}", ours.line());
     println!("{}", ours1.line());
     println!("{}", full.line());
+    print_refinement(&work, &full, &ours);
+    if py.is_some() {
+        print_reference(&reference, &ours, &ours1, cores);
+    }
+}
+
+/// The refinement's cost: process medians with and without it, and the in-process stage time
+/// and iterations from `solve.json`.
+fn print_refinement(work: &Path, full: &Series, ours: &Series) {
     let refine_extra = full.median() - ours.median();
     type Summary = SolveSummary<serde_json::Value, serde_json::Value, serde_json::Value>;
     let solve = lcdepth_io::json::read_json::<Summary>(&work.join("out-full/solve.json")).ok();
@@ -382,46 +398,48 @@ fn main() {
         timing["refine_s"].as_f64().unwrap_or(f64::NAN),
         refine["iterations"]
     );
-    if py.is_some() {
-        println!("{}", reference.line());
-        let ratio = reference.median() / ours.median();
-        let ratio1 = reference.median() / ours1.median();
+}
+
+/// The reference's times beside ours, and its own stage timings.
+fn print_reference(reference: &Series, ours: &Series, ours1: &Series, cores: usize) {
+    println!("{}", reference.line());
+    let ratio = reference.median() / ours.median();
+    let ratio1 = reference.median() / ours1.median();
+    println!(
+        "speed-up, whole process wall time: {ratio:.1}× ({cores} threads), {ratio1:.1}× (1 thread); target ≥ 10×"
+    );
+    println!(
+        "CPU time (user + sys) ratio: {:.1}× ({cores} threads), {:.1}× (1 thread)",
+        reference.cpu_median() / ours.cpu_median(),
+        reference.cpu_median() / ours1.cpu_median()
+    );
+    if let Ok(l) = std::fs::read_to_string("/proc/loadavg") {
+        println!("load average at the end: {}", l.trim());
+    }
+    // The reference prints per-stage medians; its pipeline proper is load_png + TOTAL.
+    let out = &reference.last_stdout;
+    let load_png = out
+        .lines()
+        .find(|l| l.starts_with("load 80 PNG"))
+        .and_then(|l| l.split_whitespace().rev().nth(1)?.parse::<f64>().ok());
+    let total = out
+        .lines()
+        .find(|l| l.trim_start().starts_with("10 "))
+        .and_then(|l| {
+            let cols: Vec<&str> = l.split('|').collect();
+            cols.get(1)?.split_whitespace().nth(4)?.parse::<f64>().ok()
+        });
+    if let (Some(lp), Some(t)) = (load_png, total) {
         println!(
-            "speed-up, whole process wall time: {ratio:.1}× ({cores} threads), {ratio1:.1}× (1 thread); target ≥ 10×"
+            "reference's own stage timings: PNG load {lp:.3} s + FM/WTA/GF/WTA/AIF {t:.3} s = {:.3} s → ratio vs that {:.1}×",
+            lp + t,
+            (lp + t) / ours.median()
         );
-        println!(
-            "CPU time (user + sys) ratio: {:.1}× ({cores} threads), {:.1}× (1 thread)",
-            reference.cpu_median() / ours.cpu_median(),
-            reference.cpu_median() / ours1.cpu_median()
-        );
-        if let Ok(l) = std::fs::read_to_string("/proc/loadavg") {
-            println!("load average at the end: {}", l.trim());
-        }
-        // The reference prints per-stage medians; its pipeline proper is load_png + TOTAL.
-        let out = &reference.last_stdout;
-        let load_png = out
-            .lines()
-            .find(|l| l.starts_with("load 80 PNG"))
-            .and_then(|l| l.split_whitespace().rev().nth(1)?.parse::<f64>().ok());
-        let total = out
-            .lines()
-            .find(|l| l.trim_start().starts_with("10 "))
-            .and_then(|l| {
-                let cols: Vec<&str> = l.split('|').collect();
-                cols.get(1)?.split_whitespace().nth(4)?.parse::<f64>().ok()
-            });
-        if let (Some(lp), Some(t)) = (load_png, total) {
-            println!(
-                "reference's own stage timings: PNG load {lp:.3} s + FM/WTA/GF/WTA/AIF {t:.3} s = {:.3} s → ratio vs that {:.1}×",
-                lp + t,
-                (lp + t) / ours.median()
-            );
-        }
-        for l in out
-            .lines()
-            .filter(|l| l.contains("MAE") || l.trim_start().starts_with("10 "))
-        {
-            println!("  ref | {l}");
-        }
+    }
+    for l in out
+        .lines()
+        .filter(|l| l.contains("MAE") || l.trim_start().starts_with("10 "))
+    {
+        println!("  ref | {l}");
     }
 }

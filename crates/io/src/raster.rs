@@ -225,7 +225,7 @@ impl DecodedImage {
         header_of(self.0.color(), (self.0.width(), self.0.height()))
     }
 
-    /// The samples if they are 8-bit, as stored (alpha kept).
+    /// The samples as stored (alpha kept) if they are 8-bit; otherwise the image back.
     pub fn into_u8(self) -> Result<Raster<u8>, Self> {
         let h = self.header();
         let data = match self.0 {
@@ -238,7 +238,7 @@ impl DecodedImage {
         Ok(raster(h, data))
     }
 
-    /// The samples if they are 16-bit, as stored (alpha kept).
+    /// The samples as stored (alpha kept) if they are 16-bit; otherwise the image back.
     pub fn into_u16(self) -> Result<Raster<u16>, Self> {
         let h = self.header();
         let data = match self.0 {

@@ -57,7 +57,8 @@ pub struct SweepCsv {
     pub rows: Vec<Vec<String>>,
 }
 
-fn comma_free<'a>(cells: &'a [String]) -> Option<&'a String> {
+/// The first cell that holds a comma or a line break, if any.
+fn cell_with_comma(cells: &[String]) -> Option<&String> {
     cells.iter().find(|c| c.contains(',') || c.contains('\n'))
 }
 
@@ -65,7 +66,7 @@ impl SweepCsv {
     /// Opens (or creates) `path` for `header`. An existing file must have the same header; a
     /// last line cut short by an interruption is dropped.
     pub fn open(path: &Path, header: Vec<String>) -> Result<Self, IoError> {
-        if let Some(c) = comma_free(&header) {
+        if let Some(c) = cell_with_comma(&header) {
             return Err(IoError::new(path, format!("column '{c}' contains a comma")));
         }
         let want = header.join(",");
@@ -157,7 +158,7 @@ impl SweepCsv {
                 ),
             ));
         }
-        if let Some(c) = comma_free(&row) {
+        if let Some(c) = cell_with_comma(&row) {
             return Err(IoError::new(
                 &self.path,
                 format!("value '{c}' contains a comma"),

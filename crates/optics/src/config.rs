@@ -506,7 +506,7 @@ impl CameraConfig {
         for &w in &p.wavelengths_nm {
             positive("psf.wavelengths_nm", w)?;
         }
-        if p.oversample == 0 || p.oversample % 2 == 0 {
+        if p.oversample.is_multiple_of(2) {
             return Err(OpticsError::invalid(
                 "psf.oversample",
                 format!("must be odd, got {}", p.oversample),
@@ -903,6 +903,7 @@ impl Camera {
 
 #[cfg(test)]
 mod tests {
+    #![allow(clippy::unwrap_used)]
     use super::*;
 
     /// Parses `text` as `lens.toml` (as `lcdepth_io` reads the file) and builds it.

@@ -357,6 +357,7 @@ pub fn demosaic_bilinear(mosaic: &[f64], w: usize, h: usize) -> Vec<f64> {
 
 #[cfg(test)]
 mod tests {
+    #![allow(clippy::unwrap_used)]
     use super::*;
 
     #[test]
