@@ -118,19 +118,30 @@ pub struct DepthResult {
     pub timing: Timing,
 }
 
-/// Per-pixel running state of the fold.
+/// Per-pixel running state of the fold (labels as u32, the width of the masks the fold selects
+/// with).
 #[derive(Debug, Clone, Copy)]
 struct PixelState {
+    /// Largest raw FM so far (eq. 6).
     d0_best: f32,
+    /// Largest FM_c so far (eq. 8).
     best: f32,
+    /// FM_c of the frame before the FM_c winner (NaN if none).
     left: f32,
+    /// FM_c of the frame after the FM_c winner (NaN until it is folded).
     right: f32,
+    /// Largest local maximum of the FM_c curve.
     lm1: f32,
+    /// Second largest local maximum of the FM_c curve.
     lm2: f32,
+    /// FM_c of the last folded frame.
     prev1: f32,
+    /// FM_c of the frame before that.
     prev2: f32,
-    d0_idx: u16,
-    idx: u16,
+    /// Frame of `d0_best`.
+    d0_idx: u32,
+    /// Frame of `best`.
+    idx: u32,
 }
 
 impl PixelState {
@@ -154,6 +165,125 @@ impl PixelState {
             self.lm1 = v;
         } else if v > self.lm2 {
             self.lm2 = v;
+        }
+    }
+
+    /// Folds frame `step.index` with FM `f` and FM_c `q` into the state: strict `>` for the
+    /// winners, the top-2 local maxima of the FM_c curve, the winner's neighbours. Branch-free;
+    /// `S` chooses how it selects ([`Select`]). Returns "this frame is the new FM_c winner",
+    /// for the AIF.
+    #[inline(always)]
+    fn fold<S: Select>(&mut self, step: &FrameStep, f: f32, q: f32) -> S {
+        let up0 = S::of(f > self.d0_best);
+        self.d0_best = up0.f32(f, self.d0_best);
+        self.d0_idx = up0.u32(step.index, self.d0_idx);
+        let v = S::of(q.abs() < step.floor).f32(0.0, q);
+        let (p1, p2) = (self.prev1, self.prev2);
+        // Frame index-1 is a local maximum of the FM_c curve (at index 0, p1 is NaN: never).
+        let is_lm = S::of(step.first).or(S::of(p1 > p2)).and(S::of(p1 >= v));
+        let m = is_lm.f32(p1, f32::NEG_INFINITY);
+        let lo = S::of(m < self.lm1).f32(m, self.lm1);
+        self.lm2 = S::of(lo > self.lm2).f32(lo, self.lm2);
+        self.lm1 = S::of(m > self.lm1).f32(m, self.lm1);
+        let r = S::of(self.idx == step.prev_index).f32(v, self.right);
+        let win = S::of(v > self.best);
+        self.best = win.f32(v, self.best);
+        self.idx = win.u32(step.index, self.idx);
+        self.left = win.f32(p1, self.left);
+        self.right = win.f32(f32::NAN, r);
+        self.prev2 = p1;
+        self.prev1 = v;
+        win
+    }
+}
+
+/// How the fold selects between two values: with a `bool` (compare and select: the fastest
+/// scalar code) or with a [`Mask`] (and/or on the bits: a loop over pixels vectorises). Both
+/// give the same values.
+trait Select: Copy {
+    /// The selector of condition `c`.
+    fn of(c: bool) -> Self;
+    /// Both conditions.
+    fn and(self, other: Self) -> Self;
+    /// Either condition.
+    fn or(self, other: Self) -> Self;
+    /// `a` if the condition holds, else `b`.
+    fn f32(self, a: f32, b: f32) -> f32;
+    /// `a` if the condition holds, else `b`.
+    fn u32(self, a: u32, b: u32) -> u32;
+}
+
+impl Select for bool {
+    #[inline(always)]
+    fn of(c: bool) -> Self {
+        c
+    }
+    #[inline(always)]
+    fn and(self, other: Self) -> Self {
+        self & other
+    }
+    #[inline(always)]
+    fn or(self, other: Self) -> Self {
+        self | other
+    }
+    #[inline(always)]
+    fn f32(self, a: f32, b: f32) -> f32 {
+        if self { a } else { b }
+    }
+    #[inline(always)]
+    fn u32(self, a: u32, b: u32) -> u32 {
+        if self { a } else { b }
+    }
+}
+
+/// A condition as a bit mask: all ones (true) or zero.
+#[derive(Debug, Clone, Copy)]
+struct Mask(u32);
+
+impl Select for Mask {
+    #[inline(always)]
+    fn of(c: bool) -> Self {
+        Self((c as u32).wrapping_neg())
+    }
+    #[inline(always)]
+    fn and(self, other: Self) -> Self {
+        Self(self.0 & other.0)
+    }
+    #[inline(always)]
+    fn or(self, other: Self) -> Self {
+        Self(self.0 | other.0)
+    }
+    #[inline(always)]
+    fn f32(self, a: f32, b: f32) -> f32 {
+        f32::from_bits((a.to_bits() & self.0) | (b.to_bits() & !self.0))
+    }
+    #[inline(always)]
+    fn u32(self, a: u32, b: u32) -> u32 {
+        (a & self.0) | (b & !self.0)
+    }
+}
+
+/// What the per-pixel fold needs to know of the frame being folded.
+#[derive(Debug, Clone, Copy)]
+struct FrameStep {
+    /// Frame index.
+    index: u32,
+    /// `index − 1` (wrapping: at frame 0 no label equals it).
+    prev_index: u32,
+    /// Frame 1 (frame 0 counts as a local maximum if it is not below frame 1).
+    first: bool,
+    /// FM_c values with |v| < floor count as 0.
+    floor: f32,
+}
+
+impl FrameStep {
+    fn new(index: usize, floor: f32) -> Self {
+        let index = index as u32;
+        Self {
+            index,
+            prev_index: index.wrapping_sub(1),
+            first: index == 1,
+            floor,
         }
     }
 }
@@ -395,7 +525,8 @@ fn max_abs(v: &[f32]) -> f32 {
 /// Rows per parallel chunk of the fold (any value gives the same result).
 const FOLD_ROWS: usize = 8;
 
-/// The fold's per-pixel running state, one plane per field (so that the fold vectorises).
+/// The fold's per-pixel running state, one plane per field of [`PixelState`] (so that the
+/// fold vectorises).
 struct FoldState {
     d0_best: Vec<f32>,
     best: Vec<f32>,
@@ -409,7 +540,7 @@ struct FoldState {
     idx: Vec<u32>,
 }
 
-/// One band of rows of [`FoldState`] (and of the AIF).
+/// One band of pixels of [`FoldState`], and their AIF samples (`nc` per pixel).
 struct FoldBand<'a> {
     d0_best: &'a mut [f32],
     best: &'a mut [f32],
@@ -436,42 +567,34 @@ impl FoldState {
             lm2: vec![i.lm2; len],
             prev1: vec![i.prev1; len],
             prev2: vec![i.prev2; len],
-            d0_idx: vec![i.d0_idx as u32; len],
-            idx: vec![i.idx as u32; len],
+            d0_idx: vec![i.d0_idx; len],
+            idx: vec![i.idx; len],
         }
     }
 
-    /// Bands of `chunk` pixels.
+    /// Consecutive bands of `chunk` pixels (the last one may be shorter); `aif` has `nc`
+    /// samples per pixel.
     fn bands<'a>(&'a mut self, aif: &'a mut [f32], chunk: usize, nc: usize) -> Vec<FoldBand<'a>> {
-        let mut it = (
-            self.d0_best.chunks_mut(chunk),
-            self.best.chunks_mut(chunk),
-            self.left.chunks_mut(chunk),
-            self.right.chunks_mut(chunk),
-            self.lm1.chunks_mut(chunk),
-            self.lm2.chunks_mut(chunk),
-            self.prev1.chunks_mut(chunk),
-            self.prev2.chunks_mut(chunk),
-            self.d0_idx.chunks_mut(chunk),
-            self.idx.chunks_mut(chunk),
-            aif.chunks_mut(chunk * nc),
-        );
+        let mut rest = FoldBand {
+            d0_best: &mut self.d0_best,
+            best: &mut self.best,
+            left: &mut self.left,
+            right: &mut self.right,
+            lm1: &mut self.lm1,
+            lm2: &mut self.lm2,
+            prev1: &mut self.prev1,
+            prev2: &mut self.prev2,
+            d0_idx: &mut self.d0_idx,
+            idx: &mut self.idx,
+            aif,
+        };
         let mut out = Vec::new();
-        for d0_best in it.0.by_ref() {
-            out.push(FoldBand {
-                d0_best,
-                best: it.1.next().expect("band"),
-                left: it.2.next().expect("band"),
-                right: it.3.next().expect("band"),
-                lm1: it.4.next().expect("band"),
-                lm2: it.5.next().expect("band"),
-                prev1: it.6.next().expect("band"),
-                prev2: it.7.next().expect("band"),
-                d0_idx: it.8.next().expect("band"),
-                idx: it.9.next().expect("band"),
-                aif: it.10.next().expect("band"),
-            });
+        while rest.len() > chunk {
+            let (band, tail) = rest.split_at(chunk, nc);
+            out.push(band);
+            rest = tail;
         }
+        out.push(rest);
         out
     }
 
@@ -485,8 +608,106 @@ impl FoldState {
             lm2: self.lm2[k],
             prev1: self.prev1[k],
             prev2: self.prev2[k],
-            d0_idx: self.d0_idx[k] as u16,
-            idx: self.idx[k] as u16,
+            d0_idx: self.d0_idx[k],
+            idx: self.idx[k],
+        }
+    }
+}
+
+impl<'a> FoldBand<'a> {
+    /// Pixels in the band.
+    fn len(&self) -> usize {
+        self.best.len()
+    }
+
+    /// The first `mid` pixels and the rest.
+    fn split_at(self, mid: usize, nc: usize) -> (Self, Self) {
+        let (d0_best, d0_best_r) = self.d0_best.split_at_mut(mid);
+        let (best, best_r) = self.best.split_at_mut(mid);
+        let (left, left_r) = self.left.split_at_mut(mid);
+        let (right, right_r) = self.right.split_at_mut(mid);
+        let (lm1, lm1_r) = self.lm1.split_at_mut(mid);
+        let (lm2, lm2_r) = self.lm2.split_at_mut(mid);
+        let (prev1, prev1_r) = self.prev1.split_at_mut(mid);
+        let (prev2, prev2_r) = self.prev2.split_at_mut(mid);
+        let (d0_idx, d0_idx_r) = self.d0_idx.split_at_mut(mid);
+        let (idx, idx_r) = self.idx.split_at_mut(mid);
+        let (aif, aif_r) = self.aif.split_at_mut(mid * nc);
+        let head = FoldBand {
+            d0_best,
+            best,
+            left,
+            right,
+            lm1,
+            lm2,
+            prev1,
+            prev2,
+            d0_idx,
+            idx,
+            aif,
+        };
+        let tail = FoldBand {
+            d0_best: d0_best_r,
+            best: best_r,
+            left: left_r,
+            right: right_r,
+            lm1: lm1_r,
+            lm2: lm2_r,
+            prev1: prev1_r,
+            prev2: prev2_r,
+            d0_idx: d0_idx_r,
+            idx: idx_r,
+            aif: aif_r,
+        };
+        (head, tail)
+    }
+
+    #[inline(always)]
+    fn get(&self, k: usize) -> PixelState {
+        PixelState {
+            d0_best: self.d0_best[k],
+            best: self.best[k],
+            left: self.left[k],
+            right: self.right[k],
+            lm1: self.lm1[k],
+            lm2: self.lm2[k],
+            prev1: self.prev1[k],
+            prev2: self.prev2[k],
+            d0_idx: self.d0_idx[k],
+            idx: self.idx[k],
+        }
+    }
+
+    #[inline(always)]
+    fn set(&mut self, k: usize, s: PixelState) {
+        self.d0_best[k] = s.d0_best;
+        self.best[k] = s.best;
+        self.left[k] = s.left;
+        self.right[k] = s.right;
+        self.lm1[k] = s.lm1;
+        self.lm2[k] = s.lm2;
+        self.prev1[k] = s.prev1;
+        self.prev2[k] = s.prev2;
+        self.d0_idx[k] = s.d0_idx;
+        self.idx[k] = s.idx;
+    }
+
+    /// The same band with every plane cut to exactly `n` pixels (so that a loop over `0..n`
+    /// needs no bounds checks).
+    #[inline(always)]
+    fn first(&mut self, n: usize, nc: usize) -> FoldBand<'_> {
+        FoldBand {
+            d0_best: &mut self.d0_best[..n],
+            best: &mut self.best[..n],
+            left: &mut self.left[..n],
+            right: &mut self.right[..n],
+            lm1: &mut self.lm1[..n],
+            lm2: &mut self.lm2[..n],
+            prev1: &mut self.prev1[..n],
+            prev2: &mut self.prev2[..n],
+            d0_idx: &mut self.d0_idx[..n],
+            idx: &mut self.idx[..n],
+            aif: &mut self.aif[..n * nc],
         }
     }
 }
@@ -508,182 +729,61 @@ fn fold(
         .into_par_iter()
         .enumerate()
         .for_each(|(c, mut band)| {
-            let base = c * chunk;
+            let r = c * chunk..c * chunk + band.len();
             // Frame-major inside the band: the band's state stays in cache across the chunk.
             for (j, f) in frames.iter().enumerate() {
-                let index = start + j;
-                if nc == 3 {
-                    let (FmPlane::F32(fm), Samples::F32(data)) = (f.fm, f.samples) else {
-                        unreachable!("RGB frames take the float path");
-                    };
-                    fold_band::<3>(&mut band, base, index, fm, f.q, f.floor, data);
-                    continue;
-                }
-                let n = band.best.len();
-                let r = base..base + n;
+                let step = FrameStep::new(start + j, f.floor);
                 let q = &f.q[r.clone()];
-                let b = &mut band;
-                let planes = [
-                    &mut *b.d0_best,
-                    &mut *b.best,
-                    &mut *b.left,
-                    &mut *b.right,
-                    &mut *b.lm1,
-                    &mut *b.lm2,
-                    &mut *b.prev1,
-                    &mut *b.prev2,
-                    &mut *b.aif,
-                ];
-                let labels = [&mut *b.d0_idx, &mut *b.idx];
-                match (f.fm, f.samples) {
-                    (FmPlane::F32(fm), Samples::F32(d)) => {
-                        let (fm, d) = (&fm[r.clone()], &d[r]);
+                match (f.fm, f.samples, nc) {
+                    (FmPlane::F32(fm), Samples::F32(d), 3) => {
+                        let (fm, d) = (&fm[r.clone()], &d[r.start * 3..r.end * 3]);
+                        fold_pixels::<3, bool, _, _>(&mut band, step, fm, 1.0, q, d);
+                    }
+                    (FmPlane::F32(fm), Samples::F32(d), 1) => {
+                        let (fm, d) = (&fm[r.clone()], &d[r.clone()]);
                         lcdepth_simd::run(|| {
-                            fold_gray(index, fm, 1.0, q, f.floor, d, planes, labels)
+                            fold_pixels::<1, Mask, _, _>(&mut band, step, fm, 1.0, q, d)
                         });
                     }
-                    (FmPlane::Sums(fm, scale), Samples::U8(d)) => {
-                        let (fm, d) = (&fm[r.clone()], &d[r]);
+                    (FmPlane::Sums(fm, scale), Samples::U8(d), 1) => {
+                        let (fm, d) = (&fm[r.clone()], &d[r.clone()]);
                         lcdepth_simd::run(|| {
-                            fold_gray(index, fm, scale, q, f.floor, d, planes, labels)
+                            fold_pixels::<1, Mask, _, _>(&mut band, step, fm, scale, q, d)
                         });
                     }
-                    _ => unreachable!("a lane's FM and samples come from the same path"),
+                    _ => unreachable!(
+                        "a lane's FM and samples come from the same path; RGB frames take the float path"
+                    ),
                 }
             }
         });
 }
 
-/// Folds frame `index` into one band; branch-free per pixel, same operations as the scalar rules:
-/// strict `>` for the winners, the top-2 local maxima of the FM_c curve, the winner's neighbours.
+/// Folds one frame into one band, pixel by pixel ([`PixelState::fold`], selecting with `S`):
+/// FM is `fm[k] · fm_scale` (`fm_scale` = 1 for f32 planes), read exactly as on the float path;
+/// `data` holds `NC` samples per pixel. Gray frames select with [`Mask`] and are called
+/// through [`lcdepth_simd::run`] (the loop vectorises); RGB frames (interleaved AIF samples)
+/// select with `bool`.
 #[inline(always)]
-fn fold_band<const NC: usize>(
-    b: &mut FoldBand<'_>,
-    base: usize,
-    index: usize,
-    fm: &[f32],
-    q: &[f32],
-    floor: f32,
-    data: &[f32],
-) {
-    let n = b.best.len();
-    let i = index as u32;
-    let fm = &fm[base..base + n];
-    let q = &q[base..base + n];
-    let data = &data[base * NC..(base + n) * NC];
-    let (d0_best, d0_idx) = (&mut b.d0_best[..n], &mut b.d0_idx[..n]);
-    let (best, idx) = (&mut b.best[..n], &mut b.idx[..n]);
-    let (left, right) = (&mut b.left[..n], &mut b.right[..n]);
-    let (lm1, lm2) = (&mut b.lm1[..n], &mut b.lm2[..n]);
-    let (prev1, prev2) = (&mut b.prev1[..n], &mut b.prev2[..n]);
-    let aif = &mut b.aif[..n * NC];
-    for k in 0..n {
-        let f = fm[k];
-        let up0 = f > d0_best[k];
-        d0_best[k] = if up0 { f } else { d0_best[k] };
-        d0_idx[k] = if up0 { i } else { d0_idx[k] };
-        let v = if q[k].abs() < floor { 0.0 } else { q[k] };
-        let (p1, p2) = (prev1[k], prev2[k]);
-        let mut r = right[k];
-        if index >= 1 {
-            // Is frame index-1 a local maximum of the FM_c curve? (top-2 update)
-            let is_lm = (index == 1 || p1 > p2) && p1 >= v;
-            let m = if is_lm { p1 } else { f32::NEG_INFINITY };
-            lm2[k] = lm2[k].max(lm1[k].min(m));
-            lm1[k] = lm1[k].max(m);
-            r = if idx[k] == i - 1 { v } else { r };
-        }
-        let win = v > best[k];
-        best[k] = if win { v } else { best[k] };
-        idx[k] = if win { i } else { idx[k] };
-        left[k] = if win { p1 } else { left[k] };
-        right[k] = if win { f32::NAN } else { r };
-        for c in 0..NC {
-            aif[k * NC + c] = if win {
-                data[k * NC + c]
-            } else {
-                aif[k * NC + c]
-            };
-        }
-        prev2[k] = p1;
-        prev1[k] = v;
-    }
-}
-
-#[inline(always)]
-fn sel(m: u32, a: f32, b: f32) -> f32 {
-    f32::from_bits((a.to_bits() & m) | (b.to_bits() & !m))
-}
-
-#[inline(always)]
-fn mask(c: bool) -> u32 {
-    (c as u32).wrapping_neg()
-}
-
-/// [`fold_band`] for gray frames, the same rules written with bit masks so that the loop
-/// vectorises (one pixel per SIMD lane; called through [`lcdepth_simd::run`]).
-/// FM is `fm[k] · fm_scale` (`fm_scale` = 1 for f32 planes), read exactly as on the float path.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn fold_gray<F: Sample, P: Sample>(
-    index: usize,
+fn fold_pixels<const NC: usize, S: Select, F: Sample, P: Sample>(
+    band: &mut FoldBand<'_>,
+    step: FrameStep,
     fm: &[F],
     fm_scale: f32,
     q: &[f32],
-    floor: f32,
     data: &[P],
-    planes: [&mut [f32]; 9],
-    labels: [&mut [u32]; 2],
 ) {
-    let [d0_best, best, left, right, lm1, lm2, prev1, prev2, aif] = planes;
-    let [d0_idx, idx] = labels;
-    let i = index as u32;
-    let first = mask(index == 1);
-    let prev_i = i.wrapping_sub(1);
-    let it = fm
-        .iter()
-        .zip(q)
-        .zip(data)
-        .zip(d0_best.iter_mut())
-        .zip(d0_idx.iter_mut())
-        .zip(best.iter_mut())
-        .zip(idx.iter_mut())
-        .zip(left.iter_mut())
-        .zip(right.iter_mut())
-        .zip(lm1.iter_mut())
-        .zip(lm2.iter_mut())
-        .zip(prev1.iter_mut())
-        .zip(prev2.iter_mut())
-        .zip(aif.iter_mut());
-    for (
-        (
-            (((((((((((&f, &q), &px), d0b), d0i), best), idx), left), right), lm1), lm2), prev1),
-            prev2,
-        ),
-        aif,
-    ) in it
-    {
-        let (f, px) = (f.value() * fm_scale, px.value());
-        let up0 = mask(f > *d0b);
-        *d0b = sel(up0, f, *d0b);
-        *d0i = (i & up0) | (*d0i & !up0);
-        let v = sel(mask(q.abs() < floor), 0.0, q);
-        let (p1, p2) = (*prev1, *prev2);
-        // Frame index-1 is a local maximum of the FM_c curve (at index 0, p1 is NaN: never).
-        let is_lm = (first | mask(p1 > p2)) & mask(p1 >= v);
-        let m = sel(is_lm, p1, f32::NEG_INFINITY);
-        let lo = sel(mask(m < *lm1), m, *lm1);
-        *lm2 = sel(mask(lo > *lm2), lo, *lm2);
-        *lm1 = sel(mask(m > *lm1), m, *lm1);
-        let r = sel(mask(*idx == prev_i), v, *right);
-        let win = mask(v > *best);
-        *best = sel(win, v, *best);
-        *idx = (i & win) | (*idx & !win);
-        *left = sel(win, p1, *left);
-        *right = sel(win, f32::NAN, r);
-        *aif = sel(win, px, *aif);
-        *prev2 = p1;
-        *prev1 = v;
+    let n = band.len();
+    let (fm, q, data) = (&fm[..n], &q[..n], &data[..n * NC]);
+    let mut b = band.first(n, NC);
+    for k in 0..n {
+        let mut s = b.get(k);
+        let win: S = s.fold(&step, fm[k].value() * fm_scale, q[k]);
+        b.set(k, s);
+        for c in 0..NC {
+            let a = &mut b.aif[k * NC + c];
+            *a = win.f32(data[k * NC + c].value(), *a);
+        }
     }
 }
 
@@ -712,13 +812,12 @@ pub fn gaussian_peak(x: [f64; 3], f: [f64; 3]) -> Option<f64> {
     mu.is_finite().then_some(mu)
 }
 
-/// Runs the pipeline on `source` with one focus distance per frame in `calibration`.
-pub fn solve(
+/// Checks the stack, the calibration and the parameters; returns the frame count.
+fn check_inputs(
     source: &dyn FrameSource,
     calibration: &FocusCalibration,
     params: &DffParams,
-    progress: &mut dyn FnMut(SolveEvent),
-) -> Result<DepthResult, DffError> {
+) -> Result<usize, DffError> {
     let k = source.len();
     if k < 3 {
         return Err(DffError::TooFewFrames {
@@ -743,43 +842,58 @@ pub fn solve(
     if width == 0 || height == 0 {
         return Err(DffError::param("frames", "empty frame size"));
     }
-    if let Some(g) = &params.aggregation {
-        if !(g.eps > 0.0 && g.eps.is_finite()) {
-            return Err(DffError::param(
-                "gf eps",
-                format!("{} must be finite and > 0", g.eps),
-            ));
+    if let Some(g) = &params.aggregation
+        && !(g.eps > 0.0 && g.eps.is_finite())
+    {
+        return Err(DffError::param(
+            "gf eps",
+            format!("{} must be finite and > 0", g.eps),
+        ));
+    }
+    if let Some(r) = &params.refine
+        && !(r.eps > 0.0 && r.eps.is_finite() && r.lambda >= 0.0 && r.lambda.is_finite())
+    {
+        return Err(DffError::param(
+            "refine",
+            "eps must be > 0 and lambda ≥ 0, both finite",
+        ));
+    }
+    Ok(k)
+}
+
+impl<'a> Setup<'a> {
+    fn new(source: &'a dyn FrameSource, params: &'a DffParams) -> Self {
+        let (width, height) = source.size();
+        Self {
+            source,
+            params,
+            gf: params.aggregation.map(|g| {
+                GuidedFilter::new(
+                    width,
+                    height,
+                    GuidedFilterParams {
+                        eps: g.eps * 255.0 * 255.0,
+                        ..g
+                    },
+                )
+            }),
+            width,
+            height,
+            channels: source.channels(),
         }
     }
-    if let Some(r) = &params.refine {
-        if !(r.eps > 0.0 && r.eps.is_finite() && r.lambda >= 0.0 && r.lambda.is_finite()) {
-            return Err(DffError::param(
-                "refine",
-                "eps must be > 0 and lambda ≥ 0, both finite",
-            ));
-        }
-    }
-    let t0 = Instant::now();
-    let channels = source.channels();
-    let nc = channels.count();
-    let setup = Setup {
-        source,
-        params,
-        gf: params.aggregation.map(|g| {
-            GuidedFilter::new(
-                width,
-                height,
-                GuidedFilterParams {
-                    eps: g.eps * 255.0 * 255.0,
-                    ..g
-                },
-            )
-        }),
-        width,
-        height,
-        channels,
-    };
-    let len = width * height;
+}
+
+/// Processes and folds all `k` frames in index order, several in flight at a time; returns
+/// every pixel's final state (the last frame counted as a possible local maximum) and the AIF
+/// samples.
+fn fold_stack(
+    s: &Setup<'_>,
+    k: usize,
+    progress: &mut dyn FnMut(SolveEvent),
+) -> Result<(Vec<PixelState>, Vec<f32>), DffError> {
+    let len = s.width * s.height;
+    let nc = s.channels.count();
     let mut fold_state = FoldState::new(len);
     let mut aif = vec![0.0f32; len * nc];
     // Frames in flight per chunk: enough to keep every thread busy and to fold several frames
@@ -792,12 +906,12 @@ pub fn solve(
         let results: Vec<Result<(), DffError>> = lanes[..n]
             .par_iter_mut()
             .enumerate()
-            .map(|(j, lane)| lane.process(&setup, start + j))
+            .map(|(j, lane)| lane.process(s, start + j))
             .collect();
         for r in results {
             r?;
         }
-        fold(&mut fold_state, &mut aif, &lanes[..n], start, width, nc);
+        fold(&mut fold_state, &mut aif, &lanes[..n], start, s.width, nc);
         for j in 0..n {
             progress(SolveEvent::Frame {
                 done: start + j + 1,
@@ -819,42 +933,47 @@ pub fn solve(
             s.push_local_max(v);
         }
     });
-    let frames_s = t0.elapsed().as_secs_f64();
+    Ok((state, aif))
+}
 
-    // Interpolation, curvature and confidence.
-    let t1 = Instant::now();
-    let verg = calibration.vergence_dpt();
-    let per_px: Vec<(f32, f32)> = state
-        .par_iter()
-        .map(|s| {
-            let m = s.idx as usize;
-            let f0 = s.best as f64;
-            if !(f0 > 0.0) {
-                return (m as f32, 0.0);
-            }
-            let floor = f0 * 1e-3;
-            let l0 = f0.ln();
-            let side = |v: f32| (v as f64).max(floor).ln();
-            if m == 0 || m == k - 1 {
-                let nb = if m == 0 { s.right } else { s.left };
-                return (m as f32, (2.0 * (l0 - side(nb))) as f32);
-            }
-            let (fl, fr) = ((s.left as f64).max(floor), (s.right as f64).max(floor));
-            let curv = 2.0 * l0 - fl.ln() - fr.ln();
-            let mut t = m as f64;
-            if params.subframe {
-                if let Some(mu) = gaussian_peak([verg[m - 1], verg[m], verg[m + 1]], [fl, f0, fr]) {
-                    // Keep the peak between the two neighbouring frames.
-                    t = if (mu - verg[m]) * (verg[m - 1] - verg[m]) > 0.0 {
-                        calibration.index_between(mu, m, m - 1)
-                    } else {
-                        calibration.index_between(mu, m, m + 1)
-                    };
-                }
-            }
-            (t as f32, curv as f32)
-        })
-        .collect();
+/// One pixel's sub-frame index (the winning frame, or its Gaussian-interpolated peak when
+/// `subframe`) and the curvature of its log focus curve at the winner.
+fn interpolate(
+    s: &PixelState,
+    calibration: &FocusCalibration,
+    verg: &[f64],
+    k: usize,
+    subframe: bool,
+) -> (f32, f32) {
+    let m = s.idx as usize;
+    let f0 = s.best as f64;
+    if !(f0 > 0.0) {
+        return (m as f32, 0.0);
+    }
+    let floor = f0 * 1e-3;
+    let l0 = f0.ln();
+    let side = |v: f32| (v as f64).max(floor).ln();
+    if m == 0 || m == k - 1 {
+        let nb = if m == 0 { s.right } else { s.left };
+        return (m as f32, (2.0 * (l0 - side(nb))) as f32);
+    }
+    let (fl, fr) = ((s.left as f64).max(floor), (s.right as f64).max(floor));
+    let curv = 2.0 * l0 - fl.ln() - fr.ln();
+    let mut t = m as f64;
+    if subframe && let Some(mu) = gaussian_peak([verg[m - 1], verg[m], verg[m + 1]], [fl, f0, fr]) {
+        // Keep the peak between the two neighbouring frames.
+        t = if (mu - verg[m]) * (verg[m - 1] - verg[m]) > 0.0 {
+            calibration.index_between(mu, m, m - 1)
+        } else {
+            calibration.index_between(mu, m, m + 1)
+        };
+    }
+    (t as f32, curv as f32)
+}
+
+/// Confidence per pixel: curvature over its median κ (clamped to [0, 1]) times how much the
+/// best local maximum stands out of the second.
+fn confidence(state: &[PixelState], per_px: &[(f32, f32)]) -> Vec<f32> {
     let mut curvs: Vec<f32> = per_px
         .iter()
         .map(|p| p.1)
@@ -866,7 +985,7 @@ pub fn solve(
         let mid = curvs.len() / 2;
         *curvs.select_nth_unstable_by(mid, f32::total_cmp).1
     };
-    let confidence: Vec<f32> = state
+    state
         .par_iter()
         .zip(per_px.par_iter())
         .map(|(s, &(_, curv))| {
@@ -876,9 +995,84 @@ pub fn solve(
             let ratio = (1.0 - s.lm2.max(0.0) / s.lm1).clamp(0.0, 1.0);
             (curv / kappa).clamp(0.0, 1.0) * ratio
         })
+        .collect()
+}
+
+/// The refinement's guide features of the AIF (8-bit units → [0, 1]): its three colour planes
+/// with a colour guide and an RGB stack, else its gray plane.
+fn refine_features(aif: &Frame, guide: GuideKind) -> Vec<Vec<f32>> {
+    if guide == GuideKind::Color && aif.channels == Channels::Rgb {
+        (0..3)
+            .map(|c| {
+                aif.data
+                    .iter()
+                    .skip(c)
+                    .step_by(3)
+                    .map(|v| v / 255.0)
+                    .collect()
+            })
+            .collect()
+    } else {
+        let mut g = Vec::new();
+        aif.gray_into(&mut g);
+        vec![g.iter().map(|v| v / 255.0).collect()]
+    }
+}
+
+/// The spatial-consistency refinement of the depth `d0` (frame index) of a `k`-frame stack,
+/// clamped to the frames.
+fn refine_depth(
+    aif: &Frame,
+    d0: &[f32],
+    confidence: &[f32],
+    rp: &RefineParams,
+    k: usize,
+    progress: &mut dyn FnMut(SolveEvent),
+) -> (Vec<f32>, RefineStats) {
+    let planes = refine_features(aif, rp.guide);
+    let feats = if planes.len() == 3 {
+        Features::Color([&planes[0], &planes[1], &planes[2]])
+    } else {
+        Features::Gray(&planes[0])
+    };
+    let max = rp.max_iterations;
+    let (d, stats) = tseng::refine(
+        aif.width,
+        aif.height,
+        feats,
+        d0,
+        confidence,
+        rp,
+        &mut |it| progress(SolveEvent::Refine { iteration: it, max }),
+    );
+    let hi = (k - 1) as f32;
+    (d.into_iter().map(|v| v.clamp(0.0, hi)).collect(), stats)
+}
+
+/// Runs the pipeline on `source` with one focus distance per frame in `calibration`.
+pub fn solve(
+    source: &dyn FrameSource,
+    calibration: &FocusCalibration,
+    params: &DffParams,
+    progress: &mut dyn FnMut(SolveEvent),
+) -> Result<DepthResult, DffError> {
+    let k = check_inputs(source, calibration, params)?;
+    let t0 = Instant::now();
+    let setup = Setup::new(source, params);
+    let (width, height, channels) = (setup.width, setup.height, setup.channels);
+    let (state, aif) = fold_stack(&setup, k, progress)?;
+    let frames_s = t0.elapsed().as_secs_f64();
+
+    // Interpolation, curvature and confidence.
+    let t1 = Instant::now();
+    let verg = calibration.vergence_dpt();
+    let per_px: Vec<(f32, f32)> = state
+        .par_iter()
+        .map(|s| interpolate(s, calibration, verg, k, params.subframe))
         .collect();
-    let label_initial: Vec<u16> = state.iter().map(|s| s.d0_idx).collect();
-    let label_aggregated: Vec<u16> = state.iter().map(|s| s.idx).collect();
+    let confidence = confidence(&state, &per_px);
+    let label_initial: Vec<u16> = state.iter().map(|s| s.d0_idx as u16).collect();
+    let label_aggregated: Vec<u16> = state.iter().map(|s| s.idx as u16).collect();
     drop(state);
     let index_subframe: Option<Vec<f32>> = params
         .subframe
@@ -900,37 +1094,8 @@ pub fn solve(
     let (depth_index, refine) = match &params.refine {
         None => (d0, None),
         Some(rp) => {
-            let planes: Vec<Vec<f32>> = if rp.guide == GuideKind::Color && channels == Channels::Rgb
-            {
-                (0..3)
-                    .map(|c| {
-                        aif.data
-                            .iter()
-                            .skip(c)
-                            .step_by(3)
-                            .map(|v| v / 255.0)
-                            .collect()
-                    })
-                    .collect()
-            } else {
-                let mut g = Vec::new();
-                aif.gray_into(&mut g);
-                vec![g.iter().map(|v| v / 255.0).collect()]
-            };
-            let feats = if planes.len() == 3 {
-                Features::Color([&planes[0], &planes[1], &planes[2]])
-            } else {
-                Features::Gray(&planes[0])
-            };
-            let max = rp.max_iterations;
-            let (d, stats) = tseng::refine(width, height, feats, &d0, &confidence, rp, &mut |it| {
-                progress(SolveEvent::Refine { iteration: it, max })
-            });
-            let hi = (k - 1) as f32;
-            (
-                d.into_iter().map(|v| v.clamp(0.0, hi)).collect(),
-                Some(stats),
-            )
+            let (d, stats) = refine_depth(&aif, &d0, &confidence, rp, k, progress);
+            (d, Some(stats))
         }
     };
     let depth_m: Vec<f32> = depth_index
