@@ -359,3 +359,209 @@ fn push(list: &mut Vec<Value>, v: Value) -> usize {
     list.push(v);
     list.len() - 1
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn triangle(doc: &mut GltfDocument, material: Option<usize>) -> usize {
+        let mesh = doc.add_triangle_mesh(
+            "tri",
+            &TriangleMesh {
+                positions: &[[0.0, 0.0, -0.1], [0.001, 0.0, -0.1], [0.0, 0.001, -0.1]],
+                normals: Some(&[[0.0, 0.0, 1.0]; 3]),
+                texcoords: Some(&[[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]),
+                indices: &[0, 1, 2],
+            },
+            material,
+            Some(PrimitiveMode::Triangles),
+        );
+        doc.add_root_node(&Node {
+            mesh: Some(mesh),
+            ..Node::named("tri")
+        })
+    }
+
+    #[test]
+    fn an_embedded_document_loads_with_its_material_and_light() {
+        let mut doc = GltfDocument::new("test");
+        let png = crate::gltf_build::png_rgb8(2, 1, vec![255, 0, 0, 0, 0, 255]);
+        let source = doc.add_image(&Image::embedded_png(&png));
+        let texture = doc.add_texture(Texture {
+            source,
+            sampler: None,
+        });
+        let material = doc.add_material(&Material {
+            base_color_texture: Some(texture),
+            unlit: true,
+            ..Material::diffuse(Some("m"))
+        });
+        triangle(&mut doc, Some(material));
+        let light = doc.add_light(Light {
+            kind: LightKind::Point,
+            intensity: 2.0,
+            color: [1.0; 3],
+        });
+        doc.add_root_node(&Node {
+            translation: Some([0.0, 0.0, 1.0]),
+            light: Some(light),
+            ..Node::named("lamp")
+        });
+        doc.set_ambient_radiance([0.5; 3]);
+        let json = doc.to_json(&BufferLocation::Embedded);
+        assert_eq!(
+            json["extensionsUsed"],
+            json!(["KHR_materials_unlit", "KHR_lights_punctual"])
+        );
+        assert_eq!(json["scenes"][0]["nodes"], json!([0, 1]));
+        let dir = std::env::temp_dir().join(format!("lcdepth-gltf-write-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        let path = dir.join("t.gltf");
+        std::fs::write(&path, doc.finish(&BufferLocation::Embedded).0).expect("write");
+        let scene = crate::load_gltf(&path).expect("loads");
+        std::fs::remove_dir_all(&dir).expect("clean up");
+        assert_eq!(scene.triangles.len(), 1);
+        assert_eq!((scene.images.len(), scene.lights.len()), (1, 1));
+        assert!(scene.materials[0].unlit && scene.materials[0].base_color_texture.is_some());
+    }
+
+    /// A model with two buffers (one external file, one data URI), an external image, a
+    /// texture, a material, a mesh and a node hierarchy.
+    fn model() -> Value {
+        json!({
+            "asset": {"version": "2.0"},
+            "scene": 0,
+            "scenes": [{"nodes": [1]}],
+            "nodes": [{"mesh": 0, "camera": 0}, {"children": [0], "extensions": {"KHR_lights_punctual": {"light": 0}}}],
+            "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 1}, "indices": 2, "material": 0}]}],
+            "materials": [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}],
+            "textures": [{"source": 0, "sampler": 0}],
+            "samplers": [{}],
+            "images": [{"uri": "tex.png"}],
+            "accessors": [
+                {"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3"},
+                {"bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC2"},
+                {"bufferView": 2, "componentType": 5123, "count": 3, "type": "SCALAR"}
+            ],
+            "bufferViews": [
+                {"buffer": 0, "byteLength": 36},
+                {"buffer": 1, "byteLength": 24},
+                {"buffer": 1, "byteOffset": 24, "byteLength": 6}
+            ],
+            "buffers": [{"uri": "a.bin", "byteLength": 36}, {"uri": "data:,x", "byteLength": 30}],
+            "extensionsUsed": ["KHR_lights_punctual", "KHR_texture_transform"]
+        })
+    }
+
+    fn fetch(uri: &str, _what: &str) -> Result<Vec<u8>, MergeError> {
+        match uri {
+            "a.bin" => Ok(vec![1; 36]),
+            "data:,x" => Ok(vec![2; 30]),
+            "tex.png" => Ok(b"\x89PNG rest".to_vec()),
+            _ => Err(MergeError::file(std::path::Path::new(uri), "missing")),
+        }
+    }
+
+    fn place() -> ModelPlacement {
+        ModelPlacement {
+            name: "model".into(),
+            translation: [1.0, 2.0, 3.0],
+            rotation_xyzw: [0.0, 0.0, 0.0, 1.0],
+            scale: 0.5,
+        }
+    }
+
+    #[test]
+    fn a_merged_model_has_every_index_offset_and_its_image_in_the_buffer() {
+        let mut doc = GltfDocument::new("test");
+        let m = doc.add_material(&Material::diffuse(Some("own")));
+        triangle(&mut doc, Some(m));
+        doc.add_sampler(Sampler {
+            mag_filter: None,
+            min_filter: None,
+            wrap_s: WrapMode::Repeat,
+            wrap_t: WrapMode::Repeat,
+        });
+        let own_bytes = doc.buffer().len(); // 36 + 36 + 24 + 6 (+ 2 padding)
+        assert_eq!(own_bytes, 104);
+        let mut f = fetch;
+        let source = ModelSource {
+            json: model(),
+            glb_bin: None,
+            fetch: &mut f,
+        };
+        let parent = doc.merge_model(source, &place()).expect("merges");
+        let j = doc.to_json(&BufferLocation::External("s.bin".into()));
+        // Own: 4 views, 4 accessors, 1 mesh, 1 material, 1 node, 1 sampler.
+        assert_eq!(parent, 3);
+        assert_eq!(j["scenes"][0]["nodes"], json!([0, 3]));
+        assert_eq!(j["nodes"][3]["children"], json!([2]));
+        assert_eq!(j["nodes"][3]["scale"], json!([0.5, 0.5, 0.5]));
+        assert_eq!(j["nodes"][2]["children"], json!([1]));
+        assert_eq!(j["nodes"][1], json!({"mesh": 1}));
+        assert!(j["nodes"][2].get("extensions").is_none());
+        let prim = &j["meshes"][1]["primitives"][0];
+        assert_eq!(prim["attributes"], json!({"POSITION": 4, "TEXCOORD_0": 5}));
+        assert_eq!(
+            (&prim["indices"], &prim["material"]),
+            (&json!(6), &json!(1))
+        );
+        assert_eq!(
+            j["materials"][1]["pbrMetallicRoughness"]["baseColorTexture"]["index"],
+            json!(0)
+        );
+        assert_eq!(j["textures"][0], json!({"source": 0, "sampler": 1}));
+        assert_eq!(j["accessors"][6]["bufferView"], json!(6));
+        // Buffers after the document's own bytes (each at a multiple of 4), then the image.
+        assert_eq!(
+            j["bufferViews"][4],
+            json!({"buffer": 0, "byteOffset": 104, "byteLength": 36})
+        );
+        assert_eq!(j["bufferViews"][5]["byteOffset"], json!(140));
+        assert_eq!(j["bufferViews"][6]["byteOffset"], json!(164));
+        assert_eq!(
+            j["bufferViews"][7],
+            json!({"buffer": 0, "byteOffset": 172, "byteLength": 9})
+        );
+        assert_eq!(
+            j["images"][0],
+            json!({"bufferView": 7, "mimeType": "image/png"})
+        );
+        assert_eq!(j["buffers"][0]["byteLength"], json!(184));
+        assert_eq!(j["extensionsUsed"], json!(["KHR_texture_transform"]));
+    }
+
+    #[test]
+    fn models_that_cannot_be_merged_say_why() {
+        let merge = |json: Value| {
+            let mut doc = GltfDocument::new("test");
+            let mut f = fetch;
+            let source = ModelSource {
+                json,
+                glb_bin: None,
+                fetch: &mut f,
+            };
+            doc.merge_model(source, &place())
+                .expect_err("fails")
+                .to_string()
+        };
+        let mut m = model();
+        m["asset"]["version"] = json!("1.0");
+        assert_eq!(merge(m), "asset.version is not \"2.0\"");
+        let mut m = model();
+        m["bufferViews"][1]["buffer"] = json!(5);
+        assert_eq!(merge(m), "bufferViews[1].buffer 5 does not exist");
+        let mut m = model();
+        m["images"][0]["uri"] = json!("a.bin");
+        assert_eq!(merge(m), "images[0] 'a.bin' is neither PNG nor JPEG");
+        let mut m = model();
+        m["buffers"][0] = json!({"byteLength": 36});
+        assert_eq!(merge(m), "buffers[0] has no uri and there is no GLB chunk");
+        let mut m = model();
+        m["buffers"][0]["uri"] = json!("gone.bin");
+        assert_eq!(merge(m), "gone.bin: missing");
+        let mut m = model();
+        m["scenes"][0]["nodes"] = json!([7]);
+        assert_eq!(merge(m), "a scene refers to a node that does not exist");
+    }
+}
