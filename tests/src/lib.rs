@@ -35,7 +35,6 @@ impl TempDir {
     pub fn path(&self) -> &Path {
         &self.path
     }
-
 }
 
 impl Drop for TempDir {
