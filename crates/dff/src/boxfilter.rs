@@ -155,6 +155,9 @@ impl BoxFilter {
         });
     }
 
+    /// Rows `y0..y1` of [`BoxFilter::run_rows`]: the column sums of the derived quantities
+    /// slide down the rows ([`Self::column_sums_at`], [`Self::slide_column_sums`]), each row's
+    /// window means follow from them ([`Self::row_means`]), then `finish`.
     #[inline(always)]
     fn band<const NI: usize, const NA: usize, const NO: usize, D, F>(
         &self,
@@ -168,14 +171,39 @@ impl BoxFilter {
         D: Fn(&[f32; NI]) -> [f64; NA],
         F: Fn(usize, &[[f64; NA]], [&mut [f32]; NO]),
     {
-        let (w, h, r) = (self.width, self.height, self.radius);
-        let row_of = |y: usize| -> [&[f32]; NI] { inputs.map(|s| &s[y * w..][..w]) };
-        // colsum[x] = Σ over rows [y-r, y+r] ∩ [0, h) of the derived quantities at column x.
+        let w = self.width;
         let mut colsum_v = vec![[0.0f64; NA]; w];
         let mut means_v = vec![[0.0f64; NA]; w];
         let colsum = &mut colsum_v[..w];
-        for yy in y0.saturating_sub(r)..=(y0 + r).min(h - 1) {
-            let ra = row_of(yy);
+        let means = &mut means_v[..w];
+        self.column_sums_at(y0, inputs, derive, colsum);
+        for y in y0..y1 {
+            if y > y0 {
+                self.slide_column_sums(y, inputs, derive, colsum);
+            }
+            self.row_means(y, colsum, means);
+            let orow = (y - y0) * w;
+            let orows: [&mut [f32]; NO] = outs.each_mut().map(|o| &mut o[orow..][..w]);
+            // The per-pixel finish, free of loop-carried dependencies.
+            finish(y, means, orows);
+        }
+    }
+
+    /// `colsum[x]` = Σ over rows `[y − r, y + r] ∩ [0, h)` of the derived quantities at
+    /// column x (`colsum` zero on entry).
+    #[inline(always)]
+    fn column_sums_at<const NI: usize, const NA: usize, D>(
+        &self,
+        y: usize,
+        inputs: &[&[f32]; NI],
+        derive: &D,
+        colsum: &mut [[f64; NA]],
+    ) where
+        D: Fn(&[f32; NI]) -> [f64; NA],
+    {
+        let (w, h, r) = (self.width, self.height, self.radius);
+        for yy in y.saturating_sub(r)..=(y + r).min(h - 1) {
+            let ra = rows_at(inputs, yy, w);
             for (x, c) in colsum.iter_mut().enumerate() {
                 let v = derive(&ra.map(|s| s[x]));
                 for j in 0..NA {
@@ -183,120 +211,156 @@ impl BoxFilter {
                 }
             }
         }
-        for y in y0..y1 {
-            if y > y0 {
-                let add = y + r;
-                let sub = y.checked_sub(r + 1);
-                match (add < h, sub) {
-                    (true, Some(s)) => {
-                        let (ra, rs) = (row_of(add), row_of(s));
-                        for x in 0..w {
-                            let c = &mut colsum[x];
-                            let va = derive(&ra.map(|s| s[x]));
-                            let vs = derive(&rs.map(|s| s[x]));
-                            for j in 0..NA {
-                                c[j] += va[j] - vs[j];
-                            }
-                        }
+    }
+
+    /// The column sums of row `y − 1` ([`Self::column_sums_at`]) moved to row `y`: row
+    /// `y + r` enters the window, row `y − r − 1` leaves it (where they exist).
+    #[inline(always)]
+    fn slide_column_sums<const NI: usize, const NA: usize, D>(
+        &self,
+        y: usize,
+        inputs: &[&[f32]; NI],
+        derive: &D,
+        colsum: &mut [[f64; NA]],
+    ) where
+        D: Fn(&[f32; NI]) -> [f64; NA],
+    {
+        let (w, h, r) = (self.width, self.height, self.radius);
+        let add = y + r;
+        let sub = y.checked_sub(r + 1);
+        match (add < h, sub) {
+            (true, Some(s)) => {
+                let (ra, rs) = (rows_at(inputs, add, w), rows_at(inputs, s, w));
+                for x in 0..w {
+                    let c = &mut colsum[x];
+                    let va = derive(&ra.map(|s| s[x]));
+                    let vs = derive(&rs.map(|s| s[x]));
+                    for j in 0..NA {
+                        c[j] += va[j] - vs[j];
                     }
-                    (true, None) => {
-                        let ra = row_of(add);
-                        for (x, c) in colsum.iter_mut().enumerate() {
-                            let va = derive(&ra.map(|s| s[x]));
-                            for j in 0..NA {
-                                c[j] += va[j];
-                            }
-                        }
-                    }
-                    (false, Some(s)) => {
-                        let rs = row_of(s);
-                        for (x, c) in colsum.iter_mut().enumerate() {
-                            let vs = derive(&rs.map(|s| s[x]));
-                            for j in 0..NA {
-                                c[j] -= vs[j];
-                            }
-                        }
-                    }
-                    (false, None) => {}
                 }
             }
-            // Horizontal running sum over the column sums.
-            let mut s = [0.0f64; NA];
-            for c in &colsum[..=r.min(w - 1)] {
+            (true, None) => {
+                let ra = rows_at(inputs, add, w);
+                for (x, c) in colsum.iter_mut().enumerate() {
+                    let va = derive(&ra.map(|s| s[x]));
+                    for j in 0..NA {
+                        c[j] += va[j];
+                    }
+                }
+            }
+            (false, Some(s)) => {
+                let rs = rows_at(inputs, s, w);
+                for (x, c) in colsum.iter_mut().enumerate() {
+                    let vs = derive(&rs.map(|s| s[x]));
+                    for j in 0..NA {
+                        c[j] -= vs[j];
+                    }
+                }
+            }
+            (false, None) => {}
+        }
+    }
+
+    /// The clipped window means of row `y` into `means`, from the row's column sums: sliding
+    /// window sums along the row (a serial chain; the unclipped middle in [`SEGMENTS`]
+    /// interleaved pieces, [`Self::row_means_middle`]), each times `1/N_r`.
+    #[inline(always)]
+    fn row_means<const NA: usize>(&self, y: usize, colsum: &[[f64; NA]], means: &mut [[f64; NA]]) {
+        let (w, r) = (self.width, self.radius);
+        // Horizontal running sum over the column sums.
+        let mut s = [0.0f64; NA];
+        for c in &colsum[..=r.min(w - 1)] {
+            for j in 0..NA {
+                s[j] += c[j];
+            }
+        }
+        let inv_ny = 1.0 / self.ny[y];
+        let inv_nx = &self.inv_nx[..w];
+        let split1 = r.min(w);
+        let split2 = w.saturating_sub(r + 1).max(split1);
+        for x in 0..split1 {
+            means[x] = s.map(|v| v * inv_ny * inv_nx[x]);
+            if x + r + 1 < w {
+                let c = &colsum[x + r + 1];
                 for j in 0..NA {
                     s[j] += c[j];
                 }
             }
-            let ny = self.ny[y];
-            let inv_ny = 1.0 / ny;
-            let orow = (y - y0) * w;
-            let orows: [&mut [f32]; NO] = outs.each_mut().map(|o| &mut o[orow..][..w]);
-            let inv_nx = &self.inv_nx[..w];
-            let means = &mut means_v[..w];
-            // 1) Sliding window sums along the row (a serial chain), stored as means.
-            let split1 = r.min(w);
-            let split2 = w.saturating_sub(r + 1).max(split1);
-            for x in 0..split1 {
-                means[x] = s.map(|v| v * inv_ny * inv_nx[x]);
-                if x + r + 1 < w {
-                    let c = &colsum[x + r + 1];
-                    for j in 0..NA {
-                        s[j] += c[j];
-                    }
+        }
+        if split2 > split1 {
+            self.row_means_middle(split1..split2, inv_ny, colsum, means);
+            // The right border starts from a direct window sum too.
+            s = window_sum(colsum, split2, r);
+        }
+        for x in split2..w {
+            means[x] = s.map(|v| v * inv_ny * inv_nx[x]);
+            if x >= r {
+                let c = &colsum[x - r];
+                for j in 0..NA {
+                    s[j] -= c[j];
                 }
             }
-            if split2 > split1 {
-                // The middle, where the window slides unclipped, in SEGMENTS interleaved
-                // pieces: independent chains of additions hide the floating-point latency.
-                // Each piece starts from a direct window sum; then the right border does too.
-                let window_at = |x: usize| {
-                    let mut s = [0.0f64; NA];
-                    for c in &colsum[x.saturating_sub(r)..=(x + r).min(w - 1)] {
-                        for j in 0..NA {
-                            s[j] += c[j];
-                        }
-                    }
-                    s
-                };
-                let seg = (split2 - split1).div_ceil(SEGMENTS);
-                let start: [usize; SEGMENTS] =
-                    std::array::from_fn(|k| (split1 + k * seg).min(split2));
-                let end: [usize; SEGMENTS] = std::array::from_fn(|k| (start[k] + seg).min(split2));
-                let mut st: [[f64; NA]; SEGMENTS] = std::array::from_fn(|k| window_at(start[k]));
-                for t in 0..seg {
-                    for k in 0..SEGMENTS {
-                        let x = start[k] + t;
-                        if x < end[k] {
-                            let inv = inv_ny * inv_nx[x];
-                            means[x] = st[k].map(|v| v * inv);
-                            let (ca, cs) = (&colsum[x + r + 1], &colsum[x - r]);
-                            for j in 0..NA {
-                                st[k][j] += ca[j] - cs[j];
-                            }
-                        }
-                    }
-                }
-                s = window_at(split2);
-            }
-            for x in split2..w {
-                means[x] = s.map(|v| v * inv_ny * inv_nx[x]);
-                if x >= r {
-                    let c = &colsum[x - r];
-                    for j in 0..NA {
-                        s[j] -= c[j];
-                    }
-                }
-                if x + r + 1 < w {
-                    let c = &colsum[x + r + 1];
-                    for j in 0..NA {
-                        s[j] += c[j];
-                    }
+            if x + r + 1 < w {
+                let c = &colsum[x + r + 1];
+                for j in 0..NA {
+                    s[j] += c[j];
                 }
             }
-            // 2) The per-pixel finish, free of loop-carried dependencies.
-            finish(y, means, orows);
         }
     }
+
+    /// The means at the columns `span` where the window slides unclipped, in [`SEGMENTS`]
+    /// interleaved pieces: independent chains of additions hide the floating-point latency.
+    /// Each piece starts from a direct window sum.
+    #[inline(always)]
+    fn row_means_middle<const NA: usize>(
+        &self,
+        span: std::ops::Range<usize>,
+        inv_ny: f64,
+        colsum: &[[f64; NA]],
+        means: &mut [[f64; NA]],
+    ) {
+        let (r, inv_nx) = (self.radius, &self.inv_nx[..self.width]);
+        let (split1, split2) = (span.start, span.end);
+        let seg = (split2 - split1).div_ceil(SEGMENTS);
+        let start: [usize; SEGMENTS] = std::array::from_fn(|k| (split1 + k * seg).min(split2));
+        let end: [usize; SEGMENTS] = std::array::from_fn(|k| (start[k] + seg).min(split2));
+        let mut st: [[f64; NA]; SEGMENTS] =
+            std::array::from_fn(|k| window_sum(colsum, start[k], r));
+        for t in 0..seg {
+            for k in 0..SEGMENTS {
+                let x = start[k] + t;
+                if x < end[k] {
+                    let inv = inv_ny * inv_nx[x];
+                    means[x] = st[k].map(|v| v * inv);
+                    let (ca, cs) = (&colsum[x + r + 1], &colsum[x - r]);
+                    for j in 0..NA {
+                        st[k][j] += ca[j] - cs[j];
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Row `y` (of width `w`) of each input plane.
+#[inline(always)]
+fn rows_at<'a, const NI: usize>(inputs: &[&'a [f32]; NI], y: usize, w: usize) -> [&'a [f32]; NI] {
+    inputs.map(|s| &s[y * w..][..w])
+}
+
+/// The direct sum of the column sums in the window of radius `r` around column `x`, clipped
+/// to the row.
+#[inline(always)]
+fn window_sum<const NA: usize>(colsum: &[[f64; NA]], x: usize, r: usize) -> [f64; NA] {
+    let mut s = [0.0f64; NA];
+    for c in &colsum[x.saturating_sub(r)..=(x + r).min(colsum.len() - 1)] {
+        for j in 0..NA {
+            s[j] += c[j];
+        }
+    }
+    s
 }
 
 impl BoxFilter {
