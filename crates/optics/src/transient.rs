@@ -235,13 +235,18 @@ impl AberrationModel {
 
 /// P_LC(t) sampled at equal steps over one time window, linearly interpolated (see
 /// [`Transient::power_table`]).
+///
+/// The fields are the whole table, as plain data: a lane-parallel evaluator computes
+/// [`Self::eval`]'s formula from them (that formula, in that operation order, is the
+/// definition of the table's values).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PowerTable {
-    /// Table coordinate of the window's start (0 = first node, 1 = last node).
+    /// Table coordinate of the window's start (dimensionless: 0 = first node, 1 = last node).
     pub a: f32,
-    /// Table coordinates per unit of window fraction.
+    /// Table coordinates per unit of window fraction (dimensionless).
     pub b: f32,
-    /// P_LC (m⁻¹) at the nodes k/SEGMENTS, k = 0..=SEGMENTS.
+    /// P_LC (m⁻¹) at the nodes: entry k at table coordinate k/[`Self::SEGMENTS`],
+    /// k = 0..=SEGMENTS.
     pub p_dpt: [f32; PowerTable::SEGMENTS + 1],
 }
 
@@ -249,7 +254,9 @@ impl PowerTable {
     /// Number of linear segments.
     pub const SEGMENTS: usize = 16;
 
-    /// P_LC (m⁻¹) at fraction `u ∈ [0, 1]` of the window.
+    /// P_LC (m⁻¹) at fraction `u ∈ [0, 1]` of the window, in f32: with the table coordinate
+    /// `x = clamp(a + b·u, 0, 1)·SEGMENTS`, the segment `i = min(⌊x⌋, SEGMENTS − 1)` (`x as
+    /// usize`: NaN gives 0) and `f = x − i`, the value `p[i] + (p[i+1] − p[i])·f`.
     #[inline]
     pub fn eval(&self, u: f32) -> f32 {
         let x = (self.a + self.b * u).clamp(0.0, 1.0) * Self::SEGMENTS as f32;
@@ -257,44 +264,6 @@ impl PowerTable {
         let f = x - i as f32;
         let (a, b) = (self.p_dpt[i], self.p_dpt[i + 1]);
         a + (b - a) * f
-    }
-
-    /// [`Self::eval`] of `N` fractions at once, the same value per lane: the table
-    /// coordinates and the interpolation in loops over the lanes that vectorise (the segment
-    /// index in `i32`, which is the same truncation for `x ∈ [0, SEGMENTS]` and NaN), the
-    /// table reads in a loop of their own.
-    #[inline(always)]
-    #[allow(clippy::needless_range_loop)] // lane loops: the form that vectorises
-    pub fn eval_lanes<const N: usize>(&self, u: &[f32; N]) -> [f32; N] {
-        let mut x = [0f32; N];
-        let mut i = [0i32; N];
-        for k in 0..N {
-            x[k] = (self.a + self.b * u[k]).clamp(0.0, 1.0) * Self::SEGMENTS as f32;
-            i[k] = (x[k] as i32).min(Self::SEGMENTS as i32 - 1);
-        }
-        // Eight lanes at a time by register permutes where the CPU has AVX2 (i ∈ 0..16).
-        let lo = self.p_dpt.first_chunk::<16>().expect("17 entries");
-        let hi = self.p_dpt.last_chunk::<16>().expect("17 entries");
-        let (a, b) = match (
-            lcdepth_simd::table::lookup16_lanes(lo, &i),
-            lcdepth_simd::table::lookup16_lanes(hi, &i),
-        ) {
-            (Some(a), Some(b)) => (a, b),
-            _ => {
-                let (mut a, mut b) = ([0f32; N], [0f32; N]);
-                for k in 0..N {
-                    let j = i[k] as usize;
-                    (a[k], b[k]) = (self.p_dpt[j], self.p_dpt[j + 1]);
-                }
-                (a, b)
-            }
-        };
-        let mut p = [0f32; N];
-        for k in 0..N {
-            let f = x[k] - i[k] as f32;
-            p[k] = a[k] + (b[k] - a[k]) * f;
-        }
-        p
     }
 }
 
@@ -452,32 +421,6 @@ mod tests {
             }
             // f32 storage of |P| ≤ 6 m⁻¹ (≈ 5e-7 m⁻¹) dominates.
             assert!(worst < 2e-6, "{model:?}: {worst} m⁻¹");
-            // 16, 8 (the permute paths) and 5 (lane by lane) at a time: the same bits, also
-            // just outside [0, 1] and for NaN.
-            let table = tr.power_table(windows[3]);
-            fn check<const N: usize>(table: &PowerTable, model: &TransientModel) {
-                for r in 0..40 {
-                    let u: [f32; N] =
-                        std::array::from_fn(|k| (r * N + k) as f32 / (7.5 * N as f32) - 0.05);
-                    let lanes = table.eval_lanes(&u);
-                    for k in 0..N {
-                        assert_eq!(
-                            lanes[k].to_bits(),
-                            table.eval(u[k]).to_bits(),
-                            "{model:?} u {} ({N} lanes)",
-                            u[k]
-                        );
-                    }
-                }
-            }
-            check::<16>(&table, &model);
-            check::<8>(&table, &model);
-            check::<5>(&table, &model);
-            let nan = table.eval_lanes(&[f32::NAN; 8]);
-            assert!(
-                nan.iter()
-                    .all(|p| p.is_nan() == table.eval(f32::NAN).is_nan())
-            );
         }
     }
 

@@ -14,7 +14,7 @@ use glam::Vec3;
 use glam::Vec3A;
 use lcdepth_render::bvh::Accel;
 use lcdepth_render::camera::RenderCamera;
-use lcdepth_render::packet::LANES;
+use lcdepth_render::packet::PACKET_SIZE;
 use lcdepth_render::sampler::{PixelSampler, concentric_disk_f32};
 use lcdepth_render::scene::Triangle;
 use std::path::Path;
@@ -25,7 +25,7 @@ fn camera() -> RenderCamera {
     RenderCamera::paper_static(0.0).expect("camera")
 }
 
-type Packet = ([[f32; LANES]; 3], [[f32; LANES]; 3]);
+type Packet = ([[f32; PACKET_SIZE]; 3], [[f32; PACKET_SIZE]; 3]);
 
 /// Cards and a curved wall of `n`×`n` quads in front of the default camera (world −z).
 fn mesh_scene(n: usize) -> Vec<Triangle> {
@@ -110,25 +110,25 @@ fn main() {
         for col in 0..w {
             let sampler = PixelSampler::new(0, 0, col as u32, row as u32);
             let (cx, cy) = fast.pixel_origin(col, row);
-            let u = sampler.batch::<LANES>(0);
-            let mut film = [[0.0f32; LANES]; 2];
-            let mut disk = [[0.0f32; LANES]; 2];
-            for k in 0..LANES {
+            let u = sampler.batch::<PACKET_SIZE>(0);
+            let mut film = [[0.0f32; PACKET_SIZE]; 2];
+            let mut disk = [[0.0f32; PACKET_SIZE]; 2];
+            for k in 0..PACKET_SIZE {
                 let p = fast.film_point(cx, cy, [u[0][k], u[1][k]]);
                 (film[0][k], film[1][k]) = (p.x, p.y);
                 (disk[0][k], disk[1][k]) = concentric_disk_f32(u[2][k], u[3][k]);
             }
-            packets.push(fast.rays(&film[0], &film[1], &disk[0], &disk[1], &[0.0; LANES]));
+            packets.push(fast.rays(&film[0], &film[1], &disk[0], &disk[1], &[0.0; PACKET_SIZE]));
         }
     }
-    let n_rays = (packets.len() * LANES) as f64;
+    let n_rays = (packets.len() * PACKET_SIZE) as f64;
 
     // Per-lane sums (hits, Σt) so that the bookkeeping is the same small cost for both.
-    type Sums = ([u32; LANES], [f32; LANES]);
+    type Sums = ([u32; PACKET_SIZE], [f32; PACKET_SIZE]);
     let single = |rows: &[Packet], acc: &mut Sums| {
         lcdepth_render::simd::run(|| {
             for (o, d) in rows {
-                for k in 0..LANES {
+                for k in 0..PACKET_SIZE {
                     let ro = Vec3A::new(o[0][k], o[1][k], o[2][k]);
                     let rd = Vec3A::new(d[0][k], d[1][k], d[2][k]);
                     if let Some(hit) = accel.closest_f32(ro, rd) {
@@ -143,7 +143,7 @@ fn main() {
         lcdepth_render::simd::run(|| {
             for (o, d) in rows {
                 let h = accel.closest_f32_packet(o, d);
-                for k in 0..LANES {
+                for k in 0..PACKET_SIZE {
                     let hit = h.triangle[k] != u32::MAX;
                     acc.0[k] += u32::from(hit);
                     acc.1[k] += if hit { h.t[k] } else { 0.0 };
@@ -156,7 +156,7 @@ fn main() {
     let mut differ = 0usize;
     for (o, d) in &packets {
         let h = accel.closest_f32_packet(o, d);
-        for k in 0..LANES {
+        for k in 0..PACKET_SIZE {
             let ro = Vec3A::new(o[0][k], o[1][k], o[2][k]);
             let rd = Vec3A::new(d[0][k], d[1][k], d[2][k]);
             let same = match (h.lane(k), accel.closest_f32(ro, rd)) {
@@ -197,7 +197,7 @@ fn main() {
     };
     let (rs, rp) = (total(&rs), total(&rp));
     println!(
-        "{path}: {} triangles, {} packet nodes (stack ≤ {}); {w}×{h} px × {LANES} rays = {n_rays} rays, \
+        "{path}: {} triangles, {} packet nodes (stack ≤ {}); {w}×{h} px × {PACKET_SIZE} rays = {n_rays} rays, \
          {} hits; AVX2 path: {}; {reps} repetitions, median",
         accel.len(),
         accel.packet().node_count(),
@@ -216,7 +216,7 @@ fn main() {
         ms / n_rays * 1e9
     );
     println!(
-        "closest_f32_packet ({LANES} rays): {:.3} s, {:.2} Mrays/s, {:.1} ns/ray",
+        "closest_f32_packet ({PACKET_SIZE} rays): {:.3} s, {:.2} Mrays/s, {:.1} ns/ray",
         mp,
         n_rays / mp / 1e6,
         mp / n_rays * 1e9

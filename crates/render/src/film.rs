@@ -100,6 +100,48 @@ fn sample_p_lc(p_lc_dpt: f32, light: f32, polarizer: bool) -> f32 {
     }
 }
 
+/// [`PowerTable::eval`] of `N` window fractions `u` at once, with the same value per lane
+/// (P_LC, m⁻¹): the table coordinates and the interpolation in lane loops that vectorise
+/// (the segment index in i32, the same truncation as `as usize` for `x ∈ [0, SEGMENTS]` and
+/// NaN), the reads of the two nodes around each lane by AVX2 register permutes
+/// ([`lcdepth_simd::table::lookup16_x8`], eight lanes per register) where they run, else lane
+/// by lane.
+#[inline(always)]
+#[allow(clippy::needless_range_loop)] // lane loops: the form that vectorises
+fn eval_power_table<const N: usize>(table: &PowerTable, u: &[f32; N]) -> [f32; N] {
+    const SEGMENTS: usize = PowerTable::SEGMENTS;
+    const { assert!(SEGMENTS == 16, "the permute lookup reads 16-entry tables") };
+    let mut x = [0f32; N];
+    let mut i = [0i32; N];
+    for k in 0..N {
+        x[k] = (table.a + table.b * u[k]).clamp(0.0, 1.0) * SEGMENTS as f32;
+        i[k] = (x[k] as i32).min(SEGMENTS as i32 - 1);
+    }
+    // The nodes below (entries 0..16) and above (1..17) each segment.
+    let lo = table.p_dpt.first_chunk::<16>().expect("17 nodes");
+    let hi = table.p_dpt.last_chunk::<16>().expect("17 nodes");
+    let (a, b) = match (
+        lcdepth_simd::table::lookup16_x8(lo, &i),
+        lcdepth_simd::table::lookup16_x8(hi, &i),
+    ) {
+        (Some(a), Some(b)) => (a, b),
+        _ => {
+            let (mut a, mut b) = ([0f32; N], [0f32; N]);
+            for k in 0..N {
+                let j = i[k] as usize;
+                (a[k], b[k]) = (table.p_dpt[j], table.p_dpt[j + 1]);
+            }
+            (a, b)
+        }
+    };
+    let mut p = [0f32; N];
+    for k in 0..N {
+        let f = x[k] - i[k] as f32;
+        p[k] = a[k] + (b[k] - a[k]) * f;
+    }
+    p
+}
+
 /// Sampler key used for the all-in-focus image (distinct from every frame index).
 const AIF_FRAME_KEY: u64 = 1 << 40;
 
@@ -177,7 +219,7 @@ impl FrameRenderer<'_> {
         // overlaps), then their radiance. The light coordinate also picks the mip level of
         // footprint lookups: as it is (polariser: no light choice) or its half not used by
         // the choice, both stratified.
-        const BATCH: usize = crate::packet::LANES;
+        const BATCH: usize = crate::packet::PACKET_SIZE;
         // Samples 0..end of a pixel form a net of `end` points: each stands for 1/end of the
         // pixel × stop domain (the adaptive rounds end at such counts too).
         let inv_share = 1.0 / end as f32;
@@ -209,7 +251,7 @@ impl FrameRenderer<'_> {
                     p_lc_dpt: [0.0; BATCH],
                     level_u: [0.0; BATCH],
                 };
-                let p_lc = ctx.table.eval_lanes(&u[4]);
+                let p_lc = eval_power_table(&ctx.table, &u[4]);
                 for (p, (&p_e, &light)) in fps.p_lc_dpt.iter_mut().zip(p_lc.iter().zip(&u[5])) {
                     *p = sample_p_lc(p_e, light, ctx.polarizer);
                 }
@@ -450,6 +492,65 @@ impl FrameRenderer<'_> {
             width: w,
             height: h,
             data,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use lcdepth_optics::config::{CameraConfig, TransientModel};
+    use lcdepth_optics::{Seconds, TimeWindow};
+
+    #[test]
+    fn power_tables_evaluate_lane_parallel_as_one_by_one() {
+        // 16, 8 (the permute paths) and 5 (lane by lane) at a time: the bits of
+        // `PowerTable::eval`, also just outside [0, 1] and for NaN, for every transient model,
+        // over a row's window and windows across the switch's start and end (its kinks).
+        for model in [
+            TransientModel::FocusLinear,
+            TransientModel::PowerLinear,
+            TransientModel::Exponential,
+            TransientModel::Logistic,
+        ] {
+            let mut cfg = CameraConfig::default();
+            cfg.transient.model = model;
+            let cam = cfg.build(std::path::Path::new(".")).expect("camera");
+            let tr = &cam.transient;
+            let e = cam.timing.exposure.0;
+            let mut windows = vec![cam.timing.row_window(1, cam.height_px - 1)];
+            for t in [0.0, tr.duration.0] {
+                windows.push(TimeWindow {
+                    start: Seconds(t - 0.3 * e),
+                    end: Seconds(t + 0.7 * e),
+                });
+            }
+            fn check<const N: usize>(table: &PowerTable, model: &TransientModel) {
+                for r in 0..40 {
+                    let u: [f32; N] =
+                        std::array::from_fn(|k| (r * N + k) as f32 / (7.5 * N as f32) - 0.05);
+                    let p = eval_power_table(table, &u);
+                    for k in 0..N {
+                        assert_eq!(
+                            p[k].to_bits(),
+                            table.eval(u[k]).to_bits(),
+                            "{model:?} u {} ({N} lanes)",
+                            u[k]
+                        );
+                    }
+                }
+            }
+            for w in &windows {
+                let table = tr.power_table(*w);
+                check::<16>(&table, &model);
+                check::<8>(&table, &model);
+                check::<5>(&table, &model);
+                let nan = eval_power_table(&table, &[f32::NAN; 8]);
+                assert!(
+                    nan.iter()
+                        .all(|p| p.is_nan() == table.eval(f32::NAN).is_nan())
+                );
+            }
         }
     }
 }

@@ -1,4 +1,4 @@
-//! Packet traversal of camera rays: [`LANES`] (16) rays at once through a 4-wide BVH.
+//! Packet traversal of camera rays: [`PACKET_SIZE`] (16) rays at once through a 4-wide BVH.
 //!
 //! The renderer traces the samples of one pixel 16 at a time (at the default 16 spp, all of
 //! them in one packet); they leave the same pixel through
@@ -8,8 +8,9 @@
 //! [`Accel::closest_f32_packet`] tests each node's children against all rays at once and descends
 //! where any ray hits, nearest child first; each ray keeps its own closest distance.
 //!
-//! Every per-ray loop runs over exactly [`LANES`] lanes with selects instead of branches, so
-//! LLVM turns it into 256-bit operations (two per 16 lanes) when it is compiled inside
+//! Every per-ray loop runs over exactly [`PACKET_SIZE`] lanes (the lane vectors
+//! [`lcdepth_simd::Vf`], [`lcdepth_simd::Vi`], [`lcdepth_simd::Vm`]) with selects instead of
+//! branches, so LLVM turns it into 256-bit operations (two per 16 lanes) when it is compiled inside
 //! [`lcdepth_simd::run`]'s AVX2 function (everything here is `#[inline(always)]`). The
 //! arithmetic is the same on both paths (no fused multiply-adds), so both give the same bits.
 //!
@@ -24,14 +25,21 @@
 
 use crate::bvh::{Accel, Hit32};
 use crate::scene::Triangle;
+use lcdepth_simd::{Vf, Vi, Vm};
 use obvhs::{
     BvhBuildParams,
     bvh2::{Bvh2, builder::build_bvh2_from_tris},
 };
 use std::time::Duration;
 
-/// Rays per packet.
-pub const LANES: usize = 16;
+/// Rays per packet (the samples of one pixel at the default 16 spp).
+pub const PACKET_SIZE: usize = 16;
+
+/// One value per ray of a packet.
+pub type PerRay<T> = [T; PACKET_SIZE];
+
+/// [`PACKET_SIZE`] f32 lanes (two 256-bit registers with AVX2).
+type F = Vf<PACKET_SIZE>;
 
 /// Most triangles per leaf (at most 4: the count is stored in 2 bits).
 const LEAF_MAX: u32 = 4;
@@ -48,26 +56,26 @@ const STACK: usize = 64;
 /// (Ize 2013, "Robust BVH ray traversal"). 1 + 4ε is slightly larger than 1 + 2γ₃.
 const BOX_SLACK: f32 = 1.0 + 4.0 * f32::EPSILON;
 
-/// The closest hits of a packet of [`LANES`] rays ([`Accel::closest_f32_packet`]), one per lane.
+/// The closest hits of a packet of [`PACKET_SIZE`] rays ([`Accel::closest_f32_packet`]), one per lane.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PacketHits {
     /// Index of the hit triangle in the scene's order; `u32::MAX` where the ray hits nothing.
-    pub triangle: [u32; LANES],
+    pub triangle: [u32; PACKET_SIZE],
     /// Ray parameter of the hit (distance along the unit direction, m); +∞ on a miss.
-    pub t: [f32; LANES],
+    pub t: [f32; PACKET_SIZE],
     /// Barycentric coordinate of the hit (weight of vertex 1); 0 on a miss.
-    pub b1: [f32; LANES],
+    pub b1: [f32; PACKET_SIZE],
     /// Barycentric coordinate of the hit (weight of vertex 2); 0 on a miss.
-    pub b2: [f32; LANES],
+    pub b2: [f32; PACKET_SIZE],
 }
 
 impl PacketHits {
     /// Every lane a miss.
     pub const MISS: Self = Self {
-        triangle: [u32::MAX; LANES],
-        t: [f32::INFINITY; LANES],
-        b1: [0.0; LANES],
-        b2: [0.0; LANES],
+        triangle: [u32::MAX; PACKET_SIZE],
+        t: [f32::INFINITY; PACKET_SIZE],
+        b1: [0.0; PACKET_SIZE],
+        b2: [0.0; PACKET_SIZE],
     };
 
     /// Lane `k` as a single hit (`None` on a miss), as [`Accel::closest_f32`] returns it.
@@ -308,10 +316,14 @@ impl PacketBvh {
         self.tris.is_empty()
     }
 
-    /// Closest hits of [`LANES`] rays, `o` and `d` by component (`o[axis][lane]`), `d` unit length;
+    /// Closest hits of [`PACKET_SIZE`] rays, `o` and `d` by component (`o[axis][lane]`), `d` unit length;
     /// see [`Accel::closest_f32_packet`].
     #[inline(always)]
-    pub fn closest_packet(&self, o: &[[f32; LANES]; 3], d: &[[f32; LANES]; 3]) -> PacketHits {
+    pub fn closest_packet(
+        &self,
+        o: &[[f32; PACKET_SIZE]; 3],
+        d: &[[f32; PACKET_SIZE]; 3],
+    ) -> PacketHits {
         if self.nodes.is_empty() {
             return PacketHits::MISS;
         }
@@ -325,15 +337,11 @@ impl PacketBvh {
         let one = Vf::splat(1.0);
         let inv = [one / d[0], one / d[1], one / d[2]];
         let zero = Vf::splat(0.0);
-        let negative = [
-            inv[0].lt(zero).bits(),
-            inv[1].lt(zero).bits(),
-            inv[2].lt(zero).bits(),
-        ];
+        let negative = [inv[0].lt(zero), inv[1].lt(zero), inv[2].lt(zero)];
         // Whether each axis has the same direction sign in every lane (camera packets mostly
         // do): then the near and far planes are chosen once per box, not per lane.
-        let uniform = negative.iter().all(|&n| n == 0 || n == ALL);
-        let neg = [negative[0] == ALL, negative[1] == ALL, negative[2] == ALL];
+        let uniform = negative.iter().all(|n| !n.any() || n.all());
+        let neg = [negative[0].all(), negative[1].all(), negative[2].all()];
         let rays = Rays { o, d, inv, neg };
         let mut on_stack = [Entry::ZERO; STACK];
         let mut on_heap = Vec::new();
@@ -355,7 +363,7 @@ impl PacketBvh {
     fn traverse<const MIXED: bool>(&self, rays: &Rays, stack: &mut [Entry]) -> PacketHits {
         let mut best = Best {
             t: Vf::splat(f32::INFINITY),
-            index: Vi([i32::MAX; LANES]),
+            index: Vi([i32::MAX; PACKET_SIZE]),
             b1: Vf::splat(0.0),
             b2: Vf::splat(0.0),
         };
@@ -372,9 +380,9 @@ impl PacketBvh {
             if e.child & LEAF == 0 {
                 let node = &self.nodes[e.child as usize];
                 // Entry distances of the lanes that hit each child (+∞: miss). Stored by an
-                // opaque index, so that each child's test is one 8-lane computation ending
+                // opaque index, so that each child's test is one lane-vector computation ending
                 // in a store (and is vectorised over the lanes, not across the children).
-                let mut near = [[f32::INFINITY; LANES]; 4];
+                let mut near = [[f32::INFINITY; PACKET_SIZE]; 4];
                 let mut hits = 0u32;
                 for c in 0..node.len as usize {
                     let c = std::hint::black_box(c);
@@ -389,7 +397,7 @@ impl PacketBvh {
                 let mut nh = 0;
                 for c in 0..node.len as usize {
                     if hits & (1 << c) != 0 {
-                        let key = Vf(near[c]).min_lane();
+                        let key = Vf(near[c]).reduce_min();
                         let mut j = nh;
                         while j > 0 && hit[j - 1].key < key {
                             hit[j] = hit[j - 1];
@@ -413,13 +421,13 @@ impl PacketBvh {
                 for (i, tri) in self.tris[first..first + count].iter().enumerate() {
                     intersect(tri, (first + i) as i32, rays, &mut best);
                 }
-                tmax_any = best.t.max_lane();
+                tmax_any = best.t.reduce_max();
             }
         }
         // Without branches per lane (hits and misses mix at silhouettes): a miss has t = +∞
         // and barycentrics 0 already, and looks up triangle 0 before the select.
-        let mut triangle = [0u32; LANES];
-        for k in 0..LANES {
+        let mut triangle = [0u32; PACKET_SIZE];
+        for k in 0..PACKET_SIZE {
             let miss = best.index.0[k] == i32::MAX;
             let i = if miss { 0 } else { best.index.0[k] as usize };
             triangle[k] = if miss { u32::MAX } else { self.order[i] };
@@ -433,192 +441,21 @@ impl PacketBvh {
     }
 }
 
-/// All lanes' bits of [`Vm::bits`].
-const ALL: u32 = (1 << LANES) - 1;
-
-/// [`LANES`] f32 lanes; every operation is a loop over the lanes (two 256-bit operations with
-/// AVX2).
-#[derive(Debug, Clone, Copy)]
-#[repr(C, align(32))]
-struct Vf([f32; LANES]);
-
-/// [`LANES`] i32 lanes.
-#[derive(Debug, Clone, Copy)]
-#[repr(C, align(32))]
-struct Vi([i32; LANES]);
-
-/// [`LANES`] lane masks: −1 (all bits set) for true, 0 for false.
-#[derive(Debug, Clone, Copy)]
-#[repr(C, align(32))]
-struct Vm([i32; LANES]);
-
-impl Vf {
-    #[inline(always)]
-    fn splat(x: f32) -> Self {
-        Self([x; LANES])
-    }
-
-    #[inline(always)]
-    fn zip(self, b: Self, f: impl Fn(f32, f32) -> f32) -> Self {
-        let mut r = [0.0f32; LANES];
-        for k in 0..LANES {
-            r[k] = f(self.0[k], b.0[k]);
-        }
-        Self(r)
-    }
-
-    #[inline(always)]
-    fn cmp(self, b: Self, f: impl Fn(f32, f32) -> bool) -> Vm {
-        let mut r = [0i32; LANES];
-        for k in 0..LANES {
-            r[k] = -i32::from(f(self.0[k], b.0[k]));
-        }
-        Vm(r)
-    }
-
-    #[inline(always)]
-    fn lt(self, b: Self) -> Vm {
-        self.cmp(b, |x, y| x < y)
-    }
-
-    /// `self` where `self > b`, else `b` (a NaN in `self` gives `b`).
-    #[inline(always)]
-    fn max_or(self, b: Self) -> Self {
-        self.zip(b, |x, y| if x > y { x } else { y })
-    }
-
-    /// `self` where `self < b`, else `b` (a NaN in `self` gives `b`).
-    #[inline(always)]
-    fn min_or(self, b: Self) -> Self {
-        self.zip(b, |x, y| if x < y { x } else { y })
-    }
-
-    /// Lanes swapped by `perm`.
-    #[inline(always)]
-    fn permute(self, perm: [usize; LANES]) -> Self {
-        let mut r = [0.0f32; LANES];
-        for k in 0..LANES {
-            r[k] = self.0[perm[k]];
-        }
-        Self(r)
-    }
-
-    /// Lanes swapped with the lane `step` away (`k ^ step`, `step` a power of two).
-    #[inline(always)]
-    fn butterfly(self, step: usize) -> Self {
-        let mut perm = [0usize; LANES];
-        for k in 0..LANES {
-            perm[k] = k ^ step;
-        }
-        self.permute(perm)
-    }
-
-    /// All lanes combined by `f` (a butterfly: each step combines lanes `step` apart).
-    #[inline(always)]
-    fn reduce(self, f: impl Fn(Self, Self) -> Self) -> f32 {
-        let mut m = self;
-        let mut step = LANES / 2;
-        while step > 0 {
-            m = f(m, m.butterfly(step));
-            step /= 2;
-        }
-        m.0[0]
-    }
-
-    /// Smallest lane (no NaN lanes).
-    #[inline(always)]
-    fn min_lane(self) -> f32 {
-        self.reduce(Self::min_or)
-    }
-
-    /// Largest lane (no NaN lanes).
-    #[inline(always)]
-    fn max_lane(self) -> f32 {
-        self.reduce(Self::max_or)
-    }
-}
-
-macro_rules! lane_op {
-    ($tr:ident, $f:ident, $op:tt) => {
-        impl std::ops::$tr for Vf {
-            type Output = Vf;
-            #[inline(always)]
-            fn $f(self, b: Vf) -> Vf {
-                self.zip(b, |x, y| x $op y)
-            }
-        }
-    };
-}
-lane_op!(Add, add, +);
-lane_op!(Sub, sub, -);
-lane_op!(Mul, mul, *);
-lane_op!(Div, div, /);
-
-impl Vm {
-    #[inline(always)]
-    fn and(self, b: Self) -> Self {
-        let mut r = [0i32; LANES];
-        for k in 0..LANES {
-            r[k] = self.0[k] & b.0[k];
-        }
-        Self(r)
-    }
-
-    #[inline(always)]
-    fn or(self, b: Self) -> Self {
-        let mut r = [0i32; LANES];
-        for k in 0..LANES {
-            r[k] = self.0[k] | b.0[k];
-        }
-        Self(r)
-    }
-
-    /// Bit k set where lane k is true.
-    #[inline(always)]
-    fn bits(self) -> u32 {
-        let mut b = 0u32;
-        for k in 0..LANES {
-            b |= ((self.0[k] as u32) >> 31) << k;
-        }
-        b
-    }
-
-    /// `a` where true, else `b`.
-    #[inline(always)]
-    fn select(self, a: Vf, b: Vf) -> Vf {
-        let mut r = [0.0f32; LANES];
-        for k in 0..LANES {
-            r[k] = if self.0[k] < 0 { a.0[k] } else { b.0[k] };
-        }
-        Vf(r)
-    }
-
-    /// `a` where true, else `b`.
-    #[inline(always)]
-    fn select_i(self, a: Vi, b: Vi) -> Vi {
-        let mut r = [0i32; LANES];
-        for k in 0..LANES {
-            r[k] = if self.0[k] < 0 { a.0[k] } else { b.0[k] };
-        }
-        Vi(r)
-    }
-}
-
 /// A packet: origins, directions and inverse directions by axis, and for a packet whose
 /// lanes agree in direction sign per axis, whether that sign is negative.
 struct Rays {
-    o: [Vf; 3],
-    d: [Vf; 3],
-    inv: [Vf; 3],
+    o: [F; 3],
+    d: [F; 3],
+    inv: [F; 3],
     neg: [bool; 3],
 }
 
 /// Each lane's closest hit so far: t (+∞: none), leaf-order index, barycentrics.
 struct Best {
-    t: Vf,
-    index: Vi,
-    b1: Vf,
-    b2: Vf,
+    t: F,
+    index: Vi<PACKET_SIZE>,
+    b1: F,
+    b2: F,
 }
 
 /// Slab test of box `lo..hi` against the packet with per-lane `tmax`: per lane the entry
@@ -626,7 +463,7 @@ struct Best {
 /// low one for a positive inverse direction, else the high one: chosen per lane if `MIXED`,
 /// else once for all lanes (`rays.neg`). Both give the same distances.
 #[inline(always)]
-fn slab_test<const MIXED: bool>(lo: &[f32; 3], hi: &[f32; 3], rays: &Rays, tmax: Vf) -> (Vf, bool) {
+fn slab_test<const MIXED: bool>(lo: &[f32; 3], hi: &[f32; 3], rays: &Rays, tmax: F) -> (F, bool) {
     let mut tn = Vf::splat(0.0);
     let mut tf = tmax;
     for a in 0..3 {
@@ -650,7 +487,7 @@ fn slab_test<const MIXED: bool>(lo: &[f32; 3], hi: &[f32; 3], rays: &Rays, tmax:
     }
     let slack = tf * Vf::splat(BOX_SLACK);
     let hit = tn.cmp(slack, |n, f| n <= f);
-    (hit.select(tn, Vf::splat(f32::INFINITY)), hit.bits() != 0)
+    (hit.select(tn, Vf::splat(f32::INFINITY)), hit.any())
 }
 
 /// Möller–Trumbore of leaf-order triangle `idx` against the packet, in the operation order of
@@ -679,7 +516,7 @@ fn intersect(tri: &[f32; 9], idx: i32, rays: &Rays, best: &mut Best) {
     let b1_in = b1
         .cmp(zero, |x, y| x >= y)
         .and(b1.cmp(Vf::splat(1.0), |x, y| x <= y));
-    if b1_in.bits() == 0 {
+    if !b1_in.any() {
         return;
     }
     // q = s × e1
@@ -688,8 +525,8 @@ fn intersect(tri: &[f32; 9], idx: i32, rays: &Rays, best: &mut Best) {
     let qz = sx * e1y - sy * e1x;
     let b2 = ((dx * qx + dy * qy) + dz * qz) * inv;
     let t = ((e2x * qx + e2y * qy) + e2z * qz) * inv;
-    let mut lower = [0i32; LANES];
-    for k in 0..LANES {
+    let mut lower = [0i32; PACKET_SIZE];
+    for k in 0..PACKET_SIZE {
         lower[k] = -i32::from(idx < best.index.0[k]);
     }
     let nearer = t.lt(best.t).or(t.cmp(best.t, |x, y| x == y).and(Vm(lower)));
@@ -702,13 +539,13 @@ fn intersect(tri: &[f32; 9], idx: i32, rays: &Rays, best: &mut Best) {
         .and(t.cmp(zero, |x, y| x > y))
         .and(nearer);
     best.t = ok.select(t, best.t);
-    best.index = ok.select_i(Vi([idx; LANES]), best.index);
+    best.index = ok.select_i(Vi([idx; PACKET_SIZE]), best.index);
     best.b1 = ok.select(b1, best.b1);
     best.b2 = ok.select(b2, best.b2);
 }
 
 impl Accel {
-    /// Closest hits with `0 < t` of [`LANES`] rays at once, origins `o` and unit directions `d` by
+    /// Closest hits with `0 < t` of [`PACKET_SIZE`] rays at once, origins `o` and unit directions `d` by
     /// component (`o[axis][lane]`): per lane the hit [`Accel::closest_f32`] returns for that
     /// ray (same triangle, bit-identical t and barycentrics), except that where two triangles
     /// give exactly the same t the one first in leaf order wins, and that rays with direction
@@ -716,7 +553,11 @@ impl Accel {
     /// the tests). Fastest for coherent rays (the samples of one pixel); any rays are allowed.
     /// No heap allocation (except for degenerate trees needing more than 60 stack entries).
     #[inline(always)]
-    pub fn closest_f32_packet(&self, o: &[[f32; LANES]; 3], d: &[[f32; LANES]; 3]) -> PacketHits {
+    pub fn closest_f32_packet(
+        &self,
+        o: &[[f32; PACKET_SIZE]; 3],
+        d: &[[f32; PACKET_SIZE]; 3],
+    ) -> PacketHits {
         self.packet().closest_packet(o, d)
     }
 }
@@ -749,10 +590,10 @@ mod tests {
         deep.stack_need = 10 * STACK;
         let mut hits = 0;
         for p in 0..64 {
-            let mut o = [[0.0f32; LANES]; 3];
-            let mut d = [[0.0f32; LANES]; 3];
-            for k in 0..LANES {
-                let i = (p * LANES + k) as f32;
+            let mut o = [[0.0f32; PACKET_SIZE]; 3];
+            let mut d = [[0.0f32; PACKET_SIZE]; 3];
+            for k in 0..PACKET_SIZE {
+                let i = (p * PACKET_SIZE + k) as f32;
                 o[0][k] = 0.5 + 0.01 * (i * 0.37).sin();
                 o[1][k] = 0.5 + 0.01 * (i * 0.73).cos();
                 let dir =

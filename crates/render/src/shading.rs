@@ -9,9 +9,8 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::bvh::Hit;
-use crate::packet::PacketHits;
+use crate::packet::{PACKET_SIZE, PacketHits, PerRay};
 use crate::scene::{LightKind, Scene};
-use crate::texture::{LANES, Lanes};
 use glam::{DVec3, Vec3, Vec3A, Vec4};
 use lcdepth_optics::system::SensorRayCoefficients;
 
@@ -69,7 +68,7 @@ impl FootprintModel {
     }
 }
 
-/// The footprints of the [`LANES`] samples of a packet ([`Footprint`] per lane).
+/// The footprints of the [`PACKET_SIZE`] samples of a packet ([`Footprint`] per lane).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PacketFootprints {
     /// Camera constants.
@@ -77,9 +76,9 @@ pub struct PacketFootprints {
     /// `1/n`: each sample's share of the domain.
     pub inv_share: f32,
     /// Each sample's LC power (m⁻¹).
-    pub p_lc_dpt: Lanes<f32>,
+    pub p_lc_dpt: PerRay<f32>,
     /// Each sample's uniform number for the mip-level choice.
-    pub level_u: Lanes<f32>,
+    pub level_u: PerRay<f32>,
 }
 
 impl PacketFootprints {
@@ -400,31 +399,35 @@ pub fn shade_hit_f32(
     }
 }
 
-/// [`shade_hit_f32`] of the [`LANES`] rays of a packet (directions `d[axis][lane]`, closest
+/// [`shade_hit_f32`] of the [`PACKET_SIZE`] rays of a packet (directions `d[axis][lane]`, closest
 /// hits `hits`, footprints `fp`), with the same value per lane. The shading runs in stages
 /// over the lanes (one sample per SIMD lane, the texture lookups through
-/// [`crate::texture::TextureRef::sample_lanes`]), once per material among the hits: once for
+/// [`crate::texture::TextureRef::sample_packet`]), once per material among the hits: once for
 /// most packets, which are the samples of one pixel.
 #[inline(always)]
 pub fn shade_packet(
     scene: &Scene,
     settings: &ShadingSettings,
     hits: &PacketHits,
-    d: &[Lanes<f32>; 3],
+    d: &[PerRay<f32>; 3],
     fp: &PacketFootprints,
-) -> [Lanes<f32>; 3] {
+) -> [PerRay<f32>; 3] {
     // Every lane on one triangle (most packets): one material pass, no per-lane reads.
     let first = hits.triangle[0];
     if first != u32::MAX && hits.triangle.iter().all(|&t| t == first) {
         let material = scene.attributes[first as usize].material as usize;
-        let tri = [first as usize; LANES];
+        let tri = [first as usize; PACKET_SIZE];
         return shade_material_packet(scene, settings, material, (&tri, true), hits, d, fp);
     }
     let bg = settings.background.to_array();
-    let mut out = [[bg[0]; LANES], [bg[1]; LANES], [bg[2]; LANES]];
+    let mut out = [
+        [bg[0]; PACKET_SIZE],
+        [bg[1]; PACKET_SIZE],
+        [bg[2]; PACKET_SIZE],
+    ];
     // Misses keep the background.
-    let mut todo = [false; LANES];
-    for k in 0..LANES {
+    let mut todo = [false; PACKET_SIZE];
+    for k in 0..PACKET_SIZE {
         todo[k] = hits.triangle[k] != u32::MAX;
     }
     // (Loops rather than closures or `array::from_fn` here: everything must be inlined
@@ -433,9 +436,9 @@ pub fn shade_packet(
         let material = scene.attributes[hits.triangle[first] as usize].material;
         // The lanes of this material; the others shade the first lane's triangle with
         // their own coordinates (finite values, discarded).
-        let mut tri = [hits.triangle[first] as usize; LANES];
-        let mut mine = [false; LANES];
-        for k in 0..LANES {
+        let mut tri = [hits.triangle[first] as usize; PACKET_SIZE];
+        let mut mine = [false; PACKET_SIZE];
+        for k in 0..PACKET_SIZE {
             let t = hits.triangle[k];
             if todo[k] && scene.attributes[t as usize].material == material {
                 (tri[k], mine[k]) = (t as usize, true);
@@ -445,11 +448,11 @@ pub fn shade_packet(
         let lanes = (&tri, uniform);
         let l = shade_material_packet(scene, settings, material as usize, lanes, hits, d, fp);
         for c in 0..3 {
-            for k in 0..LANES {
+            for k in 0..PACKET_SIZE {
                 out[c][k] = if mine[k] { l[c][k] } else { out[c][k] };
             }
         }
-        for k in 0..LANES {
+        for k in 0..PACKET_SIZE {
             todo[k] &= !mine[k];
         }
     }
@@ -463,14 +466,14 @@ fn shade_material_packet(
     scene: &Scene,
     settings: &ShadingSettings,
     material: usize,
-    (tri, uniform): (&Lanes<usize>, bool),
+    (tri, uniform): (&PerRay<usize>, bool),
     hits: &PacketHits,
-    d: &[Lanes<f32>; 3],
+    d: &[PerRay<f32>; 3],
     fp: &PacketFootprints,
-) -> [Lanes<f32>; 3] {
+) -> [PerRay<f32>; 3] {
     let m = &scene.materials[material];
-    let mut b = [[0.0f32; LANES]; 3];
-    for k in 0..LANES {
+    let mut b = [[0.0f32; PACKET_SIZE]; 3];
+    for k in 0..PACKET_SIZE {
         let (b1, b2) = (hits.b1[k], hits.b2[k]);
         (b[0][k], b[1][k], b[2][k]) = (1.0 - b1 - b2, b1, b2);
     }
@@ -480,13 +483,13 @@ fn shade_material_packet(
     // The sample's share of surface (m²) where footprints are on; `None`: point lookups.
     let mut share = None;
     if settings.texture_filter == TextureFilter::Footprint {
-        let mut n = [[0.0f32; LANES]; 3];
-        for k in 0..LANES {
+        let mut n = [[0.0f32; PACKET_SIZE]; 3];
+        for k in 0..PACKET_SIZE {
             let g = geometry(k).normal;
             (n[0][k], n[1][k], n[2][k]) = (g.x, g.y, g.z);
         }
-        let mut s = [0.0f32; LANES];
-        for k in 0..LANES {
+        let mut s = [0.0f32; PACKET_SIZE];
+        for k in 0..PACKET_SIZE {
             let dk = [d[0][k], d[1][k], d[2][k]];
             let nk = [n[0][k], n[1][k], n[2][k]];
             s[k] = fp
@@ -500,22 +503,22 @@ fn shade_material_packet(
     #[inline(always)]
     fn interpolate<const C: usize>(
         scene: &Scene,
-        (tri, uniform): (&Lanes<usize>, bool),
-        b: &[Lanes<f32>; 3],
+        (tri, uniform): (&PerRay<usize>, bool),
+        b: &[PerRay<f32>; 3],
         get: impl Fn(&crate::scene::TriangleAttributes) -> [[f32; C]; 3],
-    ) -> [Lanes<f32>; C] {
-        let mut out = [[0.0; LANES]; C];
+    ) -> [PerRay<f32>; C] {
+        let mut out = [[0.0; PACKET_SIZE]; C];
         if uniform {
             // One triangle: the same values from one read.
             let v = get(&scene.attributes[tri[0]]);
             for (c, o) in out.iter_mut().enumerate() {
-                for k in 0..LANES {
+                for k in 0..PACKET_SIZE {
                     o[k] = v[0][c] * b[0][k] + v[1][c] * b[1][k] + v[2][c] * b[2][k];
                 }
             }
             return out;
         }
-        for k in 0..LANES {
+        for k in 0..PACKET_SIZE {
             let v = get(&scene.attributes[tri[k]]);
             for (c, o) in out.iter_mut().enumerate() {
                 o[k] = v[0][c] * b[0][k] + v[1][c] * b[1][k] + v[2][c] * b[2][k];
@@ -527,14 +530,14 @@ fn shade_material_packet(
     #[inline(always)]
     fn texture(
         scene: &Scene,
-        (tri, uniform): (&Lanes<usize>, bool),
-        b: &[Lanes<f32>; 3],
-        share: &Option<Lanes<f32>>,
-        level_u: &Lanes<f32>,
+        (tri, uniform): (&PerRay<usize>, bool),
+        b: &[PerRay<f32>; 3],
+        share: &Option<PerRay<f32>>,
+        level_u: &PerRay<f32>,
         t: &Option<crate::texture::TextureRef>,
-    ) -> [Lanes<f32>; 4] {
+    ) -> [PerRay<f32>; 4] {
         let Some(t) = t else {
-            return [[1.0; LANES]; 4];
+            return [[1.0; PACKET_SIZE]; 4];
         };
         let set = (t.tex_coord != 0) as usize;
         let uv = interpolate(scene, (tri, uniform), b, |at| {
@@ -545,20 +548,20 @@ fn shade_material_packet(
         match share {
             Some(s) => {
                 let per_uv = t.texels_per_uv_area(img);
-                let mut uv_area = [scene.texel_geometry[tri[0]].uv_area_per_m2[set]; LANES];
+                let mut uv_area = [scene.texel_geometry[tri[0]].uv_area_per_m2[set]; PACKET_SIZE];
                 if !uniform {
-                    for k in 0..LANES {
+                    for k in 0..PACKET_SIZE {
                         uv_area[k] = scene.texel_geometry[tri[k]].uv_area_per_m2[set];
                     }
                 }
-                let mut texels = [0.0f32; LANES];
-                for k in 0..LANES {
+                let mut texels = [0.0f32; PACKET_SIZE];
+                for k in 0..PACKET_SIZE {
                     // (share × UV area per m²) × texels per UV area, as `material_at`.
                     texels[k] = s[k] * uv_area[k] * per_uv;
                 }
-                t.sample_lanes(img, &uv, Some(&texels), level_u)
+                t.sample_packet(img, &uv, Some(&texels), level_u)
             }
-            None => t.sample_lanes(img, &uv, None, level_u),
+            None => t.sample_packet(img, &uv, None, level_u),
         }
     }
     let lanes = (tri, uniform);
@@ -571,16 +574,16 @@ fn shade_material_packet(
     let etex = if emissive {
         texture(scene, lanes, &b, &share, &fp.level_u, &m.emissive_texture)
     } else {
-        [[0.0; LANES]; 4]
+        [[0.0; PACKET_SIZE]; 4]
     };
     let (bc, em, amb) = (
         m.base_color.to_array(),
         m.emissive.to_array(),
         scene.ambient_radiance.to_array(),
     );
-    let mut out = [[0.0f32; LANES]; 3];
+    let mut out = [[0.0f32; PACKET_SIZE]; 3];
     for (c, o) in out.iter_mut().enumerate() {
-        for k in 0..LANES {
+        for k in 0..PACKET_SIZE {
             // As `material_at` and `shade_hit_f32`: factor × vertex colour × texture, then
             // emission + albedo × ambient (or the unlit colour).
             let albedo = bc[c] * vcol[c][k] * tex[c][k];

@@ -9,8 +9,15 @@
 // Lane loops index several arrays by the lane on purpose (the form LLVM vectorises).
 #![allow(clippy::needless_range_loop)]
 
+use crate::packet::{PACKET_SIZE, PerRay};
 use glam::{DVec2, Vec2, Vec4};
-use lcdepth_simd::texture::{Footprints, Srgb8Pyramid, UvAffine};
+use lcdepth_simd::{Vf, Vi};
+
+/// [`PACKET_SIZE`] f32 lanes: one value per lookup of a packet.
+type F = Vf<PACKET_SIZE>;
+
+/// [`PACKET_SIZE`] i32 lanes.
+type I = Vi<PACKET_SIZE>;
 
 /// How coordinates outside [0, 1] are mapped (glTF sampler wrap modes).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -70,13 +77,48 @@ impl Wrap {
         }
     }
 
-    /// The same mode for [`Srgb8Pyramid::bilinear_lanes`].
+    /// [`Self::fold`] of each lane, with selects: the same operations.
     #[inline(always)]
-    fn simd(self) -> lcdepth_simd::texture::Wrap {
+    fn fold_packet(self, u: F) -> F {
+        let (zero, one) = (Vf::splat(0.0), Vf::splat(1.0));
         match self {
-            Wrap::Repeat => lcdepth_simd::texture::Wrap::Repeat,
-            Wrap::Clamp => lcdepth_simd::texture::Wrap::Clamp,
-            Wrap::Mirror => lcdepth_simd::texture::Wrap::Mirror,
+            // `min_or(1)` is `f32::min(1)`: 1 for NaN.
+            Wrap::Repeat => (u - floor_packet(u)).min_or(one),
+            Wrap::Clamp => clamp_packet(u, zero, one),
+            Wrap::Mirror => {
+                let two = Vf::splat(2.0);
+                let m = u - two * floor_packet(Vf::splat(0.5) * u);
+                let m = m.cmp(one, |m, one| m > one).select(two - m, m);
+                clamp_packet(m, zero, one)
+            }
+        }
+    }
+
+    /// [`Self::bilinear`] of each lane (coordinates `u` on axes of `n` texels, `n` below
+    /// 2³¹), with selects and i32 indices: the same values.
+    #[inline(always)]
+    fn bilinear_packet(self, u: F, n: I) -> (I, I, F) {
+        let nf = n.to_f32();
+        let last = nf - Vf::splat(1.0);
+        let n1 = n.map(|n| n - 1);
+        let c = self.fold_packet(u) * nf - Vf::splat(0.5);
+        if self == Wrap::Repeat {
+            // c ∈ [−½, n − ½] (the fold is in [0, 1]): x0 ≥ −1 and finite.
+            let x0 = floor_packet(c);
+            let i0 = x0
+                .lt(Vf::splat(0.0))
+                .select_i(n1, x0.to_i32().zip(n1, i32::min));
+            let x1 = x0 + Vf::splat(1.0);
+            let past = x1.cmp(last, |x, l| x > l);
+            let i1 = past.select_i(Vi::splat(0), x1.to_i32());
+            (i0, i1, c - x0)
+        } else {
+            let c = clamp_packet(c, Vf::splat(0.0), last);
+            let x0 = floor_packet(c);
+            // `as i32` is `as usize` here: x0 ∈ [0, n − 1], or NaN, which gives 0.
+            let i0 = x0.to_i32();
+            let i1 = i0.zip(n1, |i, n1| (i + 1).min(n1));
+            (i0, i1, c - x0)
         }
     }
 
@@ -92,15 +134,21 @@ impl Wrap {
     }
 }
 
-/// Texel storage of all levels, level after level: 8-bit sources keep their sRGB bytes (4
-/// bytes a texel, decoded through a 256-entry table at fetch: the same linear values as
-/// decoding up front, in a quarter of the memory, which keeps large textures in cache);
-/// 16-bit sources are decoded to linear f32.
+/// Texel storage of all levels, level after level (the layout of [`Image`]'s level table):
+/// 8-bit sources keep their sRGB bytes (4 bytes a texel, decoded through a 256-entry table at
+/// fetch: the same linear values as decoding up front, in a quarter of the memory, which keeps
+/// large textures in cache); 16-bit sources are decoded to linear f32.
 #[derive(Debug, Clone, PartialEq)]
 enum Texels {
-    /// sRGB-encoded RGB and linear alpha bytes, with the decoding table of the colour bytes
-    /// (and the AVX2 lookup, [`Srgb8Pyramid::bilinear_lanes`]).
-    Srgb8(Srgb8Pyramid),
+    /// sRGB-encoded RGB and linear alpha bytes packed little-endian (red in the low byte),
+    /// with the decoding table of the colour bytes (the form the AVX2 blend
+    /// [`lcdepth_simd::rgba8::bilinear_x8`] reads).
+    Srgb8 {
+        /// Packed texels of all levels.
+        texels: Vec<u32>,
+        /// Linear value of each sRGB colour byte.
+        lut: Box<[f32; 256]>,
+    },
     /// Linear RGBA.
     Linear(Vec<Vec4>),
 }
@@ -188,9 +236,7 @@ pub fn srgb_to_linear(c: f32) -> f32 {
 }
 
 impl Image {
-    /// Builds a linear image from 8-bit sRGB-encoded RGBA (alpha is linear). Panics if the
-    /// image and its mip levels hold 2³¹ texels or more (the glTF loader accepts at most
-    /// 16384² texels).
+    /// Builds a linear image from 8-bit sRGB-encoded RGBA (alpha is linear).
     pub fn from_srgb8(width: usize, height: usize, rgba: &[u8]) -> Self {
         let mut lut = Box::new([0f32; 256]);
         for (i, v) in lut.iter_mut().enumerate() {
@@ -211,18 +257,11 @@ impl Image {
                 u32::from_le_bytes([e(v.x), e(v.y), e(v.z), a])
             }));
         }
-        let table: Vec<_> = levels
-            .iter()
-            .map(|l| (l.width, l.height, l.offset))
-            .collect();
-        let pyramid = Srgb8Pyramid::new(all, lut, &table)
-            // The loader's images (at most 16384² texels) have fewer than 2³¹ in all levels.
-            .expect("an 8-bit image with fewer than 2^31 texels in all its mip levels");
         Self {
             width,
             height,
             levels,
-            texels: Texels::Srgb8(pyramid),
+            texels: Texels::Srgb8 { texels: all, lut },
         }
     }
 
@@ -317,7 +356,7 @@ impl Texels {
     #[inline(always)]
     fn get(&self, i: usize) -> Vec4 {
         match self {
-            Texels::Srgb8(p) => decode_srgb8(p.texel(i), p.lut()),
+            Texels::Srgb8 { texels, lut } => decode_srgb8(texels[i], lut),
             Texels::Linear(t) => t[i],
         }
     }
@@ -333,6 +372,23 @@ fn log2_approx(x: f32) -> f32 {
     e as f32 + (m - 1.0)
 }
 
+/// [`floor_f32`] of each lane, with selects: the same operations.
+#[inline(always)]
+fn floor_packet(x: F) -> F {
+    let t = x.to_i32().to_f32();
+    let stepped = t.cmp(x, |t, x| t > x).select(t - Vf::splat(1.0), t);
+    x.map(f32::abs)
+        .lt(Vf::splat(8_388_608.0))
+        .select(stepped, x)
+}
+
+/// `x.clamp(lo, hi)` of each lane (`lo ≤ hi`; NaN stays NaN), with selects.
+#[inline(always)]
+fn clamp_packet(x: F, lo: F, hi: F) -> F {
+    let x = x.lt(lo).select(lo, x);
+    hi.lt(x).select(hi, x)
+}
+
 /// `x.floor()` for |x| < 2²³ without a library call (baseline x86-64 has no rounding
 /// instruction); larger f32 values are integers already.
 #[inline(always)]
@@ -344,12 +400,6 @@ fn floor_f32(x: f32) -> f32 {
         x
     }
 }
-
-/// Lookups per batch of [`TextureRef::sample_lanes`] (one per SIMD lane).
-pub const LANES: usize = crate::packet::LANES;
-
-/// One value per lane of a batch.
-pub type Lanes<T> = [T; LANES];
 
 /// The mip level of a footprint lookup covering `area` texels of level 0 in an image of
 /// `levels` levels, with the uniform number `level_u` (see [`TextureRef::sample_footprint`]):
@@ -366,6 +416,25 @@ fn footprint_level(levels: usize, area: f32, level_u: f32) -> u32 {
     let level = l0 + (level_u < lod - l0 as f32) as i32;
     // `a > 1` is false for NaN too.
     if a > 1.0 { level as u32 } else { 0 }
+}
+
+/// [`footprint_level`] of each lane, with selects and i32 levels: the same values.
+#[inline(always)]
+fn footprint_level_packet(levels: usize, area: F, level_u: F) -> I {
+    let a = Vf::splat(0.3025) * area;
+    let top = Vf::splat((levels - 1) as f32);
+    // `min_or` is `f32::min` with a number as its second operand; the log2 is never NaN.
+    let bits = a.min_or(Vf::splat(1e30)).to_bits();
+    let e = bits.map(|b| ((b >> 23) & 0xff) - 127);
+    let m = bits.map(|b| (b & 0x007f_ffff) | 0x3f80_0000).from_bits();
+    let log2 = e.to_f32() + (m - Vf::splat(1.0));
+    let lod = (Vf::splat(0.5) * log2).min_or(top);
+    let l0 = lod.to_i32();
+    // The mask is −1 where true: subtracting it adds one.
+    let up = level_u.lt(lod - l0.to_f32());
+    let level = l0.zip(Vi(up.0), |l, up| l - up);
+    a.cmp(Vf::splat(1.0), |a, one| a > one)
+        .select_i(level, Vi::splat(0))
 }
 
 /// The affine UV transform of KHR_texture_transform: `uv' = T·R·S·uv`.
@@ -413,6 +482,28 @@ impl UvTransform {
         }
         let (sin, cos) = (self.rotation as f32).sin_cos();
         Vec2::new(cos * s.x + sin * s.y, -sin * s.x + cos * s.y) + self.offset.as_vec2()
+    }
+
+    /// [`Self::apply_f32`] of a packet of coordinates `uv[axis][lane]`, the same operations
+    /// lane by lane (the rotation's sine and cosine computed once).
+    #[inline(always)]
+    fn apply_f32_packet(&self, uv: &[PerRay<f32>; 2]) -> [F; 2] {
+        let (scale, offset) = (self.scale.as_vec2(), self.offset.as_vec2());
+        let s = [
+            Vf(uv[0]) * Vf::splat(scale.x),
+            Vf(uv[1]) * Vf::splat(scale.y),
+        ];
+        let s = if self.rotation == 0.0 {
+            s
+        } else {
+            let (sin, cos) = (self.rotation as f32).sin_cos();
+            let (sin_v, cos_v) = (Vf::splat(sin), Vf::splat(cos));
+            [
+                cos_v * s[0] + sin_v * s[1],
+                Vf::splat(-sin) * s[0] + cos_v * s[1],
+            ]
+        };
+        [s[0] + Vf::splat(offset.x), s[1] + Vf::splat(offset.y)]
     }
 }
 
@@ -478,37 +569,28 @@ impl TextureRef {
         self.bilinear(img, level, self.transform.apply_f32(uv))
     }
 
-    /// [`Self::sample_footprint`] of [`LANES`] lookups at once (`area: None`: [`Self::sample`]
-    /// of each), with the same value per lane: for bilinear lookups of 8-bit images on the
-    /// AVX2 path by [`Srgb8Pyramid::bilinear_lanes`] (its level choice is
-    /// [`footprint_level`]'s, its transform [`UvTransform::apply_f32`]'s), otherwise lane by
-    /// lane. Coordinates are `uv[axis][lane]`, the result `out[channel][lane]` (linear RGBA).
+    /// [`Self::sample_footprint`] of a packet of [`PACKET_SIZE`] lookups (`area: None`:
+    /// [`Self::sample`] of each), with the same value per lane: for bilinear lookups of 8-bit
+    /// images on the AVX2 path by lane loops (level choice, transform, wrap folding, texel
+    /// indices and weights) and the gathers and blends of
+    /// [`lcdepth_simd::rgba8::bilinear_x8`], otherwise lane by lane. Coordinates are
+    /// `uv[axis][lane]`, the result `out[channel][lane]` (linear RGBA).
     #[inline(always)]
-    pub fn sample_lanes(
+    pub fn sample_packet(
         &self,
         img: &Image,
-        uv: &[Lanes<f32>; 2],
-        area: Option<&Lanes<f32>>,
-        level_u: &Lanes<f32>,
-    ) -> [Lanes<f32>; 4] {
-        if let (Texels::Srgb8(p), false) = (&img.texels, self.nearest) {
-            let footprints = area
-                .filter(|_| self.mipmaps)
-                .map(|area| Footprints { area, level_u });
-            let t = &self.transform;
-            let affine = UvAffine {
-                scale: t.scale.as_vec2().to_array(),
-                offset: t.offset.as_vec2().to_array(),
-                // As `UvTransform::apply_f32`.
-                rotation: (t.rotation != 0.0).then(|| (t.rotation as f32).sin_cos()),
-            };
-            let wrap = [self.wrap_s.simd(), self.wrap_t.simd()];
-            if let Some(out) = p.bilinear_lanes(wrap, &affine, uv, footprints) {
+        uv: &[PerRay<f32>; 2],
+        area: Option<&PerRay<f32>>,
+        level_u: &PerRay<f32>,
+    ) -> [PerRay<f32>; 4] {
+        if let (Texels::Srgb8 { texels, lut }, false) = (&img.texels, self.nearest) {
+            let footprints = area.filter(|_| self.mipmaps).map(|area| (area, level_u));
+            if let Some(out) = self.bilinear_srgb8_packet(img, texels, lut, uv, footprints) {
                 return out;
             }
         }
-        let mut out = [[0.0; LANES]; 4];
-        for k in 0..LANES {
+        let mut out = [[0.0; PACKET_SIZE]; 4];
+        for k in 0..PACKET_SIZE {
             let uv = Vec2::new(uv[0][k], uv[1][k]);
             let v = match area {
                 Some(a) => self.sample_footprint(img, uv, a[k], level_u[k]),
@@ -517,6 +599,77 @@ impl TextureRef {
             (out[0][k], out[1][k], out[2][k], out[3][k]) = (v.x, v.y, v.z, v.w);
         }
         out
+    }
+
+    /// Bilinear lookups of a packet in the 8-bit `texels` of `img` (decoding table `lut`) by
+    /// [`Self::bilinear_srgb8_packet_avx2`] on the AVX2 path; `None` where that does not run (no
+    /// AVX2, or 2³¹ texels or more): the caller looks up lane by lane.
+    ///
+    /// Not inlined: one copy of the lane loops, compiled for AVX2 inside
+    /// [`lcdepth_simd::run`], serves every call site (copies inlined into each material pass
+    /// made the render loop's code twice as large, and slower).
+    #[inline(never)]
+    fn bilinear_srgb8_packet(
+        &self,
+        img: &Image,
+        texels: &[u32],
+        lut: &[f32; 256],
+        uv: &[PerRay<f32>; 2],
+        footprints: Option<(&PerRay<f32>, &PerRay<f32>)>,
+    ) -> Option<[PerRay<f32>; 4]> {
+        if !lcdepth_simd::active() || texels.len() > lcdepth_simd::rgba8::MAX_VALUES {
+            return None;
+        }
+        lcdepth_simd::run(
+            #[inline(always)]
+            || self.bilinear_srgb8_packet_avx2(img, texels, lut, uv, footprints),
+        )
+    }
+
+    /// The body of [`Self::bilinear_srgb8_packet`] (compiled into its AVX2 function): per
+    /// lane the level of [`footprint_level`] (0 without `footprints`, which are `(area,
+    /// level_u)`), the transform of [`UvTransform::apply_f32`] and the texel indices and
+    /// weights of [`Wrap::bilinear`], computed in lane loops, then the gathers and the blend
+    /// by [`lcdepth_simd::rgba8::bilinear_x8`] (`None` where it does not run).
+    #[inline(always)]
+    fn bilinear_srgb8_packet_avx2(
+        &self,
+        img: &Image,
+        texels: &[u32],
+        lut: &[f32; 256],
+        uv: &[PerRay<f32>; 2],
+        footprints: Option<(&PerRay<f32>, &PerRay<f32>)>,
+    ) -> Option<[PerRay<f32>; 4]> {
+        // The level table rows of the lanes (all within i32: the texels are).
+        // (No `array::map` here: it is not always inlined into large callers.)
+        let row = |l: &Level| [l.width as i32, l.height as i32, l.offset as i32];
+        let [w, h, offset] = match footprints {
+            None => {
+                let r = row(img.level(0));
+                [Vi::splat(r[0]), Vi::splat(r[1]), Vi::splat(r[2])]
+            }
+            Some((area, level_u)) => {
+                let levels = img.levels.len();
+                let level = footprint_level_packet(levels, Vf(*area), Vf(*level_u));
+                let mut rows = [[0i32; PACKET_SIZE]; 3];
+                for k in 0..PACKET_SIZE {
+                    // (Clamped for the bounds check only: the level is at most the top.)
+                    let r = row(img.level((level.0[k] as usize).min(levels - 1)));
+                    (rows[0][k], rows[1][k], rows[2][k]) = (r[0], r[1], r[2]);
+                }
+                [Vi(rows[0]), Vi(rows[1]), Vi(rows[2])]
+            }
+        };
+        let [s, t] = self.transform.apply_f32_packet(uv);
+        let (x0, x1, fx) = self.wrap_s.bilinear_packet(s, w);
+        let (y0, y1, fy) = self.wrap_t.bilinear_packet(t, h);
+        // Texel (x, y) of a level at offset + y·width + x.
+        let at = |y: I, x: I| {
+            let row = offset.zip(y.zip(w, i32::wrapping_mul), i32::wrapping_add);
+            row.zip(x, i32::wrapping_add).0
+        };
+        let index = [at(y0, x0), at(y0, x1), at(y1, x0), at(y1, x1)];
+        lcdepth_simd::rgba8::bilinear_x8(texels, lut, &index, &[fx.0, fy.0])
     }
 
     /// Bilinear lookup of one level at transformed coordinates `uv`.
@@ -734,9 +887,9 @@ mod tests {
                     }
                     for batch in 0..40u64 {
                         let key = ((wi * 100 + mi) as u64) << 8 | batch << 1 | rotated as u64;
-                        let mut uv = [[0.0f32; LANES]; 2];
-                        let (mut area, mut lu) = ([0.0f32; LANES], [0.0f32; LANES]);
-                        for k in 0..LANES {
+                        let mut uv = [[0.0f32; PACKET_SIZE]; 2];
+                        let (mut area, mut lu) = ([0.0f32; PACKET_SIZE], [0.0f32; PACKET_SIZE]);
+                        for k in 0..PACKET_SIZE {
                             let j = key * 16 + k as u64;
                             // Mostly in [−3, 4]; every 8th batch far out (|u| up to 1e6).
                             let span = if batch % 8 == 7 { 2e6 } else { 7.0 };
@@ -747,8 +900,8 @@ mod tests {
                         }
                         for im in [&img, &linear] {
                             for a in [Some(&area), None] {
-                                let lanes = t.sample_lanes(im, &uv, a, &lu);
-                                for k in 0..LANES {
+                                let lanes = t.sample_packet(im, &uv, a, &lu);
+                                for k in 0..PACKET_SIZE {
                                     let p = Vec2::new(uv[0][k], uv[1][k]);
                                     let one = match a {
                                         Some(a) => t.sample_footprint(im, p, a[k], lu[k]),
@@ -770,7 +923,7 @@ mod tests {
                 }
             }
         }
-        assert_eq!(checked, 4 * 9 * 2 * 40 * 2 * 2 * LANES);
+        assert_eq!(checked, 4 * 9 * 2 * 40 * 2 * 2 * PACKET_SIZE);
         // Non-finite coordinates: no out-of-bounds read, NaN where the scalar lookup is NaN.
         let t = tex(Wrap::Clamp);
         let img = random_srgb8(37, 5);
@@ -783,13 +936,13 @@ mod tests {
             -1e30,
             0.0,
         ];
-        let mut uv = [[0.0f32; LANES]; 2];
-        for k in 0..LANES {
+        let mut uv = [[0.0f32; PACKET_SIZE]; 2];
+        for k in 0..PACKET_SIZE {
             // Every pair of special values, in both kernel halves.
             (uv[0][k], uv[1][k]) = (special[k % 7], special[(k * 3 + 1) % 7]);
         }
-        let lanes = t.sample_lanes(&img, &uv, Some(&[1e9; LANES]), &[0.5; LANES]);
-        for k in 0..LANES {
+        let lanes = t.sample_packet(&img, &uv, Some(&[1e9; PACKET_SIZE]), &[0.5; PACKET_SIZE]);
+        for k in 0..PACKET_SIZE {
             let one = t.sample_footprint(&img, Vec2::new(uv[0][k], uv[1][k]), 1e9, 0.5);
             for c in 0..4 {
                 assert!(

@@ -6,7 +6,7 @@
 
 use glam::{Vec3, Vec3A};
 use lcdepth_render::bvh::{Accel, Hit32};
-use lcdepth_render::packet::{LANES, PacketHits};
+use lcdepth_render::packet::{PACKET_SIZE, PacketHits};
 use lcdepth_render::sampler::hash;
 use lcdepth_render::scene::Triangle;
 use lcdepth_render::simd;
@@ -15,11 +15,11 @@ fn unit(i: u64, k: u64) -> f64 {
     hash(&[i, k, 777]) as f64 / 4_294_967_296.0
 }
 
-type Packet = ([[f32; LANES]; 3], [[f32; LANES]; 3]);
+type Packet = ([[f32; PACKET_SIZE]; 3], [[f32; PACKET_SIZE]; 3]);
 
 fn packet(rays: &[(Vec3A, Vec3A)]) -> Packet {
-    let mut o = [[0.0f32; LANES]; 3];
-    let mut d = [[0.0f32; LANES]; 3];
+    let mut o = [[0.0f32; PACKET_SIZE]; 3];
+    let mut d = [[0.0f32; PACKET_SIZE]; 3];
     for (k, (ro, rd)) in rays.iter().enumerate() {
         for a in 0..3 {
             o[a][k] = ro[a];
@@ -103,9 +103,9 @@ fn camera_packets(w: u32, h: u32) -> Vec<Packet> {
             let sx = (col as f32 + 0.5) / w as f32 - 0.5;
             let sy = (row as f32 + 0.5) / h as f32 - 0.5;
             let focus = Vec3A::new(sx * 0.164, sy * 0.164, 0.164);
-            let rays: Vec<(Vec3A, Vec3A)> = (0..LANES as u64)
+            let rays: Vec<(Vec3A, Vec3A)> = (0..PACKET_SIZE as u64)
                 .map(|k| {
-                    let i = (row * w + col) as u64 * LANES as u64 + k;
+                    let i = (row * w + col) as u64 * PACKET_SIZE as u64 + k;
                     let r = 0.001 * unit(i, 40).sqrt() as f32;
                     let phi = std::f32::consts::TAU * unit(i, 41) as f32;
                     let o = Vec3A::new(r * phi.cos(), r * phi.sin(), 0.0);
@@ -122,9 +122,9 @@ fn camera_packets(w: u32, h: u32) -> Vec<Packet> {
 fn random_packets(count: u64) -> Vec<Packet> {
     (0..count)
         .map(|p| {
-            let rays: Vec<(Vec3A, Vec3A)> = (0..LANES as u64)
+            let rays: Vec<(Vec3A, Vec3A)> = (0..PACKET_SIZE as u64)
                 .map(|k| {
-                    let r = p * LANES as u64 + k;
+                    let r = p * PACKET_SIZE as u64 + k;
                     let o = Vec3A::new(
                         unit(r, 20) as f32 * 2.0 - 0.5,
                         unit(r, 21) as f32 * 2.0 - 0.5,
@@ -180,7 +180,7 @@ fn check(accel: &Accel, packets: &[Packet]) -> Tally {
     let mut tally = Tally::default();
     for (n, p) in packets.iter().enumerate() {
         let hits = accel.closest_f32_packet(&p.0, &p.1);
-        for k in 0..LANES {
+        for k in 0..PACKET_SIZE {
             tally.lanes += 1;
             let (o, d) = lane_ray(p, k);
             let a = hits.lane(k);
@@ -294,8 +294,8 @@ fn avx2_and_baseline_paths_give_the_same_bits() {
     simd::set_enabled(true);
     assert_eq!(wide.len(), base.len());
     let hits = wide[..]
-        .chunks(4 * LANES)
-        .map(|c| c[..LANES].iter().filter(|&&t| t != u32::MAX).count())
+        .chunks(4 * PACKET_SIZE)
+        .map(|c| c[..PACKET_SIZE].iter().filter(|&&t| t != u32::MAX).count())
         .sum::<usize>();
     assert!(hits > 1000, "{hits} hits: not a useful test set");
     assert!(wide == base, "AVX2 and baseline hits differ");
@@ -319,7 +319,7 @@ fn single_triangle_scene() {
         ],
     };
     let accel = Accel::build(&[tri]);
-    let rays: Vec<(Vec3A, Vec3A)> = (0..LANES)
+    let rays: Vec<(Vec3A, Vec3A)> = (0..PACKET_SIZE)
         .map(|k| {
             let x = k as f32 * 0.3 - 1.05;
             (Vec3A::new(x, 0.0, 0.0), Vec3A::Z)
@@ -402,7 +402,7 @@ fn axis_parallel_rays_and_origins_on_box_planes() {
             }
         }
     }
-    let packets: Vec<Packet> = rays.chunks_exact(LANES).map(packet).collect();
+    let packets: Vec<Packet> = rays.chunks_exact(PACKET_SIZE).map(packet).collect();
     let t = check(&accel, &packets);
     println!("{t:?}");
     assert!(t.hits > 100 && t.misses > 100, "{t:?}");
@@ -411,7 +411,7 @@ fn axis_parallel_rays_and_origins_on_box_planes() {
     assert_eq!(t.brute_t, 0, "{t:?}");
     for p in &packets {
         let h = accel.closest_f32_packet(&p.0, &p.1);
-        for k in 0..LANES {
+        for k in 0..PACKET_SIZE {
             assert!(h.t[k] > 0.0 && !h.t[k].is_nan());
         }
     }
@@ -421,7 +421,7 @@ fn axis_parallel_rays_and_origins_on_box_planes() {
 fn packet_that_misses_everything() {
     let accel = Accel::build(&soup(500, 0.1));
     // Rays from outside the unit cube pointing away from it.
-    let rays: Vec<(Vec3A, Vec3A)> = (0..LANES)
+    let rays: Vec<(Vec3A, Vec3A)> = (0..PACKET_SIZE)
         .map(|k| {
             let d = Vec3A::new(1.0, 0.1 * k as f32, -0.05 * k as f32).normalize();
             (Vec3A::new(1.2, 0.5, 0.5), d)
@@ -438,7 +438,7 @@ fn packet_that_misses_everything() {
         );
     }
     // And the same rays reversed hit something.
-    let back: Vec<(Vec3A, Vec3A)> = (0..LANES)
+    let back: Vec<(Vec3A, Vec3A)> = (0..PACKET_SIZE)
         .map(|k| {
             let (o, d) = lane_ray(&p, k);
             (o, -d)
@@ -459,10 +459,10 @@ fn a_lane_hit_does_not_depend_on_the_other_lanes() {
     ];
     for (accel, packets) in &cases {
         let n = packets.len();
-        let mut moved = vec![([[0.0f32; LANES]; 3], [[0.0f32; LANES]; 3]); n];
+        let mut moved = vec![([[0.0f32; PACKET_SIZE]; 3], [[0.0f32; PACKET_SIZE]; 3]); n];
         for (p, (o, d)) in packets.iter().enumerate() {
-            for k in 0..LANES {
-                let (q, j) = ((p + 3 * k) % n, LANES - 1 - k);
+            for k in 0..PACKET_SIZE {
+                let (q, j) = ((p + 3 * k) % n, PACKET_SIZE - 1 - k);
                 for a in 0..3 {
                     moved[q].0[a][j] = o[a][k];
                     moved[q].1[a][j] = d[a][k];
@@ -472,8 +472,8 @@ fn a_lane_hit_does_not_depend_on_the_other_lanes() {
         let mut hits = 0;
         for (p, (o, d)) in packets.iter().enumerate() {
             let h = accel.closest_f32_packet(o, d);
-            for k in 0..LANES {
-                let (q, j) = ((p + 3 * k) % n, LANES - 1 - k);
+            for k in 0..PACKET_SIZE {
+                let (q, j) = ((p + 3 * k) % n, PACKET_SIZE - 1 - k);
                 let g = accel.closest_f32_packet(&moved[q].0, &moved[q].1);
                 assert_eq!(h.triangle[k], g.triangle[j], "packet {p} lane {k}");
                 assert_eq!(h.t[k].to_bits(), g.t[j].to_bits(), "packet {p} lane {k}");
@@ -503,14 +503,14 @@ fn shared_edges_resolve_ties_by_a_rule_of_the_ray_alone() {
             (Vec3A::new(u, u, 0.0), Vec3A::Z)
         })
         .collect();
-    let packets: Vec<Packet> = rays.chunks_exact(LANES).map(packet).collect();
+    let packets: Vec<Packet> = rays.chunks_exact(PACKET_SIZE).map(packet).collect();
     let t = check(&accel, &packets);
     println!("{t:?}");
     assert_eq!(t.brute_t + t.f32_t, 0, "{t:?}");
     assert_eq!(t.misses, 0, "{t:?}");
     // The same rays in reverse order (other packets, other lanes): the same triangles.
     let reversed: Vec<(Vec3A, Vec3A)> = rays.iter().rev().copied().collect();
-    let back: Vec<Packet> = reversed.chunks_exact(LANES).map(packet).collect();
+    let back: Vec<Packet> = reversed.chunks_exact(PACKET_SIZE).map(packet).collect();
     let tri = |ps: &[Packet]| -> Vec<u32> {
         ps.iter()
             .flat_map(|p| accel.closest_f32_packet(&p.0, &p.1).triangle)
@@ -553,7 +553,7 @@ fn deep_tree_uses_the_heap_stack_and_still_agrees() {
             Vec3A::new(1.0 + (i % 7) as f32 * 0.01, 1.0, 1.05).normalize(),
         ));
     }
-    let packets: Vec<Packet> = rays.chunks_exact(LANES).map(packet).collect();
+    let packets: Vec<Packet> = rays.chunks_exact(PACKET_SIZE).map(packet).collect();
     let t = check(&accel, &packets);
     println!("{t:?}");
     assert!(t.hits >= 30, "{t:?}");

@@ -140,7 +140,7 @@ fn avx2_and_baseline_render_loops_give_identical_bytes() {
 fn packet_shading_equals_one_ray_at_a_time() {
     // Packets whose rays hit one card, both cards (two materials), or partly nothing, with
     // footprints on and off, on both paths: `shade_packet` against `shade_hit_f32` per lane.
-    use lcdepth_render::packet::LANES;
+    use lcdepth_render::packet::PACKET_SIZE;
     use lcdepth_render::shading::{PacketFootprints, shade_hit_f32, shade_packet};
     let scene = scene();
     let cam = RenderCamera {
@@ -165,10 +165,10 @@ fn packet_shading_equals_one_ray_at_a_time() {
                 // grows with p (a few mm to 3 cm at 12–20 cm): coherent to scattered.
                 let spread = 0.0005 + 0.03 * (p % 30) as f32 / 30.0;
                 let (cx, cy) = (u(p, 0) * 0.012 - 0.008, u(p, 1) * 0.012 - 0.006);
-                let mut o = [[0.0f32; LANES]; 3];
-                let mut d = [[0.0f32; LANES]; 3];
-                for k in 0..LANES {
-                    let j = p * LANES as u64 + k as u64;
+                let mut o = [[0.0f32; PACKET_SIZE]; 3];
+                let mut d = [[0.0f32; PACKET_SIZE]; 3];
+                for k in 0..PACKET_SIZE {
+                    let j = p * PACKET_SIZE as u64 + k as u64;
                     o[0][k] = (u(j, 2) - 0.5) * 0.002;
                     o[1][k] = (u(j, 3) - 0.5) * 0.002;
                     let v = Vec3::new(
@@ -184,15 +184,15 @@ fn packet_shading_equals_one_ray_at_a_time() {
                     model: cam.footprint_model(false),
                     inv_share: 1.0 / 16.0,
                     p_lc_dpt: std::array::from_fn(|k| {
-                        u(p * LANES as u64 + k as u64, 6) * 10.0 - 4.3
+                        u(p * PACKET_SIZE as u64 + k as u64, 6) * 10.0 - 4.3
                     }),
-                    level_u: std::array::from_fn(|k| u(p * LANES as u64 + k as u64, 7)),
+                    level_u: std::array::from_fn(|k| u(p * PACKET_SIZE as u64 + k as u64, 7)),
                 };
                 let lanes =
                     lcdepth_render::simd::run(|| shade_packet(&scene, &settings, &hits, &d, &fp));
                 let tris: std::collections::BTreeSet<u32> = hits.triangle.iter().copied().collect();
                 kinds[tris.len().min(3) - 1] += 1;
-                for k in 0..LANES {
+                for k in 0..PACKET_SIZE {
                     let dk = glam::Vec3A::new(d[0][k], d[1][k], d[2][k]);
                     let one = shade_hit_f32(&scene, &settings, hits.lane(k), dk, Some(&fp.lane(k)));
                     assert_eq!(

@@ -13,15 +13,23 @@
 //! exactly the same IEEE operations on every value. No caller uses FMA intrinsics or `mul_add`
 //! in code that runs through [`run`]; the callers' tests check bit identity.
 //!
+//! The lane vectors [`Vf`], [`Vi`] and [`Vm`] (`N` f32, i32 and mask lanes, see [`vector`])
+//! are the form such code takes: loops over the lanes with selects instead of branches.
+//!
 //! Where auto-vectorisation falls short (table reads, gathers), the crate has explicit AVX2
-//! kernels behind safe functions that return `None` without AVX2: [`texture`] (the renderer's
-//! bilinear lookups in an 8-bit sRGB mip pyramid) and [`table`] (a 16-entry table read by
-//! register permutes). They perform the scalar code's operations in the same order; the
-//! callers' tests compare them bit for bit.
+//! kernels over plain buffers, behind safe functions that return `None` without AVX2; they
+//! work in registers of [`REGISTER_LANES`] lanes and take any multiple of it per call:
+//! [`rgba8`] (bilinear blends of packed 8-bit RGBA values gathered from an array by index,
+//! decoded through a table) and [`table`] (a 16-entry table read by register permutes). They
+//! perform the scalar code's operations in the same order; their tests and the callers'
+//! compare them bit for bit.
 #![deny(missing_docs)]
 
+pub mod rgba8;
 pub mod table;
-pub mod texture;
+pub mod vector;
+
+pub use vector::{Vf, Vi, Vm};
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -68,16 +76,16 @@ fn with_avx2<R>(f: impl FnOnce() -> R) -> R {
     f()
 }
 
-/// f32 (or i32) lanes of one 256-bit register: the unit of the AVX2 kernels, whose calls take
-/// multiples of it.
-pub const LANES: usize = 8;
+/// f32 (or i32) lanes of one 256-bit AVX2 register: the unit of the AVX2 kernels, whose calls
+/// take multiples of it.
+pub const REGISTER_LANES: usize = 8;
 
-/// Whether a kernel call of `n` lanes runs on the AVX2 path: `n` a multiple of [`LANES`] and
-/// the path [`active`].
+/// Whether a kernel call of `n` lanes runs on the AVX2 path: `n` a multiple of
+/// [`REGISTER_LANES`] and the path [`active`].
 #[inline]
 #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 fn kernel_takes(n: usize) -> bool {
-    n.is_multiple_of(LANES) && active()
+    n.is_multiple_of(REGISTER_LANES) && active()
 }
 
 #[cfg(test)]

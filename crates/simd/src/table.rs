@@ -1,17 +1,21 @@
-//! Lookups in a 16-entry table for eight lanes at a time by AVX2 permutes (registers only, no
-//! memory access per lane).
+//! Lookups in a 16-entry table by AVX2 register permutes, eight lanes per register
+//! ([`lookup16_x8`]; no memory access per lane).
 
-pub use crate::LANES;
+use crate::REGISTER_LANES;
 
 /// `table[i[k]]` for each of the `N` lanes `k` (indices in 0..16; other indices give some
-/// entry of the table), or `None` where the AVX2 path is not [`crate::active`] or `N` is not a
-/// multiple of eight (the caller then reads the table lane by lane).
+/// entry of the table), eight lanes ([`REGISTER_LANES`]) per pair of permutes; `None` where the
+/// AVX2 path is not [`crate::active`] or `N` is not a multiple of eight (the caller then reads
+/// the table lane by lane).
 #[inline]
-pub fn lookup16_lanes<const N: usize>(table: &[f32; 16], i: &[i32; N]) -> Option<[f32; N]> {
+pub fn lookup16_x8<const N: usize>(table: &[f32; 16], i: &[i32; N]) -> Option<[f32; N]> {
     #[cfg(target_arch = "x86_64")]
     if crate::kernel_takes(N) {
         let mut out = [0.0f32; N];
-        for (o, i) in out.chunks_exact_mut(LANES).zip(i.chunks_exact(LANES)) {
+        for (o, i) in out
+            .chunks_exact_mut(REGISTER_LANES)
+            .zip(i.chunks_exact(REGISTER_LANES))
+        {
             let i = i.first_chunk().expect("a chunk of eight");
             #[allow(unsafe_code)]
             // SAFETY: `kernel_takes` checked at run time (`active()`) that this CPU has AVX2;
@@ -27,13 +31,13 @@ pub fn lookup16_lanes<const N: usize>(table: &[f32; 16], i: &[i32; N]) -> Option
 #[cfg(target_arch = "x86_64")]
 #[allow(unsafe_code)]
 mod avx2 {
-    use super::LANES;
+    use super::REGISTER_LANES as L;
     use std::arch::x86_64::*;
 
-    /// Eight lanes of [`super::lookup16_lanes`]. Safety: the CPU must have AVX2.
+    /// Eight lanes of [`super::lookup16_x8`]. Safety: the CPU must have AVX2.
     #[inline]
     #[target_feature(enable = "avx2,fma")]
-    pub(super) unsafe fn lookup16(table: &[f32; 16], i: &[i32; LANES]) -> [f32; LANES] {
+    pub(super) unsafe fn lookup16(table: &[f32; 16], i: &[i32; L]) -> [f32; L] {
         // SAFETY: unaligned loads of 8-entry halves and of the 8 indices, and a store into an
         // 8-lane array.
         unsafe {
@@ -47,7 +51,7 @@ mod avx2 {
                 _mm256_permutevar8x32_ps(hi, idx),
                 upper,
             );
-            let mut out = [0.0f32; LANES];
+            let mut out = [0.0f32; L];
             _mm256_storeu_ps(out.as_mut_ptr(), v);
             out
         }
@@ -64,7 +68,7 @@ mod tests {
         fn check<const N: usize>(table: &[f32; 16]) {
             for r in 0..16 {
                 let i: [i32; N] = std::array::from_fn(|k| ((r * 5 + k * 3) % 16) as i32);
-                let Some(got) = lookup16_lanes(table, &i) else {
+                let Some(got) = lookup16_x8(table, &i) else {
                     assert!(!crate::active(), "AVX2 present: a result is expected");
                     return;
                 };
@@ -82,6 +86,6 @@ mod tests {
         check::<16>(&table);
         check::<32>(&table);
         // Not a multiple of eight: the caller reads the table itself.
-        assert!(lookup16_lanes(&table, &[0i32; 12]).is_none());
+        assert!(lookup16_x8(&table, &[0i32; 12]).is_none());
     }
 }
