@@ -459,14 +459,19 @@ pub fn shade_packet(
     out
 }
 
+/// The triangles a packet's lanes are shaded on, `tri[lane]`, and whether they are all the
+/// same (then each triangle's data is read once).
+type PacketTriangles<'a> = (&'a PerRay<usize>, bool);
+
 /// The lanes of [`shade_packet`] as if each hit triangle `tri[lane]`, all of material
-/// `material`; `uniform`: all `tri` are the same.
+/// `material`; `uniform`: all `tri` are the same. Per-lane reads first, then arithmetic loops
+/// without reads (those vectorise).
 #[inline(always)]
 fn shade_material_packet(
     scene: &Scene,
     settings: &ShadingSettings,
     material: usize,
-    (tri, uniform): (&PerRay<usize>, bool),
+    lanes: PacketTriangles,
     hits: &PacketHits,
     d: &[PerRay<f32>; 3],
     fp: &PacketFootprints,
@@ -477,117 +482,152 @@ fn shade_material_packet(
         let (b1, b2) = (hits.b1[k], hits.b2[k]);
         (b[0][k], b[1][k], b[2][k]) = (1.0 - b1 - b2, b1, b2);
     }
-    // Per-lane reads first, then arithmetic loops without reads (those vectorise). Where
-    // every lane hit one triangle (most packets) its data is read once.
-    let geometry = |k: usize| &scene.texel_geometry[if uniform { tri[0] } else { tri[k] }];
     // The sample's share of surface (m²) where footprints are on; `None`: point lookups.
-    let mut share = None;
-    if settings.texture_filter == TextureFilter::Footprint {
-        let mut n = [[0.0f32; PACKET_SIZE]; 3];
-        for k in 0..PACKET_SIZE {
-            let g = geometry(k).normal;
-            (n[0][k], n[1][k], n[2][k]) = (g.x, g.y, g.z);
-        }
-        let mut s = [0.0f32; PACKET_SIZE];
-        for k in 0..PACKET_SIZE {
-            let dk = [d[0][k], d[1][k], d[2][k]];
-            let nk = [n[0][k], n[1][k], n[2][k]];
-            s[k] = fp
-                .model
-                .share_m2(hits.t[k], dk, nk, fp.p_lc_dpt[k], fp.inv_share);
-        }
-        share = Some(s);
-    }
-    // A vertex attribute (C channels, `get` of a triangle's attributes) at the lanes'
-    // barycentrics: v0·b0 + v1·b1 + v2·b2 per channel.
-    #[inline(always)]
-    fn interpolate<const C: usize>(
-        scene: &Scene,
-        (tri, uniform): (&PerRay<usize>, bool),
-        b: &[PerRay<f32>; 3],
-        get: impl Fn(&crate::scene::TriangleAttributes) -> [[f32; C]; 3],
-    ) -> [PerRay<f32>; C] {
-        let mut out = [[0.0; PACKET_SIZE]; C];
-        if uniform {
-            // One triangle: the same values from one read.
-            let v = get(&scene.attributes[tri[0]]);
-            for (c, o) in out.iter_mut().enumerate() {
-                for k in 0..PACKET_SIZE {
-                    o[k] = v[0][c] * b[0][k] + v[1][c] * b[1][k] + v[2][c] * b[2][k];
-                }
-            }
-            return out;
-        }
-        for k in 0..PACKET_SIZE {
-            let v = get(&scene.attributes[tri[k]]);
-            for (c, o) in out.iter_mut().enumerate() {
-                o[k] = v[0][c] * b[0][k] + v[1][c] * b[1][k] + v[2][c] * b[2][k];
-            }
-        }
-        out
-    }
-    /// The lanes' lookups of texture `t` (white without one), as `material_at` makes them.
-    #[inline(always)]
-    fn texture(
-        scene: &Scene,
-        (tri, uniform): (&PerRay<usize>, bool),
-        b: &[PerRay<f32>; 3],
-        share: &Option<PerRay<f32>>,
-        level_u: &PerRay<f32>,
-        t: &Option<crate::texture::TextureRef>,
-    ) -> [PerRay<f32>; 4] {
-        let Some(t) = t else {
-            return [[1.0; PACKET_SIZE]; 4];
-        };
-        let set = (t.tex_coord != 0) as usize;
-        let uv = interpolate(scene, (tri, uniform), b, |at| {
-            let v = if set == 0 { &at.uv0 } else { &at.uv1 };
-            [v[0].to_array(), v[1].to_array(), v[2].to_array()]
-        });
-        let img = &scene.images[t.image];
-        match share {
-            Some(s) => {
-                let per_uv = t.texels_per_uv_area(img);
-                let mut uv_area = [scene.texel_geometry[tri[0]].uv_area_per_m2[set]; PACKET_SIZE];
-                if !uniform {
-                    for k in 0..PACKET_SIZE {
-                        uv_area[k] = scene.texel_geometry[tri[k]].uv_area_per_m2[set];
-                    }
-                }
-                let mut texels = [0.0f32; PACKET_SIZE];
-                for k in 0..PACKET_SIZE {
-                    // (share × UV area per m²) × texels per UV area, as `material_at`.
-                    texels[k] = s[k] * uv_area[k] * per_uv;
-                }
-                t.sample_packet(img, &uv, Some(&texels), level_u)
-            }
-            None => t.sample_packet(img, &uv, None, level_u),
-        }
-    }
-    let lanes = (tri, uniform);
-    let vcol = interpolate(scene, lanes, &b, |at| {
+    let share = if settings.texture_filter == TextureFilter::Footprint {
+        Some(surface_share_packet(scene, lanes, hits, d, fp))
+    } else {
+        None
+    };
+    let vcol = interpolate_packet(scene, lanes, &b, |at| {
         let c = &at.colors;
         [c[0].to_array(), c[1].to_array(), c[2].to_array()]
     });
-    let tex = texture(scene, lanes, &b, &share, &fp.level_u, &m.base_color_texture);
-    let emissive = m.emissive != Vec3::ZERO;
-    let etex = if emissive {
-        texture(scene, lanes, &b, &share, &fp.level_u, &m.emissive_texture)
+    let tex = texture_packet(scene, lanes, &b, &share, &fp.level_u, &m.base_color_texture);
+    let etex = if m.emissive != Vec3::ZERO {
+        Some(texture_packet(
+            scene,
+            lanes,
+            &b,
+            &share,
+            &fp.level_u,
+            &m.emissive_texture,
+        ))
     } else {
-        [[0.0; PACKET_SIZE]; 4]
+        None
     };
+    material_radiance_packet(m, scene.ambient_radiance, &vcol, &tex, etex.as_ref())
+}
+
+/// Each lane's share of surface (m², [`FootprintModel::share_m2`]) on its triangle.
+#[inline(always)]
+fn surface_share_packet(
+    scene: &Scene,
+    (tri, uniform): PacketTriangles,
+    hits: &PacketHits,
+    d: &[PerRay<f32>; 3],
+    fp: &PacketFootprints,
+) -> PerRay<f32> {
+    let mut n = [[0.0f32; PACKET_SIZE]; 3];
+    for k in 0..PACKET_SIZE {
+        let g = scene.texel_geometry[if uniform { tri[0] } else { tri[k] }].normal;
+        (n[0][k], n[1][k], n[2][k]) = (g.x, g.y, g.z);
+    }
+    let mut s = [0.0f32; PACKET_SIZE];
+    for k in 0..PACKET_SIZE {
+        let dk = [d[0][k], d[1][k], d[2][k]];
+        let nk = [n[0][k], n[1][k], n[2][k]];
+        s[k] = fp
+            .model
+            .share_m2(hits.t[k], dk, nk, fp.p_lc_dpt[k], fp.inv_share);
+    }
+    s
+}
+
+/// A vertex attribute (C channels, `get` of a triangle's attributes) at the lanes'
+/// barycentrics `b`: v0·b0 + v1·b1 + v2·b2 per channel.
+#[inline(always)]
+fn interpolate_packet<const C: usize>(
+    scene: &Scene,
+    (tri, uniform): PacketTriangles,
+    b: &[PerRay<f32>; 3],
+    get: impl Fn(&crate::scene::TriangleAttributes) -> [[f32; C]; 3],
+) -> [PerRay<f32>; C] {
+    let mut out = [[0.0; PACKET_SIZE]; C];
+    if uniform {
+        // One triangle: the same values from one read.
+        let v = get(&scene.attributes[tri[0]]);
+        for (c, o) in out.iter_mut().enumerate() {
+            for k in 0..PACKET_SIZE {
+                o[k] = v[0][c] * b[0][k] + v[1][c] * b[1][k] + v[2][c] * b[2][k];
+            }
+        }
+        return out;
+    }
+    for k in 0..PACKET_SIZE {
+        let v = get(&scene.attributes[tri[k]]);
+        for (c, o) in out.iter_mut().enumerate() {
+            o[k] = v[0][c] * b[0][k] + v[1][c] * b[1][k] + v[2][c] * b[2][k];
+        }
+    }
+    out
+}
+
+/// The lanes' lookups of texture `t` (white without one), as `material_at` makes them: at
+/// the barycentrics `b`, filtered over the lanes' shares of surface `share` (m²; `None`:
+/// point lookups) with the level choices `level_u`.
+#[inline(always)]
+fn texture_packet(
+    scene: &Scene,
+    (tri, uniform): PacketTriangles,
+    b: &[PerRay<f32>; 3],
+    share: &Option<PerRay<f32>>,
+    level_u: &PerRay<f32>,
+    t: &Option<crate::texture::TextureRef>,
+) -> [PerRay<f32>; 4] {
+    let Some(t) = t else {
+        return [[1.0; PACKET_SIZE]; 4];
+    };
+    let set = (t.tex_coord != 0) as usize;
+    let uv = interpolate_packet(scene, (tri, uniform), b, |at| {
+        let v = if set == 0 { &at.uv0 } else { &at.uv1 };
+        [v[0].to_array(), v[1].to_array(), v[2].to_array()]
+    });
+    let img = &scene.images[t.image];
+    match share {
+        Some(s) => {
+            let per_uv = t.texels_per_uv_area(img);
+            let mut uv_area = [scene.texel_geometry[tri[0]].uv_area_per_m2[set]; PACKET_SIZE];
+            if !uniform {
+                for k in 0..PACKET_SIZE {
+                    uv_area[k] = scene.texel_geometry[tri[k]].uv_area_per_m2[set];
+                }
+            }
+            let mut texels = [0.0f32; PACKET_SIZE];
+            for k in 0..PACKET_SIZE {
+                // (share × UV area per m²) × texels per UV area, as `material_at`.
+                texels[k] = s[k] * uv_area[k] * per_uv;
+            }
+            t.sample_packet(img, &uv, Some(&texels), level_u)
+        }
+        None => t.sample_packet(img, &uv, None, level_u),
+    }
+}
+
+/// The radiance of material `m` per lane from its vertex colours `vcol` (RGBA), base-colour texture
+/// `tex` and emissive texture `etex` (`None`: no emission), as `material_at` and
+/// `shade_hit_f32` combine them: factor × vertex colour × texture, then emission + albedo ×
+/// `ambient` (or the unlit colour).
+#[inline(always)]
+fn material_radiance_packet(
+    m: &crate::scene::Material,
+    ambient: Vec3,
+    vcol: &[PerRay<f32>; 4],
+    tex: &[PerRay<f32>; 4],
+    etex: Option<&[PerRay<f32>; 4]>,
+) -> [PerRay<f32>; 3] {
     let (bc, em, amb) = (
         m.base_color.to_array(),
         m.emissive.to_array(),
-        scene.ambient_radiance.to_array(),
+        ambient.to_array(),
     );
     let mut out = [[0.0f32; PACKET_SIZE]; 3];
     for (c, o) in out.iter_mut().enumerate() {
         for k in 0..PACKET_SIZE {
-            // As `material_at` and `shade_hit_f32`: factor × vertex colour × texture, then
-            // emission + albedo × ambient (or the unlit colour).
             let albedo = bc[c] * vcol[c][k] * tex[c][k];
-            let e = if emissive { em[c] * etex[c][k] } else { 0.0 };
+            let e = match etex {
+                Some(etex) => em[c] * etex[c][k],
+                None => 0.0,
+            };
             o[k] = if m.unlit {
                 albedo + e
             } else {
