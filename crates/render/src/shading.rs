@@ -9,9 +9,8 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::bvh::Hit;
-use crate::packet::PacketHits;
+use crate::packet::{PACKET_SIZE, PacketHits, PerRay};
 use crate::scene::{LightKind, Scene};
-use crate::texture::{LANES, Lanes};
 use glam::{DVec3, Vec3, Vec3A, Vec4};
 use lcdepth_optics::system::SensorRayCoefficients;
 
@@ -70,7 +69,7 @@ impl FootprintModel {
     }
 }
 
-/// The footprints of the [`LANES`] samples of a packet ([`Footprint`] per lane).
+/// The footprints of the [`PACKET_SIZE`] samples of a packet ([`Footprint`] per lane).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PacketFootprints {
     /// Camera constants.
@@ -78,9 +77,9 @@ pub struct PacketFootprints {
     /// `1/n`: each sample's share of the domain.
     pub inv_share: f32,
     /// Each sample's LC power (m⁻¹).
-    pub p_lc_dpt: Lanes<f32>,
+    pub p_lc_dpt: PerRay<f32>,
     /// Each sample's uniform number for the mip-level choice.
-    pub level_u: Lanes<f32>,
+    pub level_u: PerRay<f32>,
 }
 
 impl PacketFootprints {
@@ -401,31 +400,35 @@ pub fn shade_hit_f32(
     }
 }
 
-/// [`shade_hit_f32`] of the [`LANES`] rays of a packet (directions `d[axis][lane]`, closest
+/// [`shade_hit_f32`] of the [`PACKET_SIZE`] rays of a packet (directions `d[axis][lane]`, closest
 /// hits `hits`, footprints `fp`), with the same value per lane. The shading runs in stages
 /// over the lanes (one sample per SIMD lane, the texture lookups through
-/// [`crate::texture::TextureRef::sample_lanes`]), once per material among the hits: once for
+/// [`crate::texture::TextureRef::sample_packet`]), once per material among the hits: once for
 /// most packets, which are the samples of one pixel.
 #[inline(always)]
 pub fn shade_packet(
     scene: &Scene,
     settings: &ShadingSettings,
     hits: &PacketHits,
-    d: &[Lanes<f32>; 3],
+    d: &[PerRay<f32>; 3],
     fp: &PacketFootprints,
-) -> [Lanes<f32>; 3] {
+) -> [PerRay<f32>; 3] {
     // Every lane on one triangle (most packets): one material pass, no per-lane reads.
     let first = hits.triangle[0];
     if first != u32::MAX && hits.triangle.iter().all(|&t| t == first) {
         let material = scene.attributes[first as usize].material as usize;
-        let tri = [first as usize; LANES];
+        let tri = [first as usize; PACKET_SIZE];
         return shade_material_packet(scene, settings, material, (&tri, true), hits, d, fp);
     }
     let bg = settings.background.to_array();
-    let mut out = [[bg[0]; LANES], [bg[1]; LANES], [bg[2]; LANES]];
+    let mut out = [
+        [bg[0]; PACKET_SIZE],
+        [bg[1]; PACKET_SIZE],
+        [bg[2]; PACKET_SIZE],
+    ];
     // Misses keep the background.
-    let mut todo = [false; LANES];
-    for k in 0..LANES {
+    let mut todo = [false; PACKET_SIZE];
+    for k in 0..PACKET_SIZE {
         todo[k] = hits.triangle[k] != u32::MAX;
     }
     // (Loops rather than closures or `array::from_fn` here: everything must be inlined
@@ -434,9 +437,9 @@ pub fn shade_packet(
         let material = scene.attributes[hits.triangle[first] as usize].material;
         // The lanes of this material; the others shade the first lane's triangle with
         // their own coordinates (finite values, discarded).
-        let mut tri = [hits.triangle[first] as usize; LANES];
-        let mut mine = [false; LANES];
-        for k in 0..LANES {
+        let mut tri = [hits.triangle[first] as usize; PACKET_SIZE];
+        let mut mine = [false; PACKET_SIZE];
+        for k in 0..PACKET_SIZE {
             let t = hits.triangle[k];
             if todo[k] && scene.attributes[t as usize].material == material {
                 (tri[k], mine[k]) = (t as usize, true);
@@ -446,146 +449,186 @@ pub fn shade_packet(
         let lanes = (&tri, uniform);
         let l = shade_material_packet(scene, settings, material as usize, lanes, hits, d, fp);
         for c in 0..3 {
-            for k in 0..LANES {
+            for k in 0..PACKET_SIZE {
                 out[c][k] = if mine[k] { l[c][k] } else { out[c][k] };
             }
         }
-        for k in 0..LANES {
+        for k in 0..PACKET_SIZE {
             todo[k] &= !mine[k];
         }
     }
     out
 }
 
+/// The triangles a packet's lanes are shaded on, `tri[lane]`, and whether they are all the
+/// same (then each triangle's data is read once).
+type PacketTriangles<'a> = (&'a PerRay<usize>, bool);
+
 /// The lanes of [`shade_packet`] as if each hit triangle `tri[lane]`, all of material
-/// `material`; `uniform`: all `tri` are the same.
+/// `material`; `uniform`: all `tri` are the same. Per-lane reads first, then arithmetic loops
+/// without reads (those vectorise).
 #[inline(always)]
 fn shade_material_packet(
     scene: &Scene,
     settings: &ShadingSettings,
     material: usize,
-    (tri, uniform): (&Lanes<usize>, bool),
+    lanes: PacketTriangles,
     hits: &PacketHits,
-    d: &[Lanes<f32>; 3],
+    d: &[PerRay<f32>; 3],
     fp: &PacketFootprints,
-) -> [Lanes<f32>; 3] {
+) -> [PerRay<f32>; 3] {
     let m = &scene.materials[material];
-    let mut b = [[0.0f32; LANES]; 3];
-    for k in 0..LANES {
+    let mut b = [[0.0f32; PACKET_SIZE]; 3];
+    for k in 0..PACKET_SIZE {
         let (b1, b2) = (hits.b1[k], hits.b2[k]);
         (b[0][k], b[1][k], b[2][k]) = (1.0 - b1 - b2, b1, b2);
     }
-    // Per-lane reads first, then arithmetic loops without reads (those vectorise). Where
-    // every lane hit one triangle (most packets) its data is read once.
-    let geometry = |k: usize| &scene.texel_geometry[if uniform { tri[0] } else { tri[k] }];
     // The sample's share of surface (m²) where footprints are on; `None`: point lookups.
-    let mut share = None;
-    if settings.texture_filter == TextureFilter::Footprint {
-        let mut n = [[0.0f32; LANES]; 3];
-        for k in 0..LANES {
-            let g = geometry(k).normal;
-            (n[0][k], n[1][k], n[2][k]) = (g.x, g.y, g.z);
-        }
-        let mut s = [0.0f32; LANES];
-        for k in 0..LANES {
-            let dk = [d[0][k], d[1][k], d[2][k]];
-            let nk = [n[0][k], n[1][k], n[2][k]];
-            s[k] = fp
-                .model
-                .share_m2(hits.t[k], dk, nk, fp.p_lc_dpt[k], fp.inv_share);
-        }
-        share = Some(s);
-    }
-    // A vertex attribute (C channels, `get` of a triangle's attributes) at the lanes'
-    // barycentrics: v0·b0 + v1·b1 + v2·b2 per channel.
-    #[inline(always)]
-    fn interpolate<const C: usize>(
-        scene: &Scene,
-        (tri, uniform): (&Lanes<usize>, bool),
-        b: &[Lanes<f32>; 3],
-        get: impl Fn(&crate::scene::TriangleAttributes) -> [[f32; C]; 3],
-    ) -> [Lanes<f32>; C] {
-        let mut out = [[0.0; LANES]; C];
-        if uniform {
-            // One triangle: the same values from one read.
-            let v = get(&scene.attributes[tri[0]]);
-            for (c, o) in out.iter_mut().enumerate() {
-                for k in 0..LANES {
-                    o[k] = v[0][c] * b[0][k] + v[1][c] * b[1][k] + v[2][c] * b[2][k];
-                }
-            }
-            return out;
-        }
-        for k in 0..LANES {
-            let v = get(&scene.attributes[tri[k]]);
-            for (c, o) in out.iter_mut().enumerate() {
-                o[k] = v[0][c] * b[0][k] + v[1][c] * b[1][k] + v[2][c] * b[2][k];
-            }
-        }
-        out
-    }
-    /// The lanes' lookups of texture `t` (white without one), as `material_at` makes them.
-    #[inline(always)]
-    fn texture(
-        scene: &Scene,
-        (tri, uniform): (&Lanes<usize>, bool),
-        b: &[Lanes<f32>; 3],
-        share: &Option<Lanes<f32>>,
-        level_u: &Lanes<f32>,
-        t: &Option<crate::texture::TextureRef>,
-    ) -> [Lanes<f32>; 4] {
-        let Some(t) = t else {
-            return [[1.0; LANES]; 4];
-        };
-        let set = (t.tex_coord != 0) as usize;
-        let uv = interpolate(scene, (tri, uniform), b, |at| {
-            let v = if set == 0 { &at.uv0 } else { &at.uv1 };
-            [v[0].to_array(), v[1].to_array(), v[2].to_array()]
-        });
-        let img = &scene.images[t.image];
-        match share {
-            Some(s) => {
-                let per_uv = t.texels_per_uv_area(img);
-                let mut uv_area = [scene.texel_geometry[tri[0]].uv_area_per_m2[set]; LANES];
-                if !uniform {
-                    for k in 0..LANES {
-                        uv_area[k] = scene.texel_geometry[tri[k]].uv_area_per_m2[set];
-                    }
-                }
-                let mut texels = [0.0f32; LANES];
-                for k in 0..LANES {
-                    // (share × UV area per m²) × texels per UV area, as `material_at`.
-                    texels[k] = s[k] * uv_area[k] * per_uv;
-                }
-                t.sample_lanes(img, &uv, Some(&texels), level_u)
-            }
-            None => t.sample_lanes(img, &uv, None, level_u),
-        }
-    }
-    let lanes = (tri, uniform);
-    let vcol = interpolate(scene, lanes, &b, |at| {
+    let share = if settings.texture_filter == TextureFilter::Footprint {
+        Some(surface_share_packet(scene, lanes, hits, d, fp))
+    } else {
+        None
+    };
+    let vcol = interpolate_packet(scene, lanes, &b, |at| {
         let c = &at.colors;
         [c[0].to_array(), c[1].to_array(), c[2].to_array()]
     });
-    let tex = texture(scene, lanes, &b, &share, &fp.level_u, &m.base_color_texture);
-    let emissive = m.emissive != Vec3::ZERO;
-    let etex = if emissive {
-        texture(scene, lanes, &b, &share, &fp.level_u, &m.emissive_texture)
+    let tex = texture_packet(scene, lanes, &b, &share, &fp.level_u, &m.base_color_texture);
+    let etex = if m.emissive != Vec3::ZERO {
+        Some(texture_packet(
+            scene,
+            lanes,
+            &b,
+            &share,
+            &fp.level_u,
+            &m.emissive_texture,
+        ))
     } else {
-        [[0.0; LANES]; 4]
+        None
     };
+    material_radiance_packet(m, scene.ambient_radiance, &vcol, &tex, etex.as_ref())
+}
+
+/// Each lane's share of surface (m², [`FootprintModel::share_m2`]) on its triangle.
+#[inline(always)]
+fn surface_share_packet(
+    scene: &Scene,
+    (tri, uniform): PacketTriangles,
+    hits: &PacketHits,
+    d: &[PerRay<f32>; 3],
+    fp: &PacketFootprints,
+) -> PerRay<f32> {
+    let mut n = [[0.0f32; PACKET_SIZE]; 3];
+    for k in 0..PACKET_SIZE {
+        let g = scene.texel_geometry[if uniform { tri[0] } else { tri[k] }].normal;
+        (n[0][k], n[1][k], n[2][k]) = (g.x, g.y, g.z);
+    }
+    let mut s = [0.0f32; PACKET_SIZE];
+    for k in 0..PACKET_SIZE {
+        let dk = [d[0][k], d[1][k], d[2][k]];
+        let nk = [n[0][k], n[1][k], n[2][k]];
+        s[k] = fp
+            .model
+            .share_m2(hits.t[k], dk, nk, fp.p_lc_dpt[k], fp.inv_share);
+    }
+    s
+}
+
+/// A vertex attribute (C channels, `get` of a triangle's attributes) at the lanes'
+/// barycentrics `b`: v0·b0 + v1·b1 + v2·b2 per channel.
+#[inline(always)]
+fn interpolate_packet<const C: usize>(
+    scene: &Scene,
+    (tri, uniform): PacketTriangles,
+    b: &[PerRay<f32>; 3],
+    get: impl Fn(&crate::scene::TriangleAttributes) -> [[f32; C]; 3],
+) -> [PerRay<f32>; C] {
+    let mut out = [[0.0; PACKET_SIZE]; C];
+    if uniform {
+        // One triangle: the same values from one read.
+        let v = get(&scene.attributes[tri[0]]);
+        for (c, o) in out.iter_mut().enumerate() {
+            for k in 0..PACKET_SIZE {
+                o[k] = v[0][c] * b[0][k] + v[1][c] * b[1][k] + v[2][c] * b[2][k];
+            }
+        }
+        return out;
+    }
+    for k in 0..PACKET_SIZE {
+        let v = get(&scene.attributes[tri[k]]);
+        for (c, o) in out.iter_mut().enumerate() {
+            o[k] = v[0][c] * b[0][k] + v[1][c] * b[1][k] + v[2][c] * b[2][k];
+        }
+    }
+    out
+}
+
+/// The lanes' lookups of texture `t` (white without one), as `material_at` makes them: at
+/// the barycentrics `b`, filtered over the lanes' shares of surface `share` (m²; `None`:
+/// point lookups) with the level choices `level_u`.
+#[inline(always)]
+fn texture_packet(
+    scene: &Scene,
+    (tri, uniform): PacketTriangles,
+    b: &[PerRay<f32>; 3],
+    share: &Option<PerRay<f32>>,
+    level_u: &PerRay<f32>,
+    t: &Option<crate::texture::TextureRef>,
+) -> [PerRay<f32>; 4] {
+    let Some(t) = t else {
+        return [[1.0; PACKET_SIZE]; 4];
+    };
+    let set = (t.tex_coord != 0) as usize;
+    let uv = interpolate_packet(scene, (tri, uniform), b, |at| {
+        let v = if set == 0 { &at.uv0 } else { &at.uv1 };
+        [v[0].to_array(), v[1].to_array(), v[2].to_array()]
+    });
+    let img = &scene.images[t.image];
+    match share {
+        Some(s) => {
+            let per_uv = t.texels_per_uv_area(img);
+            let mut uv_area = [scene.texel_geometry[tri[0]].uv_area_per_m2[set]; PACKET_SIZE];
+            if !uniform {
+                for k in 0..PACKET_SIZE {
+                    uv_area[k] = scene.texel_geometry[tri[k]].uv_area_per_m2[set];
+                }
+            }
+            let mut texels = [0.0f32; PACKET_SIZE];
+            for k in 0..PACKET_SIZE {
+                // (share × UV area per m²) × texels per UV area, as `material_at`.
+                texels[k] = s[k] * uv_area[k] * per_uv;
+            }
+            t.sample_packet(img, &uv, Some(&texels), level_u)
+        }
+        None => t.sample_packet(img, &uv, None, level_u),
+    }
+}
+
+/// The radiance of material `m` per lane from its vertex colours `vcol` (RGBA), base-colour texture
+/// `tex` and emissive texture `etex` (`None`: no emission), as `material_at` and
+/// `shade_hit_f32` combine them: factor × vertex colour × texture, then emission + albedo ×
+/// `ambient` (or the unlit colour).
+#[inline(always)]
+fn material_radiance_packet(
+    m: &crate::scene::Material,
+    ambient: Vec3,
+    vcol: &[PerRay<f32>; 4],
+    tex: &[PerRay<f32>; 4],
+    etex: Option<&[PerRay<f32>; 4]>,
+) -> [PerRay<f32>; 3] {
     let (bc, em, amb) = (
         m.base_color.to_array(),
         m.emissive.to_array(),
-        scene.ambient_radiance.to_array(),
+        ambient.to_array(),
     );
-    let mut out = [[0.0f32; LANES]; 3];
+    let mut out = [[0.0f32; PACKET_SIZE]; 3];
     for (c, o) in out.iter_mut().enumerate() {
-        for k in 0..LANES {
-            // As `material_at` and `shade_hit_f32`: factor × vertex colour × texture, then
-            // emission + albedo × ambient (or the unlit colour).
+        for k in 0..PACKET_SIZE {
             let albedo = bc[c] * vcol[c][k] * tex[c][k];
-            let e = if emissive { em[c] * etex[c][k] } else { 0.0 };
+            let e = match etex {
+                Some(etex) => em[c] * etex[c][k],
+                None => 0.0,
+            };
             o[k] = if m.unlit {
                 albedo + e
             } else {
