@@ -515,7 +515,7 @@ mod tests {
         ] {
             let mut cfg = CameraConfig::default();
             cfg.transient.model = model;
-            let cam = cfg.build(std::path::Path::new(".")).expect("camera");
+            let cam = cfg.build().expect("camera");
             let tr = &cam.transient;
             let e = cam.timing.exposure.0;
             let mut windows = vec![cam.timing.row_window(1, cam.height_px - 1)];

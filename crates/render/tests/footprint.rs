@@ -6,9 +6,8 @@
 #![allow(clippy::unwrap_used)]
 
 use glam::Vec3;
-use lcdepth_optics::config::TransientModel;
-use lcdepth_optics::{CameraConfig, Diopters};
-use lcdepth_render::camera::{CameraPose, RenderCamera};
+use lcdepth_optics::Diopters;
+use lcdepth_render::camera::RenderCamera;
 use lcdepth_render::film::{FrameRenderer, RadianceImage, SampleSettings};
 use lcdepth_render::gltf_build::{Card, CardMaterial, SceneBuilder, png_rgb8};
 use lcdepth_render::sampler::hash;
@@ -17,17 +16,7 @@ use lcdepth_render::{Scene, TextureFilter, load_gltf};
 
 /// The paper camera, `w`×`h` px, LC power held at `p_lc` m⁻¹ for the whole frame.
 fn camera(w: usize, h: usize, p_lc: f64) -> RenderCamera {
-    let mut cfg = CameraConfig::default();
-    cfg.sensor.width_px = w;
-    cfg.sensor.height_px = h;
-    cfg.capture.frame_count = 1;
-    cfg.transient.model = TransientModel::PowerLinear;
-    cfg.transient.p_from_dpt = Some(p_lc);
-    cfg.transient.p_to_dpt = Some(p_lc - 1e-9);
-    RenderCamera {
-        optics: cfg.build().unwrap(),
-        pose: CameraPose::default(),
-    }
+    lcdepth_tests::render_camera(&lcdepth_tests::fixed_power_config(w, h, p_lc))
 }
 
 /// A card at depth `z` (m) filling the view, printed with i.i.d. grey texels about

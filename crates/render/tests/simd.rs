@@ -8,7 +8,6 @@
 #![allow(clippy::unwrap_used)]
 
 use glam::Vec3;
-use lcdepth_optics::CameraConfig;
 use lcdepth_render::camera::{CameraPose, RenderCamera};
 use lcdepth_render::film::{AdaptiveSampling, FrameRenderer, SampleSettings};
 use lcdepth_render::gltf_build::{Card, CardMaterial, SceneBuilder, png_rgb8};
@@ -62,15 +61,9 @@ fn scene() -> lcdepth_render::scene::Scene {
 
 /// The paper camera at 40×30 pixels, 3 frames, with or without the polariser.
 fn camera(polarizer: bool) -> RenderCamera {
-    let mut c = CameraConfig::default();
-    c.sensor.width_px = 40;
-    c.sensor.height_px = 30;
-    c.capture.frame_count = 3;
+    let mut c = lcdepth_tests::camera_config(40, 30, 3);
     c.lens.polarizer = polarizer;
-    RenderCamera {
-        optics: c.build().unwrap(),
-        pose: CameraPose::default(),
-    }
+    lcdepth_tests::render_camera(&c)
 }
 
 fn bits(scene: &lcdepth_render::scene::Scene, polarizer: bool, spp: u32) -> Vec<u32> {
