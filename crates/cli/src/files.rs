@@ -46,12 +46,7 @@ pub fn write_depth_exr(path: &Path, depth: &DepthMap) -> Result<()> {
     Ok(lcdepth_io::write_depth_exr(path, depth)?)
 }
 
-/// Writes `value` as pretty-printed JSON (no trailing newline) to `path`.
-pub fn write_json(path: &Path, value: &serde_json::Value) -> Result<()> {
-    write_text(path, &serde_json::to_string_pretty(value)?)
-}
-
-/// Writes `text` (markdown, SVG, JSON made elsewhere) to `path`.
+/// Writes `text` (markdown, SVG, JSON made by `lcdepth_io`'s schemas) to `path`.
 pub fn write_text(path: &Path, text: &str) -> Result<()> {
     Ok(write_file_atomic(path, text.as_bytes())?)
 }

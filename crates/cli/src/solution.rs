@@ -2,10 +2,11 @@
 //! PNG, the all-in-focus image, the confidence, and `solve.json`. Written by `lcdepth solve`
 //! and, per scene and pipeline, by `lcdepth reproduce`.
 
-use crate::files::{Image8, write_depth_exr, write_json, write_npy_f32, write_png};
+use crate::files::{Image8, write_depth_exr, write_npy_f32, write_png};
 use anyhow::Result;
 use lcdepth_dff::{Channels, DepthResult, DffParams, FocusCalibration};
 use lcdepth_io::DepthMap;
+use lcdepth_io::solve::{SOLVE_SCHEMA_VERSION, SolveSummary};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -72,7 +73,7 @@ pub fn write_solution(dir: &Path, s: &Solution<'_>) -> Result<()> {
     for res in results {
         res?;
     }
-    write_json(&dir.join("solve.json"), &summary(s))
+    Ok(summary(s).write(dir)?)
 }
 
 /// An 8-bit sample: `v` rounded and clamped to 0–255.
@@ -96,28 +97,39 @@ fn write_aif(path: &Path, r: &DepthResult) -> Result<()> {
     write_png(path, &img)
 }
 
-/// The contents of `solve.json`.
-fn summary(s: &Solution<'_>) -> serde_json::Value {
+/// What each output file holds (the `outputs` of `solve.json`).
+const OUTPUTS: [(&str, &str); 7] = [
+    ("depth.exr", "Z, f32, metres"),
+    ("depth.npy", "float32 [H, W], metres"),
+    ("index.npy", "float32 [H, W], fractional frame index"),
+    ("confidence.npy", "float32 [H, W], 0..1"),
+    (
+        "depth.png",
+        "colour-mapped depth with a scale bar (ticks labelled in cm or m)",
+    ),
+    ("aif.png", "all-in-focus image"),
+    ("confidence.png", "confidence × 255"),
+];
+
+/// The contents of `solve.json` (the schema is `lcdepth_io::solve::SolveSummary`).
+fn summary<'a>(
+    s: &'a Solution<'_>,
+) -> SolveSummary<&'a DffParams, &'a lcdepth_dff::Timing, &'a Option<lcdepth_dff::RefineStats>> {
     let r = s.result;
-    serde_json::json!({
-        "schema_version": 1,
-        "software_version": env!("CARGO_PKG_VERSION"),
-        "input": s.input.display().to_string(),
-        "frames": s.frames.iter().map(|f| f.display().to_string()).collect::<Vec<_>>(),
-        "focus_distance_m": s.calibration.focus_distance_m(),
-        "width": r.width,
-        "height": r.height,
-        "params": s.params,
-        "timing": r.timing,
-        "refine": r.refine,
-        "outputs": {
-            "depth.exr": "Z, f32, metres",
-            "depth.npy": "float32 [H, W], metres",
-            "index.npy": "float32 [H, W], fractional frame index",
-            "confidence.npy": "float32 [H, W], 0..1",
-            "depth.png": "colour-mapped depth with a scale bar (ticks labelled in cm or m)",
-            "aif.png": "all-in-focus image",
-            "confidence.png": "confidence × 255"
-        }
-    })
+    SolveSummary {
+        focus_distance_m: s.calibration.focus_distance_m().to_vec(),
+        frames: s.frames.iter().map(|f| f.display().to_string()).collect(),
+        height: r.height,
+        input: s.input.display().to_string(),
+        outputs: OUTPUTS
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .collect(),
+        params: s.params,
+        refine: &r.refine,
+        schema_version: SOLVE_SCHEMA_VERSION,
+        software_version: env!("CARGO_PKG_VERSION").to_owned(),
+        timing: &r.timing,
+        width: r.width,
+    }
 }

@@ -13,7 +13,7 @@ use crate::error::{OpticsError, Result};
 use crate::system::LensSystem;
 use crate::units::{Diopters, Meters, Seconds};
 use serde::{Deserialize, Serialize};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// Which way the LC lens switches.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -70,95 +70,6 @@ pub struct MeasuredCurve {
     pub p_lc_dpt: Vec<f64>,
     /// RMS wavefront error at each time (waves), if measured.
     pub rms_waves: Option<Vec<f64>>,
-}
-
-impl MeasuredCurve {
-    /// Parses a CSV with columns `t_s, p_lc_dpt[, rms_waves]`; a header line and `#` comments
-    /// are allowed.
-    pub fn from_csv(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| OpticsError::Csv {
-            path: path.to_owned(),
-            line: 0,
-            message: format!("cannot read: {e}"),
-        })?;
-        Self::parse_csv(&text, Some(path))
-    }
-
-    /// Parses CSV text (see [`Self::from_csv`]).
-    pub fn parse_csv(text: &str, path: Option<&Path>) -> Result<Self> {
-        let err = |line: usize, message: String| OpticsError::Csv {
-            path: path
-                .map(Path::to_owned)
-                .unwrap_or_else(|| PathBuf::from("<csv>")),
-            line,
-            message,
-        };
-        let (mut t, mut p, mut a) = (Vec::new(), Vec::new(), Vec::new());
-        let mut ncols = None;
-        for (i, raw) in text.lines().enumerate() {
-            let line = raw.split('#').next().unwrap_or("").trim();
-            if line.is_empty() {
-                continue;
-            }
-            let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-            let nums: std::result::Result<Vec<f64>, _> =
-                fields.iter().map(|f| f.parse::<f64>()).collect();
-            let Ok(nums) = nums else {
-                if t.is_empty() && ncols.is_none() {
-                    ncols = Some(fields.len()); // header
-                    continue;
-                }
-                return Err(err(i + 1, format!("not a number in {line:?}")));
-            };
-            if !(2..=3).contains(&nums.len()) {
-                return Err(err(
-                    i + 1,
-                    format!(
-                        "expected 2 or 3 columns (t_s, p_lc_dpt[, rms_waves]), got {}",
-                        nums.len()
-                    ),
-                ));
-            }
-            if let Some(n) = ncols.filter(|_| !t.is_empty())
-                && n != nums.len()
-            {
-                return Err(err(
-                    i + 1,
-                    format!(
-                        "expected {n} columns like the lines before, got {}",
-                        nums.len()
-                    ),
-                ));
-            }
-            ncols = Some(nums.len());
-            if nums.iter().any(|v| !v.is_finite()) {
-                return Err(err(i + 1, "non-finite value".into()));
-            }
-            if let Some(&last) = t.last()
-                && nums[0] <= last
-            {
-                return Err(err(
-                    i + 1,
-                    format!("times must increase strictly ({} after {last})", nums[0]),
-                ));
-            }
-            t.push(nums[0]);
-            p.push(nums[1]);
-            if nums.len() == 3 {
-                a.push(nums[2]);
-            }
-        }
-        if t.len() < 2 {
-            return Err(err(0, "need at least two samples".into()));
-        }
-        let rms_waves = (!a.is_empty()).then_some(a);
-        Ok(Self {
-            source: path.map(Path::to_owned),
-            t_s: t,
-            p_lc_dpt: p,
-            rms_waves,
-        })
-    }
 }
 
 /// Monotone piecewise-cubic Hermite interpolation (Fritsch–Carlson / PCHIP), clamped outside.
@@ -437,13 +348,5 @@ mod tests {
             assert!(v <= last + 1e-12);
             last = v;
         }
-    }
-
-    #[test]
-    fn csv_errors_name_the_line() {
-        let e = MeasuredCurve::parse_csv("t_s,p_lc_dpt\n0,5.6\n0.5,x\n", None).unwrap_err();
-        assert!(e.to_string().contains(":3:"), "{e}");
-        let e = MeasuredCurve::parse_csv("0,5.6\n0,1\n", None).unwrap_err();
-        assert!(e.to_string().contains("increase"), "{e}");
     }
 }
