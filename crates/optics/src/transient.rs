@@ -9,7 +9,6 @@
 //! Time `t` is in seconds from the start of the switch; before it the lens holds its start
 //! state, after `duration` its end state.
 
-use crate::error::{OpticsError, Result};
 use crate::system::LensSystem;
 use crate::units::{Diopters, Meters, Seconds};
 use serde::{Deserialize, Serialize};
