@@ -9,7 +9,15 @@
 //! lens. Texture lookups are the point (bilinear) lookups, the background black, the ambient
 //! the scene's. `OUT_DIR/frames.json` lists, for every frame of the sweep, the LC power, the
 //! exact in-focus depth from the main lens (m) and the camera constants a thin-lens model of
-//! the same object-space geometry needs; `OUT_DIR/NNNN.exr` is frame NNNN's radiance.
+//! the same object-space geometry needs, and `dn_per_unit`: the default stack's 8-bit output
+//! slope (DN per unit radiance of the steepest channel, `SensorPipeline::dn_per_unit_of_mean`
+//! of `Camera::paper()` at the default exposure scale), the scale on which a Monte-Carlo error
+//! in DN is stated; `OUT_DIR/NNNN.exr` is frame NNNN's radiance.
+//!
+//! `LCDEPTH_SEED=S` sets the sample seed (default 0; renders with different seeds have
+//! independent scrambles), `LCDEPTH_FILTER=footprint` the per-sample footprint filter instead
+//! of point lookups (bench/equal_quality.py). Each frame's line ends with `render_s=T`: the
+//! seconds spent tracing it, without the EXR write.
 
 use glam::Vec3;
 use lcdepth_optics::{Diopters, Seconds};
@@ -33,6 +41,19 @@ fn main() {
             .collect();
         v.try_into().expect("LCDEPTH_CROP=X,Y,W,H")
     });
+    let seed: u64 = std::env::var("LCDEPTH_SEED").map_or(0, |s| s.parse().expect("LCDEPTH_SEED"));
+    let texture_filter = match std::env::var("LCDEPTH_FILTER").as_deref() {
+        Err(_) | Ok("point") => lcdepth_render::TextureFilter::Point,
+        Ok("footprint") => lcdepth_render::TextureFilter::Footprint,
+        Ok(other) => panic!("LCDEPTH_FILTER must be point or footprint, got {other}"),
+    };
+    let dn_per_unit = lcdepth_render::formation::SensorPipeline::new(
+        &lcdepth_optics::Camera::paper(),
+        lcdepth_render::IdealSensor::default().exposure_scale as f64,
+        0,
+    )
+    .expect("default sensor")
+    .dn_per_unit_of_mean();
     let scene = lcdepth_render::load_gltf(Path::new(&scene_path)).expect("scene");
     let mut optics = lcdepth_optics::Camera::paper();
     optics.polarizer = true;
@@ -69,6 +90,8 @@ fn main() {
         "stop_radius_m": sys.aperture.0 / 2.0,
         "lc_to_main_m": sys.lc_to_main.0,
         "spp": spp,
+        "seed": seed,
+        "dn_per_unit": dn_per_unit,
         "frames": list,
     });
     lcdepth_io::write_file_atomic(
@@ -78,12 +101,12 @@ fn main() {
             .as_bytes(),
     )
     .expect("frames.json");
-    // Black background, bilinear point lookups.
+    // Black background, bilinear point lookups unless asked otherwise.
     let shading = ShadingSettings {
-        texture_filter: lcdepth_render::TextureFilter::Point,
+        texture_filter,
         background: Vec3::ZERO,
     };
-    let sampling = SampleSettings { spp, seed: 0 };
+    let sampling = SampleSettings { spp, seed };
     let r = FrameRenderer {
         camera: &cam,
         scene: &scene,
@@ -92,32 +115,21 @@ fn main() {
     };
     for i in frames {
         let t0 = std::time::Instant::now();
-        let (w, h, rgb) = match crop {
+        let img = match crop {
             // A window of the full field: the same pixel values as in the whole frame.
-            Some([x, y, w, h]) => {
-                use rayon::prelude::*;
-                let rgb: Vec<[f32; 3]> = (0..w * h)
-                    .into_par_iter()
-                    .map(|k| r.pixel(i, x + k % w, y + k / w).to_array())
-                    .collect();
-                (w, h, rgb)
-            }
-            None => {
-                let img = r.frame(i);
-                (
-                    img.width,
-                    img.height,
-                    img.data.iter().map(|v| v.to_array()).collect(),
-                )
-            }
+            Some(window) => r.frame_window(i, window),
+            None => r.frame(i),
         };
+        let (w, h) = (img.width, img.height);
+        let rgb: Vec<[f32; 3]> = img.data.iter().map(|v| v.to_array()).collect();
+        let render_s = t0.elapsed().as_secs_f64();
         lcdepth_io::write_rgb_exr(&out.join(format!("{i:04}.exr")), w, h, &rgb).expect("exr");
         let p: Diopters = cam
             .optics
             .transient
             .p_lc(cam.optics.timing.frame_mid_time(i));
         println!(
-            "frame {i}: P_LC {:.4} m⁻¹, {spp} spp, {:.1} s",
+            "frame {i}: P_LC {:.4} m⁻¹, {spp} spp, {:.1} s render_s={render_s:.6}",
             p.0,
             t0.elapsed().as_secs_f64()
         );

@@ -571,21 +571,35 @@ impl FrameRenderer<'_> {
     /// Renders frame `frame` (its rows' exposure windows from the capture timing).
     pub fn frame(&self, frame: usize) -> RadianceImage {
         let (w, h) = (self.camera.optics.width_px, self.camera.optics.height_px);
+        self.frame_window(frame, [0, 0, w, h])
+    }
+
+    /// The window `[x, y, width, height]` (pixels, inside the sensor) of frame `frame`: the
+    /// same pixel values as in the whole frame ([`Self::frame`]), rendered the same way.
+    pub fn frame_window(&self, frame: usize, [x0, y0, w, h]: [usize; 4]) -> RadianceImage {
+        let o = &self.camera.optics;
+        assert!(
+            x0 + w <= o.width_px && y0 + h <= o.height_px,
+            "window outside the sensor"
+        );
         let spp = self.sampling.spp;
         let mut data = vec![Vec3::ZERO; w * h];
-        data.par_chunks_mut(w).enumerate().for_each(|(row, out)| {
-            let ctx = self.row_context(frame, row);
-            // The row's pixels on the AVX2 path where the CPU has it (same bytes).
-            lcdepth_simd::run(
-                #[inline(always)]
-                || {
-                    for (col, px) in out.iter_mut().enumerate() {
-                        let (sum, _) = self.samples_in(&ctx, frame, col, row, 0, spp);
-                        *px = (sum / spp as f64).as_vec3();
-                    }
-                },
-            );
-        });
+        data.par_chunks_mut(w.max(1))
+            .enumerate()
+            .for_each(|(k, out)| {
+                let row = y0 + k;
+                let ctx = self.row_context(frame, row);
+                // The row's pixels on the AVX2 path where the CPU has it (same bytes).
+                lcdepth_simd::run(
+                    #[inline(always)]
+                    || {
+                        for (i, px) in out.iter_mut().enumerate() {
+                            let (sum, _) = self.samples_in(&ctx, frame, x0 + i, row, 0, spp);
+                            *px = (sum / spp as f64).as_vec3();
+                        }
+                    },
+                );
+            });
         RadianceImage {
             width: w,
             height: h,

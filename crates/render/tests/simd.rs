@@ -233,3 +233,33 @@ fn batched_samples_equal_single_samples() {
         assert!(distinct.len() > 15, "{} distinct sums", distinct.len());
     }
 }
+
+#[test]
+fn a_window_of_a_frame_has_the_frame_s_pixels() {
+    // `frame_window` against the whole frame and against `pixel` (one pixel at a time, an
+    // independent path through the sampler).
+    let s = scene();
+    let cam = camera(false);
+    let r = FrameRenderer {
+        scene: &s,
+        camera: &cam,
+        sampling: SampleSettings { spp: 16, seed: 3 },
+        shading: ShadingSettings {
+            background: Vec3::new(0.1, 0.2, 0.3),
+            texture_filter: lcdepth_render::TextureFilter::Footprint,
+        },
+    };
+    let _switch = SWITCH.lock().unwrap_or_else(|e| e.into_inner());
+    lcdepth_render::simd::set_enabled(true);
+    let full = r.frame(2);
+    let [x0, y0, w, h] = [7, 5, 23, 11];
+    let win = r.frame_window(2, [x0, y0, w, h]);
+    assert_eq!((win.width, win.height), (w, h));
+    for y in 0..h {
+        for x in 0..w {
+            let v = win.data[y * w + x];
+            assert_eq!(v, full.data[(y0 + y) * full.width + x0 + x], "({x}, {y})");
+            assert_eq!(v, r.pixel(2, x0 + x, y0 + y), "({x}, {y}) one by one");
+        }
+    }
+}
