@@ -16,10 +16,10 @@
 //! The lane vectors [`Vf`], [`Vi`] and [`Vm`] (`N` f32, i32 and mask lanes, see [`vector`])
 //! are the form such code takes: loops over the lanes with selects instead of branches.
 //!
-//! Where auto-vectorisation falls short (table reads, gathers), the crate has explicit AVX2
-//! kernels over plain buffers, behind safe functions that return `None` without AVX2; they
+//! Where auto-vectorisation falls short (table reads, indexed reads), the crate has explicit
+//! AVX2 kernels over plain buffers, behind safe functions that return `None` without AVX2; they
 //! work in registers of [`REGISTER_LANES`] lanes and take any multiple of it per call:
-//! [`rgba8`] (bilinear blends of packed 8-bit RGBA values gathered from an array by index,
+//! [`rgba8`] (bilinear blends of packed 8-bit RGBA values read from an array by index,
 //! decoded through a table) and [`table`] (a 16-entry table read by register permutes). They
 //! perform the scalar code's operations in the same order; their tests and the callers'
 //! compare them bit for bit.

@@ -1,15 +1,15 @@
-//! Bilinear blends of packed 8-bit RGBA values gathered from an array, eight lanes per
-//! 256-bit register ([`bilinear_x8`]): the gathers of the four corner values, their decoding
+//! Bilinear blends of packed 8-bit RGBA values read from an array by index, eight lanes per
+//! 256-bit register ([`bilinear_x8`]): the reads of the four corner values, their decoding
 //! (the colour bytes through a 256-entry table, the alpha byte scaled to [0, 1]) and the two
 //! interpolation steps, for any multiple of eight lanes per call.
 //!
 //! The caller computes the corner indices and the weights (in plain lane loops, which
-//! vectorise); the gathers are what auto-vectorisation does not produce. Every index is
+//! vectorise); the indexed reads are what auto-vectorisation does not produce. Every index is
 //! clamped into the array, so no input can make the kernel read out of bounds.
 
 use crate::REGISTER_LANES;
 
-/// Most values the array of [`bilinear_x8`] may hold: gathers take signed 32-bit indices.
+/// Most values the array of [`bilinear_x8`] may hold: its indices are signed 32-bit.
 pub const MAX_VALUES: usize = i32::MAX as usize;
 
 /// Per lane `k` (of `N`, a multiple of [`REGISTER_LANES`]) the blend of the four values
@@ -84,34 +84,40 @@ mod avx2 {
 
     /// Four channels of the values at `index` (clamped into `values`).
     ///
+    /// The reads are scalar loads into lane arrays, not `vpgatherdd`/`vgatherdps`: on the
+    /// Xeon this project is measured on, a gathered element costs ≈ 1.4 ns, and the four reads
+    /// of a texel (the value, then three table entries that depend on it) were 2.3–2.6× slower
+    /// gathered than loaded (docs/performance.md). The values read and the arithmetic are the
+    /// same either way.
+    ///
     /// Safety: the CPU must have AVX2; `values` non-empty with at most `i32::MAX` entries.
     #[inline]
     #[target_feature(enable = "avx2,fma")]
     unsafe fn fetch(values: &[u32], table: &[f32; 256], index: &[i32; L]) -> [__m256; 4] {
-        let last = _mm256_set1_epi32((values.len() - 1) as i32);
-        // SAFETY: an unaligned load of eight indices; after the unsigned clamp each index is
-        // in 0..values.len() (a negative one is a large unsigned value, clamped to the last).
-        let p = unsafe {
-            let i = _mm256_min_epu32(_mm256_loadu_si256(index.as_ptr().cast()), last);
-            _mm256_i32gather_epi32::<4>(values.as_ptr().cast(), i)
-        };
-        let byte = _mm256_set1_epi32(0xff);
-        // SAFETY: every index is a byte value, inside the 256-entry table.
-        let decode = |shift: __m128i| unsafe {
-            _mm256_i32gather_ps::<4>(
-                table.as_ptr(),
-                _mm256_and_si256(_mm256_srl_epi32(p, shift), byte),
-            )
-        };
-        [
-            decode(_mm_cvtsi32_si128(0)),
-            decode(_mm_cvtsi32_si128(8)),
-            decode(_mm_cvtsi32_si128(16)),
-            _mm256_mul_ps(
-                _mm256_cvtepi32_ps(_mm256_srli_epi32::<24>(p)),
-                _mm256_set1_ps(1.0 / 255.0),
-            ),
-        ]
+        let last = values.len() - 1;
+        let (mut r, mut g, mut b, mut a) = ([0f32; L], [0f32; L], [0f32; L], [0i32; L]);
+        for k in 0..L {
+            // A negative index is a large unsigned value, clamped to the last.
+            let p = values[(index[k] as u32 as usize).min(last)].to_le_bytes();
+            (r[k], g[k], b[k]) = (
+                table[p[0] as usize],
+                table[p[1] as usize],
+                table[p[2] as usize],
+            );
+            a[k] = p[3] as i32;
+        }
+        // SAFETY: unaligned loads of eight-lane arrays.
+        unsafe {
+            [
+                _mm256_loadu_ps(r.as_ptr()),
+                _mm256_loadu_ps(g.as_ptr()),
+                _mm256_loadu_ps(b.as_ptr()),
+                _mm256_mul_ps(
+                    _mm256_cvtepi32_ps(_mm256_loadu_si256(a.as_ptr().cast())),
+                    _mm256_set1_ps(1.0 / 255.0),
+                ),
+            ]
+        }
     }
 
     /// Eight lanes of [`super::bilinear_x8`].
