@@ -132,40 +132,60 @@ def gltf_shapes(path, workdir):
     return shapes, np.broadcast_to(np.array(amb, dtype=np.float64), (3,))
 
 
+def mitsuba_scene_dict(shapes, ambient=(1.0, 1.0, 1.0)):
+    """The `unlit` scene: every shape an area emitter of its texture (bilinear) or colour."""
+    sc = {"type": "scene", "integrator": {"type": "path", "max_depth": 1}}
+    for i, (obj, tex, factor) in enumerate(shapes):
+        if tex:
+            if not (all(f == 1 for f in factor) and all(x == 1.0 for x in ambient)):
+                sys.exit("textured materials with an ambient other than 1 are not supported")
+            rad = {"type": "bitmap", "filename": tex, "filter_type": "bilinear", "wrap_mode": "repeat"}
+        else:
+            rad = {"type": "rgb", "value": [float(f * x) for f, x in zip(factor, ambient)]}
+        sc[f"shape{i}"] = {"type": "obj", "filename": obj, "face_normals": True,
+                           "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": 0.0}},
+                           "emitter": {"type": "area", "radiance": rad}}
+    return sc
+
+
+def hfov_deg(info):
+    """Horizontal field of view from the exact chief-ray image scale."""
+    w = info["width_px"]
+    return math.degrees(2 * math.atan(w / 2 * info["pixel_pitch_m"] / info["image_scale_m_per_rad"]))
+
+
+def mitsuba_sensor_dict(info, frame, crop, sampler, spp):
+    """A `thinlens` camera at the entrance pupil, focused where frame `frame` of ours is."""
+    import mitsuba as mi
+    d = info["lc_to_main_m"]
+    film = {"type": "hdrfilm", "width": info["width_px"], "height": info["height_px"],
+            "rfilter": {"type": "box"}, "pixel_format": "rgb", "crop_offset_x": crop[0],
+            "crop_offset_y": crop[1], "crop_width": crop[2], "crop_height": crop[3]}
+    return {
+        "type": "thinlens", "fov": hfov_deg(info), "fov_axis": "x", "near_clip": 1e-4,
+        "far_clip": 100.0, "aperture_radius": info["stop_radius_m"],
+        "focus_distance": info["frames"][frame]["focus_m"] - d,
+        "to_world": mi.ScalarTransform4f().look_at(origin=[0, 0, -d], target=[0, 0, -d - 1], up=[0, 1, 0]),
+        "film": film, "sampler": {"type": sampler, "sample_count": spp}}
+
+
+def sweep_frames(info, ref_depth):
+    """In focus at `ref_depth`, nearest 10 px and 40 px blur there, and the sweep's last frame."""
+    depths = [0.10, 0.15, 0.20, 0.25, 0.30]
+    col = depths.index(ref_depth)
+    blur = np.array([f["blur_px_at"][col] for f in info["frames"]])
+    return sorted({int(blur.argmin()), int(np.abs(blur - 10).argmin()),
+                   int(np.abs(blur - 40).argmin()), len(blur) - 1})
+
+
 def mitsuba_frames(info, frames, shapes, ambient, spp, pass_spp, crop, threads):
     import mitsuba as mi, drjit as dr
     mi.set_variant("llvm_ad_rgb")
     dr.set_thread_count(threads)
-    w, h = info["width_px"], info["height_px"]
-    hfov = math.degrees(2 * math.atan(w / 2 * info["pixel_pitch_m"] / info["image_scale_m_per_rad"]))
-    d = info["lc_to_main_m"]
-    film = {"type": "hdrfilm", "width": w, "height": h, "rfilter": {"type": "box"},
-            "pixel_format": "rgb", "crop_offset_x": crop[0], "crop_offset_y": crop[1],
-            "crop_width": crop[2], "crop_height": crop[3]}
-    sc = {"type": "scene", "integrator": {"type": "path", "max_depth": 1}}
-    for i, (obj, tex, factor) in enumerate(shapes):
-        if tex:
-            rad = {"type": "bitmap", "filename": tex, "filter_type": "bilinear", "wrap_mode": "repeat"}
-            assert all(f == 1 for f in factor) and all(a == ambient[0] for a in ambient)
-            scale = float(ambient[0])
-        else:
-            rad = {"type": "rgb", "value": [float(f * a) for f, a in zip(factor, ambient)]}
-            scale = 1.0
-        emitter = {"type": "area", "radiance": rad}
-        sc[f"shape{i}"] = {"type": "obj", "filename": obj, "face_normals": True,
-                           "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": 0.0}},
-                           "emitter": emitter}
-        if scale != 1.0:
-            sys.exit("textured materials with an ambient other than 1 are not supported")
-    scene = mi.load_dict(sc)
+    scene = mi.load_dict(mitsuba_scene_dict(shapes, ambient))
     results = {}
     for fr in frames:
-        rec = info["frames"][fr]
-        sensor = mi.load_dict({
-            "type": "thinlens", "fov": hfov, "fov_axis": "x", "near_clip": 1e-4, "far_clip": 100.0,
-            "aperture_radius": info["stop_radius_m"], "focus_distance": rec["focus_m"] - d,
-            "to_world": mi.ScalarTransform4f().look_at(origin=[0, 0, -d], target=[0, 0, -d - 1], up=[0, 1, 0]),
-            "film": film, "sampler": {"type": "ldsampler", "sample_count": pass_spp}})
+        sensor = mi.load_dict(mitsuba_sensor_dict(info, fr, crop, "ldsampler", pass_spp))
         halves = [None, None]
         t0 = time.perf_counter()
         n = spp // pass_spp
@@ -176,7 +196,7 @@ def mitsuba_frames(info, frames, shapes, ambient, spp, pass_spp, crop, threads):
             dr.eval(halves[j])
         a, b = (np.array(x, dtype=np.float64)[..., :3] / (n // 2) for x in halves)
         results[fr] = (0.5 * (a + b), a, b, time.perf_counter() - t0)
-    return results, hfov
+    return results, hfov_deg(info)
 
 
 def psnr(mse):
@@ -206,10 +226,8 @@ def main():
     ours(a.scene, a.out, a.spp, [], a.threads)   # frames.json only
     info = json.load(open(os.path.join(a.out, "frames.json")))
     depths = [0.10, 0.15, 0.20, 0.25, 0.30]
-    col = depths.index(a.ref_depth)
-    blur = np.array([f["blur_px_at"][col] for f in info["frames"]])
-    frames = a.frames or sorted({int(blur.argmin()), int(np.abs(blur - 10).argmin()),
-                                 int(np.abs(blur - 40).argmin()), len(blur) - 1})
+    blur = np.array([f["blur_px_at"][depths.index(a.ref_depth)] for f in info["frames"]])
+    frames = a.frames or sweep_frames(info, a.ref_depth)
     crop = a.crop or [0, 0, info["width_px"], info["height_px"]]
     t_ours = ours(a.scene, a.out, a.spp, frames, a.threads, crop)
     shapes, ambient = gltf_shapes(a.scene, os.path.join(a.out, "mitsuba_obj"))
