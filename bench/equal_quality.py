@@ -13,9 +13,9 @@ For each renderer and each sampled frame of the sweep (default: in focus at 20 c
    variance σ²_ref = mean((A − B)²)/4, which is subtracted below;
 2. a ladder of sample counts (`--ladder`, default 4, 16, 64, 256, 1024: squares of powers of two,
    the counts `ldsampler` takes without rounding), each rendered with a third seed
-   and timed (ours: the tracing of the frame inside the process, without scene loading and the
-   EXR write; Mitsuba: `mi.render` + `dr.eval`, the second of two identical calls so that
-   Dr.Jit's kernel compilation is not counted; each count up to `--pass-spp`, 1024, in one
+   and timed (ours: the tracing of the frame inside the process, the second of two identical
+   renders, without scene loading and the EXR write; Mitsuba: `mi.render` + `dr.eval`, the
+   second of two identical calls so that Dr.Jit's kernel compilation is not counted; each count up to `--pass-spp`, 1024, in one
    call, so that its samples are one low-discrepancy set, as ours are);
 3. RMSE in DN = dn_per_unit · sqrt(mean((x − ref)²) − σ²_ref) over every pixel and channel,
    dn_per_unit being the default stack's 8-bit output slope (frames.json);
@@ -45,10 +45,13 @@ import mitsuba_parity as P  # noqa: E402
 EXAMPLE = os.path.join(P.ROOT, "target", "release", "examples", "radiance_exr")
 
 
-def ours_render(scene, out, spp, frames, threads, crop, seed, filt):
-    """Renders `frames` at `spp`; returns {frame: (image, render seconds)}."""
+def ours_render(scene, out, spp, frames, threads, crop, seed, filt, warm=False):
+    """Renders `frames` at `spp`; returns {frame: (image, render seconds)}. `warm`: each frame
+    is rendered twice and the second is timed (like Mitsuba's second call)."""
     env = dict(os.environ, RAYON_NUM_THREADS=str(threads), LCDEPTH_SEED=str(seed),
                LCDEPTH_FILTER=filt, LCDEPTH_CROP=",".join(str(c) for c in crop))
+    if warm:
+        env["LCDEPTH_WARM"] = "1"
     os.makedirs(out, exist_ok=True)
     r = subprocess.run([EXAMPLE, scene, out, str(spp)] + [str(f) for f in frames], check=True,
                        env=env, capture_output=True, text=True)
@@ -113,35 +116,48 @@ def time_at(ladder, times, n):
     return times[-1] * n / ladder[-1]
 
 
-def study(name, render, frames, a, dn, scale):
-    """Reference, ladder and crossing of one renderer; the per-frame rows."""
-    rows = []
+def study(renderers, frames, a, dn, scale):
+    """References, ladders and crossings of every renderer ({name: render}); the ladders'
+    timed renders alternate between the renderers at every frame and sample count, so that a
+    change of the machine's load falls on all of them alike."""
+    refs = {}
+    for name, render in renderers.items():
+        for f in frames:
+            ra, _ = render(f, a.ref_spp // 2, 1)
+            rb, _ = render(f, a.ref_spp // 2, 2)
+            refs[name, f] = (0.5 * (ra + rb), float(((ra - rb) ** 2).mean()) / 4)
+    rmse = {k: [] for k in refs}
+    times = {k: [] for k in refs}
     for f in frames:
-        ra, _ = render(f, a.ref_spp // 2, 1)
-        rb, _ = render(f, a.ref_spp // 2, 2)
-        ref = 0.5 * (ra + rb)
-        var_ref = float(((ra - rb) ** 2).mean()) / 4
-        rmse, times = [], []
         for n in a.ladder:
-            img, t = render(f, n, 3, timed=True)
-            mse = float(((img - ref) ** 2).mean())
-            rmse.append(dn * math.sqrt(max(mse - var_ref, 0.0)))
-            times.append(t * scale)
-        n_star, extra = crossing(a.ladder, rmse, a.target_dn)
-        t_star = time_at(a.ladder, times, n_star)
-        rows.append(dict(frame=f, ref_rmse_dn=dn * math.sqrt(var_ref), ladder=a.ladder,
-                         rmse_dn=rmse, frame_s=times, n_star=n_star, extrapolated=extra,
-                         frame_s_at_n_star=t_star))
-        print(f"{name:28s} frame {f:2d}: reference noise {dn * math.sqrt(var_ref):.3f} DN; "
-              + " ".join(f"{n}:{e:.2f}" for n, e in zip(a.ladder, rmse))
-              + f" DN; n* = {n_star:.1f}{' (extrapolated)' if extra else ''}, "
-              f"{t_star:.3f} s a 640×480 frame", flush=True)
-    per_frame = a.stack_frames * float(np.mean([r["frame_s_at_n_star"] for r in rows]))
-    one = max(r["n_star"] for r in rows)
-    one_spp = a.stack_frames * float(np.mean([time_at(a.ladder, r["frame_s"], one) for r in rows]))
-    print(f"{name:28s} {a.stack_frames} frames: {per_frame:.1f} s (each frame at its n*), "
-          f"{one_spp:.1f} s (all at n* = {one:.1f})", flush=True)
-    return dict(rows=rows, stack_s=per_frame, stack_s_one_spp=one_spp, one_spp=one)
+            for name, render in renderers.items():
+                img, t = render(f, n, 3, timed=True)
+                ref, var_ref = refs[name, f]
+                mse = float(((img - ref) ** 2).mean())
+                rmse[name, f].append(dn * math.sqrt(max(mse - var_ref, 0.0)))
+                times[name, f].append(t * scale)
+    results = {}
+    for name in renderers:
+        rows = []
+        for f in frames:
+            e, t, var_ref = rmse[name, f], times[name, f], refs[name, f][1]
+            n_star, extra = crossing(a.ladder, e, a.target_dn)
+            t_star = time_at(a.ladder, t, n_star)
+            rows.append(dict(frame=f, ref_rmse_dn=dn * math.sqrt(var_ref), ladder=a.ladder,
+                             rmse_dn=e, frame_s=t, n_star=n_star, extrapolated=extra,
+                             frame_s_at_n_star=t_star))
+            print(f"{name:28s} frame {f:2d}: reference noise {dn * math.sqrt(var_ref):.3f} DN; "
+                  + " ".join(f"{n}:{x:.2f}" for n, x in zip(a.ladder, e))
+                  + f" DN; n* = {n_star:.1f}{' (extrapolated)' if extra else ''}, "
+                  f"{t_star:.3f} s a 640×480 frame", flush=True)
+        per_frame = a.stack_frames * float(np.mean([r["frame_s_at_n_star"] for r in rows]))
+        one = max(r["n_star"] for r in rows)
+        one_spp = a.stack_frames * float(np.mean([time_at(a.ladder, r["frame_s"], one)
+                                                   for r in rows]))
+        print(f"{name:28s} {a.stack_frames} frames: {per_frame:.1f} s (each frame at its n*), "
+              f"{one_spp:.1f} s (all at n* = {one:.1f})", flush=True)
+        results[name] = dict(rows=rows, stack_s=per_frame, stack_s_one_spp=one_spp, one_spp=one)
+    return results
 
 
 def plot(results, a, path):
@@ -152,7 +168,8 @@ def plot(results, a, path):
     except ImportError:
         return
     fig, axes = plt.subplots(1, len(results[next(iter(results))]["rows"]), figsize=(14, 3.6),
-                             sharey=True)
+                             sharey=True, squeeze=False)
+    axes = axes[0]
     for name, res in results.items():
         for ax, r in zip(axes, res["rows"]):
             ax.loglog(r["frame_s"], r["rmse_dn"], "o-", label=name, ms=3)
@@ -200,19 +217,19 @@ def main():
           f"{info['height_px']} (times × {scale:.2f}); {a.threads} threads each; reference "
           f"{a.ref_spp} spp; target {a.target_dn} DN at {dn:.2f} DN per unit radiance",
           flush=True)
-    results = {}
+    renderers = {}
     for filt in () if a.skip_ours else ("point", "footprint"):
         def ours(f, n, seed, timed=False, filt=filt):
             img, t = ours_render(a.scene, os.path.join(a.out, f"ours_{filt}"), n, [f],
-                                 a.threads, crop, seed, filt)[f]
+                                 a.threads, crop, seed, filt, warm=timed)[f]
             return img, t
-        results[f"lcdepth {filt}"] = study(f"lcdepth {filt} lookups", ours, frames, a, dn, scale)
+        renderers[f"lcdepth {filt}"] = ours
     shapes, ambient = P.gltf_shapes(a.scene, os.path.join(a.out, "mitsuba_obj"))
     if any(x != 1.0 for x in ambient):
         sys.exit("the Mitsuba set-up needs the scene's ambient radiance to be 1")
     m = Mitsuba(info, shapes, a.threads, a.sampler, crop, a.pass_spp)
-    results[f"mitsuba unlit {a.sampler}"] = study(f"mitsuba unlit ({a.sampler})", m.render,
-                                                  frames, a, dn, scale)
+    renderers[f"mitsuba unlit {a.sampler}"] = m.render
+    results = study(renderers, frames, a, dn, scale)
     mk = f"mitsuba unlit {a.sampler}"
     for filt in () if a.skip_ours else ("point", "footprint"):
         o, t = results[f"lcdepth {filt}"], results[mk]

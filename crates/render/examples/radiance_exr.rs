@@ -17,7 +17,8 @@
 //! `LCDEPTH_SEED=S` sets the sample seed (default 0; renders with different seeds have
 //! independent scrambles), `LCDEPTH_FILTER=footprint` the per-sample footprint filter instead
 //! of point lookups (bench/equal_quality.py). Each frame's line ends with `render_s=T`: the
-//! seconds spent tracing it, without the EXR write.
+//! seconds spent tracing it, without the EXR write; with `LCDEPTH_WARM=1` the frame is traced
+//! once before the timed run (threads started, scene data in cache).
 
 use glam::Vec3;
 use lcdepth_optics::{Diopters, Seconds};
@@ -113,13 +114,18 @@ fn main() {
         sampling,
         shading,
     };
+    let warm = std::env::var_os("LCDEPTH_WARM").is_some();
     for i in frames {
-        let t0 = std::time::Instant::now();
-        let img = match crop {
+        let render = || match crop {
             // A window of the full field: the same pixel values as in the whole frame.
             Some(window) => r.frame_window(i, window),
             None => r.frame(i),
         };
+        if warm {
+            render();
+        }
+        let t0 = std::time::Instant::now();
+        let img = render();
         let (w, h) = (img.width, img.height);
         let rgb: Vec<[f32; 3]> = img.data.iter().map(|v| v.to_array()).collect();
         let render_s = t0.elapsed().as_secs_f64();
