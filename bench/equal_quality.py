@@ -217,21 +217,20 @@ def main():
           f"{info['height_px']} (times × {scale:.2f}); {a.threads} threads each; reference "
           f"{a.ref_spp} spp; target {a.target_dn} DN at {dn:.2f} DN per unit radiance",
           flush=True)
+    filters = () if a.skip_ours else ("point", "footprint")
     renderers = {}
-    for filt in () if a.skip_ours else ("point", "footprint"):
-        def ours(f, n, seed, timed=False, filt=filt):
-            img, t = ours_render(a.scene, os.path.join(a.out, f"ours_{filt}"), n, [f],
-                                 a.threads, crop, seed, filt, warm=timed)[f]
-            return img, t
-        renderers[f"lcdepth {filt}"] = ours
+    for filt in filters:
+        renderers[f"lcdepth {filt}"] = (
+            lambda f, n, seed, timed=False, filt=filt: ours_render(
+                a.scene, os.path.join(a.out, f"ours_{filt}"), n, [f], a.threads, crop, seed,
+                filt, warm=timed)[f])
     shapes, ambient = P.gltf_shapes(a.scene, os.path.join(a.out, "mitsuba_obj"))
     if any(x != 1.0 for x in ambient):
         sys.exit("the Mitsuba set-up needs the scene's ambient radiance to be 1")
-    m = Mitsuba(info, shapes, a.threads, a.sampler, crop, a.pass_spp)
-    renderers[f"mitsuba unlit {a.sampler}"] = m.render
-    results = study(renderers, frames, a, dn, scale)
     mk = f"mitsuba unlit {a.sampler}"
-    for filt in () if a.skip_ours else ("point", "footprint"):
+    renderers[mk] = Mitsuba(info, shapes, a.threads, a.sampler, crop, a.pass_spp).render
+    results = study(renderers, frames, a, dn, scale)
+    for filt in filters:
         o, t = results[f"lcdepth {filt}"], results[mk]
         print(f"equal quality ({a.target_dn} DN), {a.stack_frames} frames 640×480, {a.threads} "
               f"threads each: mitsuba unlit ({a.sampler}, bilinear) {t['stack_s']:.1f} s / lcdepth "

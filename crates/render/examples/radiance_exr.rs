@@ -126,9 +126,9 @@ fn main() {
         }
         let t0 = std::time::Instant::now();
         let img = render();
+        let render_s = t0.elapsed().as_secs_f64();
         let (w, h) = (img.width, img.height);
         let rgb: Vec<[f32; 3]> = img.data.iter().map(|v| v.to_array()).collect();
-        let render_s = t0.elapsed().as_secs_f64();
         lcdepth_io::write_rgb_exr(&out.join(format!("{i:04}.exr")), w, h, &rgb).expect("exr");
         let p: Diopters = cam
             .optics

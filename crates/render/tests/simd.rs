@@ -57,17 +57,34 @@ fn camera(polarizer: bool) -> RenderCamera {
     lcdepth_tests::render_camera(&c)
 }
 
-fn bits(scene: &lcdepth_render::scene::Scene, polarizer: bool, spp: u32) -> Vec<u32> {
-    let cam = camera(polarizer);
-    let r = FrameRenderer {
+/// The test renderer: `spp` samples with `seed`, the background (0.1, 0.2, 0.3), `filter`.
+fn renderer<'a>(
+    scene: &'a lcdepth_render::scene::Scene,
+    cam: &'a RenderCamera,
+    spp: u32,
+    seed: u64,
+    filter: lcdepth_render::TextureFilter,
+) -> FrameRenderer<'a> {
+    FrameRenderer {
         scene,
-        camera: &cam,
-        sampling: SampleSettings { spp, seed: 7 },
+        camera: cam,
+        sampling: SampleSettings { spp, seed },
         shading: ShadingSettings {
             background: Vec3::new(0.1, 0.2, 0.3),
-            texture_filter: lcdepth_render::TextureFilter::Footprint,
+            texture_filter: filter,
         },
-    };
+    }
+}
+
+fn bits(scene: &lcdepth_render::scene::Scene, polarizer: bool, spp: u32) -> Vec<u32> {
+    let cam = camera(polarizer);
+    let r = renderer(
+        scene,
+        &cam,
+        spp,
+        7,
+        lcdepth_render::TextureFilter::Footprint,
+    );
     let mut v = Vec::new();
     for frame in 0..3 {
         v.extend(
@@ -203,15 +220,7 @@ fn batched_samples_equal_single_samples() {
     let scene = scene();
     for polarizer in [false, true] {
         let cam = camera(polarizer);
-        let r = FrameRenderer {
-            scene: &scene,
-            camera: &cam,
-            sampling: SampleSettings { spp: 16, seed: 5 },
-            shading: ShadingSettings {
-                background: Vec3::new(0.1, 0.2, 0.3),
-                texture_filter: lcdepth_render::TextureFilter::Point,
-            },
-        };
+        let r = renderer(&scene, &cam, 16, 5, lcdepth_render::TextureFilter::Point);
         let mut distinct = std::collections::BTreeSet::new();
         for (col, row) in [(3, 4), (20, 15), (22, 14), (35, 25), (11, 17)] {
             for (start, end) in [(0, 16), (0, 13), (3, 12), (0, 20), (8, 40)] {
@@ -240,15 +249,7 @@ fn a_window_of_a_frame_has_the_frame_s_pixels() {
     // independent path through the sampler).
     let s = scene();
     let cam = camera(false);
-    let r = FrameRenderer {
-        scene: &s,
-        camera: &cam,
-        sampling: SampleSettings { spp: 16, seed: 3 },
-        shading: ShadingSettings {
-            background: Vec3::new(0.1, 0.2, 0.3),
-            texture_filter: lcdepth_render::TextureFilter::Footprint,
-        },
-    };
+    let r = renderer(&s, &cam, 16, 3, lcdepth_render::TextureFilter::Footprint);
     let _switch = SWITCH.lock().unwrap_or_else(|e| e.into_inner());
     lcdepth_render::simd::set_enabled(true);
     let full = r.frame(2);

@@ -84,11 +84,10 @@ mod avx2 {
 
     /// Four channels of the values at `index` (clamped into `values`).
     ///
-    /// The reads are scalar loads into lane arrays, not `vpgatherdd`/`vgatherdps`: on the
-    /// Xeon this project is measured on, a gathered element costs ≈ 1.4 ns, and the four reads
-    /// of a texel (the value, then three table entries that depend on it) were 2.3–2.6× slower
-    /// gathered than loaded (docs/performance.md). The values read and the arithmetic are the
-    /// same either way.
+    /// The reads are scalar loads into lane arrays, not `vpgatherdd`/`vgatherdps`: the four
+    /// gathers of a texel (the value, then three table entries that depend on it) were slower
+    /// on the machine this project is measured on (docs/performance.md, "Full stack"). The
+    /// values read and the arithmetic are the same either way.
     ///
     /// Safety: the CPU must have AVX2; `values` non-empty with at most `i32::MAX` entries.
     #[inline]
