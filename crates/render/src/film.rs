@@ -153,10 +153,13 @@ fn eval_power_table<const N: usize>(table: &PowerTable, u: &[f32; N]) -> [f32; N
     const SEGMENTS: usize = PowerTable::SEGMENTS;
     const { assert!(SEGMENTS == 16, "the permute lookup reads 16-entry tables") };
     let mut x = [0f32; N];
-    let mut i = [0i32; N];
     for k in 0..N {
         x[k] = (table.a + table.b * u[k]).clamp(0.0, 1.0) * SEGMENTS as f32;
-        i[k] = (x[k] as i32).min(SEGMENTS as i32 - 1);
+    }
+    // x ∈ [0, SEGMENTS] or NaN: its floor is `as i32` (NaN: 0), without the conversion.
+    let mut i = lcdepth_simd::Vf(x).floor_to_i32_small().0;
+    for k in 0..N {
+        i[k] = i[k].min(SEGMENTS as i32 - 1);
     }
     // The nodes below (entries 0..16) and above (1..17) each segment.
     let lo = table.p_dpt.first_chunk::<16>().expect("17 nodes");

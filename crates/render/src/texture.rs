@@ -102,21 +102,25 @@ impl Wrap {
         let last = nf - Vf::splat(1.0);
         let n1 = n.map(|n| n - 1);
         let c = self.fold_packet(u) * nf - Vf::splat(0.5);
+        // The integers below are within ±(n + 1), n < 2²² ([`MAX_PACKET_AXIS`]), so
+        // `integer_to_i32_small` gives what `as i32` (and `as usize`) gives.
         if self == Wrap::Repeat {
             // c ∈ [−½, n − ½] (the fold is in [0, 1]): x0 ≥ −1 and finite.
             let x0 = floor_packet(c);
             let i0 = x0
                 .lt(Vf::splat(0.0))
-                .select_i(n1, x0.to_i32().zip(n1, i32::min));
+                .select_i(n1, x0.integer_to_i32_small().zip(n1, i32::min));
             let x1 = x0 + Vf::splat(1.0);
             let past = x1.cmp(last, |x, l| x > l);
-            let i1 = past.select_i(Vi::splat(0), x1.to_i32());
+            let i1 = past.select_i(Vi::splat(0), x1.integer_to_i32_small());
             (i0, i1, c - x0)
         } else {
             let c = clamp_packet(c, Vf::splat(0.0), last);
             let x0 = floor_packet(c);
-            // `as i32` is `as usize` here: x0 ∈ [0, n − 1], or NaN, which gives 0.
-            let i0 = x0.to_i32();
+            // `as usize` here: x0 ∈ [0, n − 1], or NaN, which gives 0.
+            let i0 = x0
+                .cmp(x0, |a, b| a == b)
+                .select_i(x0.integer_to_i32_small(), Vi::splat(0));
             let i1 = i0.zip(n1, |i, n1| (i + 1).min(n1));
             (i0, i1, c - x0)
         }
@@ -372,11 +376,24 @@ fn log2_approx(x: f32) -> f32 {
     e as f32 + (m - 1.0)
 }
 
-/// [`floor_f32`] of each lane, with selects: the same operations.
+/// The most texels on an axis of an image the lane-parallel lookups take (their texel
+/// coordinates are converted by [`Vf::integer_to_i32_small`]); larger images, which glTF loading
+/// refuses anyway ([`crate::gltf_load::MAX_IMAGE_SIDE`]), are looked up lane by lane.
+const MAX_PACKET_AXIS: usize = (1 << 22) - 1;
+
+/// [`floor_f32`] of each lane, with selects: the same values. For |x| < 2²³, adding and
+/// then subtracting ±2²³ (the sign of x) rounds x to an integer r exactly (the sum lies where
+/// the f32 spacing is 1); r − 1 where r > x is the floor, as `floor_f32`'s truncation stepped
+/// down, and never −0. This needs no float-to-int conversion, which AVX2 code makes only four
+/// lanes at a time ([`Vf::to_i32`]).
 #[inline(always)]
 fn floor_packet(x: F) -> F {
-    let t = x.to_i32().to_f32();
-    let stepped = t.cmp(x, |t, x| t > x).select(t - Vf::splat(1.0), t);
+    let two23 = x
+        .to_bits()
+        .map(|b| (b & i32::MIN) | 0x4b00_0000)
+        .from_bits();
+    let r = (x + two23) - two23;
+    let stepped = r.cmp(x, |r, x| r > x).select(r - Vf::splat(1.0), r);
     x.map(f32::abs)
         .lt(Vf::splat(8_388_608.0))
         .select(stepped, x)
@@ -429,7 +446,9 @@ fn footprint_level_packet(levels: usize, area: F, level_u: F) -> I {
     let m = bits.map(|b| (b & 0x007f_ffff) | 0x3f80_0000).from_bits();
     let log2 = e.to_f32() + (m - Vf::splat(1.0));
     let lod = (Vf::splat(0.5) * log2).min_or(top);
-    let l0 = lod.to_i32();
+    // Where the level is used (a > 1), lod ∈ [0, levels − 1]: its truncation is its floor,
+    // a small integer. (Elsewhere lod ≥ −64 and the level is discarded.)
+    let l0 = floor_packet(lod).integer_to_i32_small();
     // The mask is −1 where true: subtracting it adds one.
     let up = level_u.lt(lod - l0.to_f32());
     let level = l0.zip(Vi(up.0), |l, up| l - up);
@@ -617,7 +636,12 @@ impl TextureRef {
         uv: &[PerRay<f32>; 2],
         footprints: Option<(&PerRay<f32>, &PerRay<f32>)>,
     ) -> Option<[PerRay<f32>; 4]> {
-        if !lcdepth_simd::active() || texels.len() > lcdepth_simd::rgba8::MAX_VALUES {
+        let base = img.level(0);
+        if !lcdepth_simd::active()
+            || texels.len() > lcdepth_simd::rgba8::MAX_VALUES
+            || base.width > MAX_PACKET_AXIS
+            || base.height > MAX_PACKET_AXIS
+        {
             return None;
         }
         lcdepth_simd::run(
@@ -856,6 +880,70 @@ mod tests {
                 (-1e-12..=0.5 + 1e-12).contains(&p.x) && (0.5 - 1e-12..=1.0 + 1e-12).contains(&p.y),
                 "{u},{v} → {p}"
             );
+        }
+    }
+
+    #[test]
+    fn lane_floor_and_integer_conversion_equal_the_scalar_ones() {
+        // Halves (the rounding's ties), the zeros, values next to the integers and to 2²²
+        // and 2²³, and non-finite values, against `floor_f32` and `as i32`.
+        let mut xs = vec![
+            0.0f32,
+            -0.0,
+            f32::NAN,
+            f32::INFINITY,
+            -f32::INFINITY,
+            1e30,
+            -1e30,
+        ];
+        for base in [
+            0.0f32,
+            1.0,
+            2.0,
+            3.0,
+            100.0,
+            4_194_303.0,
+            4_194_304.0,
+            8_388_607.0,
+        ] {
+            for sign in [1.0f32, -1.0] {
+                let b = sign * base;
+                for x in [b, b + 0.5, b - 0.5, b + 0.3, b - 0.7] {
+                    let bits = x.to_bits();
+                    xs.extend([
+                        x,
+                        f32::from_bits(bits.wrapping_add(1)),
+                        f32::from_bits(bits.wrapping_sub(1)),
+                    ]);
+                }
+            }
+        }
+        xs.extend([8_388_608.0, -8_388_608.0, 8_388_608.5, 16_777_217.0]);
+        for chunk in xs.chunks(PACKET_SIZE) {
+            let mut lanes = [0.0f32; PACKET_SIZE];
+            lanes[..chunk.len()].copy_from_slice(chunk);
+            let floor = floor_packet(Vf(lanes));
+            for (k, &x) in chunk.iter().enumerate() {
+                let want = floor_f32(x);
+                assert!(
+                    floor.0[k].to_bits() == want.to_bits()
+                        || (want.is_nan() && floor.0[k].is_nan()),
+                    "floor({x}): {} vs {want}",
+                    floor.0[k]
+                );
+            }
+        }
+        let ints: Vec<f32> = (-70..70)
+            .map(|i| i as f32)
+            .chain([4_194_303.0, -4_194_303.0, 4_194_000.0, -1.0, -0.0])
+            .collect();
+        for chunk in ints.chunks(PACKET_SIZE) {
+            let mut lanes = [0.0f32; PACKET_SIZE];
+            lanes[..chunk.len()].copy_from_slice(chunk);
+            let got = Vf(lanes).integer_to_i32_small();
+            for (k, &x) in chunk.iter().enumerate() {
+                assert_eq!(got.0[k], x as i32, "{x}");
+            }
         }
     }
 

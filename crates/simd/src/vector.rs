@@ -108,6 +108,39 @@ impl<const N: usize> Vf<N> {
         Vi(r)
     }
 
+    /// Each lane holding an integer with |x| < 2²² as an i32, without a float-to-int
+    /// conversion: the bits of x + 1.5·2²³ (where consecutive integers have consecutive bit
+    /// patterns) less those of 1.5·2²³. Other lanes give meaningless values (never undefined
+    /// behaviour).
+    #[inline(always)]
+    pub fn integer_to_i32_small(self) -> Vi<N> {
+        const MAGIC: f32 = 12_582_912.0; // 1.5·2²³
+        let mut r = [0i32; N];
+        for k in 0..N {
+            r[k] = ((self.0[k] + MAGIC).to_bits() as i32).wrapping_sub(MAGIC.to_bits() as i32);
+        }
+        Vi(r)
+    }
+
+    /// Each lane's floor as an i32 where |x| < 2²² (NaN: 0), without a float-to-int
+    /// conversion (which [`Self::to_i32`] makes four lanes at a time): x + 1.5·2²³ lies where
+    /// the f32 spacing is 1, so it is x rounded to an integer r, and its bits less those of
+    /// 1.5·2²³ are r; one less where r > x. Lanes outside that range give meaningless values
+    /// (never undefined behaviour). For x ≥ 0 this is `x as i32` (truncation).
+    #[inline(always)]
+    pub fn floor_to_i32_small(self) -> Vi<N> {
+        const MAGIC: f32 = 12_582_912.0; // 1.5·2²³
+        let mut r = [0i32; N];
+        for k in 0..N {
+            let x = self.0[k];
+            let s = x + MAGIC;
+            let i = (s.to_bits() as i32).wrapping_sub(MAGIC.to_bits() as i32);
+            let i = i.wrapping_sub(i32::from(s - MAGIC > x));
+            r[k] = if x == x { i } else { 0 };
+        }
+        Vi(r)
+    }
+
     /// The bits of each lane (`f32::to_bits`, as i32).
     #[inline(always)]
     pub fn to_bits(self) -> Vi<N> {
@@ -354,6 +387,47 @@ mod tests {
         assert_eq!(v.reduce_max(), 9.5 * 0.25);
         let w = Vf::<8>([3.0, 1.0, 4.0, 1.0, 5.0, 9.0, 2.0, 6.0]);
         assert_eq!((w.reduce_min(), w.reduce_max()), (1.0, 9.0));
+    }
+
+    #[test]
+    fn small_floors_equal_the_library_floor() {
+        // Every quarter in ±70, values next to integers, halves (the rounding's ties), and
+        // the ends of the range, against `f32::floor` (NaN: 0).
+        let mut xs: Vec<f32> = (-280..280).map(|i| i as f32 * 0.25).collect();
+        for b in [
+            0.0f32,
+            1.0,
+            -1.0,
+            2.5,
+            -2.5,
+            4_194_303.0,
+            -4_194_303.0,
+            4_194_303.5,
+        ] {
+            let bits = b.to_bits();
+            xs.extend([
+                b,
+                f32::from_bits(bits.wrapping_add(1)),
+                f32::from_bits(bits.wrapping_sub(1)),
+            ]);
+        }
+        xs.extend([-0.0, 1e-30, -1e-30, f32::NAN]);
+        for chunk in xs.chunks(8) {
+            let mut lanes = [0.0f32; 8];
+            lanes[..chunk.len()].copy_from_slice(chunk);
+            let got = Vf(lanes).floor_to_i32_small();
+            for (k, &x) in chunk.iter().enumerate() {
+                let want = if x.is_nan() { 0 } else { x.floor() as i32 };
+                assert_eq!(got.0[k], want, "{x}");
+            }
+            let floors = Vf(lanes.map(f32::floor));
+            let ints = floors.integer_to_i32_small();
+            for (k, &x) in chunk.iter().enumerate() {
+                if !x.is_nan() {
+                    assert_eq!(ints.0[k], x.floor() as i32, "{x}");
+                }
+            }
+        }
     }
 
     #[test]
