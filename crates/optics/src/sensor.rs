@@ -93,6 +93,7 @@ pub struct SensorModel {
 
 impl SensorModel {
     /// The largest output value, `2^bits − 1`.
+    #[inline]
     pub fn max_dn(&self) -> f64 {
         ((1u64 << self.bit_depth) - 1) as f64
     }
@@ -170,6 +171,7 @@ impl SensorModel {
     ///
     /// The DSNU is a fixed offset added after the shot noise: it adds to the spatial variance
     /// of a dark frame, not to its temporal variance.
+    #[inline]
     pub fn analog_dn(
         &self,
         mean_e: f64,
@@ -193,6 +195,7 @@ impl SensorModel {
     /// The stored value of an analogue output `y` (DN): clipped to `0 … 2^bits − 1`, the
     /// output gamma applied, rounded once: `round(max·(clamp(y, 0, max)/max)^(1/gamma))`
     /// (`round(clamp(y, 0, max))` for gamma = 1).
+    #[inline]
     pub fn quantize(&self, y: f64) -> f64 {
         let m = self.max_dn();
         let y = if y.is_nan() { 0.0 } else { y.clamp(0.0, m) };
@@ -225,6 +228,7 @@ pub fn band_electrons(channel_electrons: [f64; 3]) -> f64 {
 }
 
 /// A standard normal deviate from two uniforms (Box–Muller; one of the pair is used).
+#[inline]
 pub fn standard_normal(uniform: &mut impl FnMut() -> f64) -> f64 {
     let u1 = 1.0 - uniform(); // (0, 1]
     let u2 = uniform();
@@ -245,6 +249,7 @@ fn ln_factorial(k: f64) -> f64 {
 
 /// A Poisson deviate with mean `mu`: sequential inversion for small means, Hörmann's transformed
 /// rejection (PTRS, 1993) for `mu ≥ 10`. Exact for every mean.
+#[inline]
 pub fn poisson(mu: f64, uniform: &mut impl FnMut() -> f64) -> u64 {
     if !(mu > 0.0) {
         return 0;

@@ -195,6 +195,7 @@ impl Stream {
     }
     /// The stream of this key followed by `words` (`Stream::new(&[a, b])` is
     /// `Stream::new(&[a]).then(&[b])`): a key prefix shared by many streams is hashed once.
+    #[inline(always)]
     fn then(&self, words: &[u64]) -> Self {
         let mut h = self.0;
         for &w in words {
@@ -202,6 +203,7 @@ impl Stream {
         }
         Self(h)
     }
+    #[inline(always)]
     fn next(&mut self) -> f64 {
         self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
         (mix64(self.0) >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
@@ -279,6 +281,7 @@ impl SensorPipeline {
     /// One pixel-channel's analogue DN (before gamma and quantisation) from its mean
     /// electrons.
     /// `frame` is the frame's temporal stream key, `Stream::new(&[seed, TAG_TEMPORAL, frame_key])`.
+    #[inline(always)]
     fn digitize(&self, model: &SensorModel, frame: &Stream, p: usize, ch: usize, e: f64) -> f64 {
         let (g, d) = match (&self.fixed, model.noise) {
             (_, false) => (1.0, 0.0),
@@ -307,14 +310,19 @@ impl SensorPipeline {
         match self.color {
             ColorMode::Rgb => {
                 data.par_chunks_mut(w * 3).enumerate().for_each(|(y, out)| {
-                    for x in 0..w {
-                        let p = y * w + x;
-                        let l = img.data[p];
-                        for c in 0..3 {
-                            let e = l[c] as f64 * e_unit[c];
-                            out[3 * x + c] = encode(self.digitize(&model, &frame, p, c, e));
-                        }
-                    }
+                    lcdepth_simd::run(
+                        #[inline(always)]
+                        || {
+                            for x in 0..w {
+                                let p = y * w + x;
+                                let l = img.data[p];
+                                for c in 0..3 {
+                                    let e = l[c] as f64 * e_unit[c];
+                                    out[3 * x + c] = encode(self.digitize(&model, &frame, p, c, e));
+                                }
+                            }
+                        },
+                    );
                 });
             }
             ColorMode::Mono => {
