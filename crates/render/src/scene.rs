@@ -159,6 +159,35 @@ pub struct Scene {
     pub bounds: (Vec3, Vec3),
     /// Per triangle, what a footprint-filtered texture lookup needs, same order.
     pub texel_geometry: Vec<TexelGeometry>,
+    /// Per material, its shading class ([`Scene::shading_class`]), same order.
+    shading_classes: Vec<u32>,
+}
+
+/// [`Scene::shading_class`] of every material.
+fn shading_classes(materials: &[Material], images: &[Image]) -> Vec<u32> {
+    let srgb8 = |t: &TextureRef| images.get(t.image).is_some_and(Image::is_srgb8);
+    let same = |a: &Material, b: &Material| {
+        let textures = match (&a.base_color_texture, &b.base_color_texture) {
+            (None, None) => true,
+            (Some(ta), Some(tb)) => {
+                srgb8(ta)
+                    && srgb8(tb)
+                    && TextureRef { image: 0, ..*ta } == TextureRef { image: 0, ..*tb }
+            }
+            _ => false,
+        };
+        textures
+            && a.base_color == b.base_color
+            && a.emissive == b.emissive
+            && a.emissive_texture == b.emissive_texture
+            && a.unlit == b.unlit
+    };
+    (0..materials.len())
+        .map(|i| {
+            let first = (0..i).find(|&j| same(&materials[j], &materials[i]));
+            first.unwrap_or(i) as u32
+        })
+        .collect()
 }
 
 /// The geometry of one triangle for footprint-filtered texture lookups.
@@ -219,7 +248,9 @@ impl Scene {
             None if lights.is_empty() => (Vec3::ONE, AmbientSource::Default),
             None => (Vec3::ZERO, AmbientSource::Default),
         };
+        let shading_classes = shading_classes(&materials, &images);
         Self {
+            shading_classes,
             triangles,
             attributes,
             materials,
@@ -232,6 +263,15 @@ impl Scene {
             accel,
             texel_geometry,
         }
+    }
+
+    /// The shading class of material `material`: the first material (by index) that shades
+    /// the same way but for the image of its base-colour texture, both images 8-bit sRGB
+    /// (name aside, every other field equal). The lanes of a packet on materials of one class
+    /// are shaded together, each with its own image
+    /// ([`crate::texture::TextureRef::sample_packet_lanes`]).
+    pub fn shading_class(&self, material: usize) -> u32 {
+        self.shading_classes[material]
     }
 
     /// Overrides the ambient radiance (render option).

@@ -418,7 +418,8 @@ pub fn shade_packet(
     if first != u32::MAX && hits.triangle.iter().all(|&t| t == first) {
         let material = scene.attributes[first as usize].material as usize;
         let tri = [first as usize; PACKET_SIZE];
-        return shade_material_packet(scene, settings, material, (&tri, true), hits, d, fp);
+        let lanes = (&tri, true);
+        return shade_material_packet(scene, settings, material, lanes, hits, d, fp, None);
     }
     let bg = settings.background.to_array();
     let mut out = [
@@ -435,19 +436,35 @@ pub fn shade_packet(
     // into the caller's AVX2 code.)
     while let Some(first) = todo.iter().position(|&t| t) {
         let material = scene.attributes[hits.triangle[first] as usize].material;
-        // The lanes of this material; the others shade the first lane's triangle with
-        // their own coordinates (finite values, discarded).
+        let class = scene.shading_class(material as usize);
+        // The lanes of this material's shading class (materials that differ only in the
+        // base-colour image, each lane shaded with its own); the others shade the first
+        // lane's triangle with their own coordinates (finite values, discarded).
         let mut tri = [hits.triangle[first] as usize; PACKET_SIZE];
+        let mut of = [material; PACKET_SIZE];
         let mut mine = [false; PACKET_SIZE];
         for k in 0..PACKET_SIZE {
             let t = hits.triangle[k];
-            if todo[k] && scene.attributes[t as usize].material == material {
-                (tri[k], mine[k]) = (t as usize, true);
+            if todo[k] {
+                let m = scene.attributes[t as usize].material;
+                if m == material || scene.shading_class(m as usize) == class {
+                    (tri[k], of[k], mine[k]) = (t as usize, m, true);
+                }
             }
         }
         let uniform = tri.iter().all(|&t| t == tri[0]);
         let lanes = (&tri, uniform);
-        let l = shade_material_packet(scene, settings, material as usize, lanes, hits, d, fp);
+        let mixed = of.iter().any(|&m| m != material).then_some(&of);
+        let l = shade_material_packet(
+            scene,
+            settings,
+            material as usize,
+            lanes,
+            hits,
+            d,
+            fp,
+            mixed,
+        );
         for c in 0..3 {
             for k in 0..PACKET_SIZE {
                 out[c][k] = if mine[k] { l[c][k] } else { out[c][k] };
@@ -465,9 +482,11 @@ pub fn shade_packet(
 type PacketTriangles<'a> = (&'a PerRay<usize>, bool);
 
 /// The lanes of [`shade_packet`] as if each hit triangle `tri[lane]`, all of material
-/// `material`; `uniform`: all `tri` are the same. Per-lane reads first, then arithmetic loops
-/// without reads (those vectorise).
+/// `material` (or, with `lane_materials`, each of its own material of `material`'s shading
+/// class, [`Scene::shading_class`]); `uniform`: all `tri` are the same. Per-lane reads
+/// first, then arithmetic loops without reads (those vectorise).
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn shade_material_packet(
     scene: &Scene,
     settings: &ShadingSettings,
@@ -476,6 +495,7 @@ fn shade_material_packet(
     hits: &PacketHits,
     d: &[PerRay<f32>; 3],
     fp: &PacketFootprints,
+    lane_materials: Option<&PerRay<u32>>,
 ) -> [PerRay<f32>; 3] {
     let m = &scene.materials[material];
     let mut b = [[0.0f32; PACKET_SIZE]; 3];
@@ -493,7 +513,27 @@ fn shade_material_packet(
         let c = &at.colors;
         [c[0].to_array(), c[1].to_array(), c[2].to_array()]
     });
-    let tex = texture_packet(scene, lanes, &b, &share, &fp.level_u, &m.base_color_texture);
+    // The lanes' base-colour images where the lanes' materials differ (in that image only).
+    let images = match (lane_materials, &m.base_color_texture) {
+        (Some(of), Some(t)) => {
+            let mut images = [t.image; PACKET_SIZE];
+            for k in 0..PACKET_SIZE {
+                let lane = scene.materials[of[k] as usize].base_color_texture.as_ref();
+                images[k] = lane.map_or(t.image, |t| t.image);
+            }
+            Some(images)
+        }
+        _ => None,
+    };
+    let tex = texture_packet(
+        scene,
+        lanes,
+        &b,
+        &share,
+        &fp.level_u,
+        &m.base_color_texture,
+        images.as_ref(),
+    );
     let etex = if m.emissive != Vec3::ZERO {
         Some(texture_packet(
             scene,
@@ -502,6 +542,7 @@ fn shade_material_packet(
             &share,
             &fp.level_u,
             &m.emissive_texture,
+            None,
         ))
     } else {
         None
@@ -565,7 +606,8 @@ fn interpolate_packet<const C: usize>(
 
 /// The lanes' lookups of texture `t` (white without one), as `material_at` makes them: at
 /// the barycentrics `b`, filtered over the lanes' shares of surface `share` (m²; `None`:
-/// point lookups) with the level choices `level_u`.
+/// point lookups) with the level choices `level_u`; with `images`, lane `k` looks up
+/// image `images[k]` in place of `t`'s.
 #[inline(always)]
 fn texture_packet(
     scene: &Scene,
@@ -574,6 +616,7 @@ fn texture_packet(
     share: &Option<PerRay<f32>>,
     level_u: &PerRay<f32>,
     t: &Option<crate::texture::TextureRef>,
+    images: Option<&PerRay<usize>>,
 ) -> [PerRay<f32>; 4] {
     let Some(t) = t else {
         return [[1.0; PACKET_SIZE]; 4];
@@ -586,7 +629,12 @@ fn texture_packet(
     let img = &scene.images[t.image];
     match share {
         Some(s) => {
-            let per_uv = t.texels_per_uv_area(img);
+            let mut per_uv = [t.texels_per_uv_area(img); PACKET_SIZE];
+            if let Some(images) = images {
+                for k in 0..PACKET_SIZE {
+                    per_uv[k] = t.texels_per_uv_area(&scene.images[images[k]]);
+                }
+            }
             let mut uv_area = [scene.texel_geometry[tri[0]].uv_area_per_m2[set]; PACKET_SIZE];
             if !uniform {
                 for k in 0..PACKET_SIZE {
@@ -596,11 +644,17 @@ fn texture_packet(
             let mut texels = [0.0f32; PACKET_SIZE];
             for k in 0..PACKET_SIZE {
                 // (share × UV area per m²) × texels per UV area, as `material_at`.
-                texels[k] = s[k] * uv_area[k] * per_uv;
+                texels[k] = s[k] * uv_area[k] * per_uv[k];
             }
-            t.sample_packet(img, &uv, Some(&texels), level_u)
+            match images {
+                Some(i) => t.sample_packet_lanes(&scene.images, i, &uv, Some(&texels), level_u),
+                None => t.sample_packet(img, &uv, Some(&texels), level_u),
+            }
         }
-        None => t.sample_packet(img, &uv, None, level_u),
+        None => match images {
+            Some(i) => t.sample_packet_lanes(&scene.images, i, &uv, None, level_u),
+            None => t.sample_packet(img, &uv, None, level_u),
+        },
     }
 }
 

@@ -151,7 +151,7 @@ enum Texels {
         /// Packed texels of all levels.
         texels: Vec<u32>,
         /// Linear value of each sRGB colour byte.
-        lut: Box<[f32; 256]>,
+        lut: &'static [f32; 256],
     },
     /// Linear RGBA.
     Linear(Vec<Vec4>),
@@ -239,19 +239,28 @@ pub fn srgb_to_linear(c: f32) -> f32 {
     }
 }
 
+/// The linear value of each sRGB-encoded byte, one table for every 8-bit image (so that
+/// lookups in several images can share it, [`TextureRef::sample_packet_lanes`]).
+fn srgb8_table() -> &'static [f32; 256] {
+    static TABLE: std::sync::OnceLock<[f32; 256]> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| std::array::from_fn(|i| srgb_to_linear(i as f32 / 255.0)))
+}
+
 impl Image {
+    /// Whether the image is kept as 8-bit sRGB bytes (the form of the AVX2 lookups).
+    pub fn is_srgb8(&self) -> bool {
+        matches!(self.texels, Texels::Srgb8 { .. })
+    }
+
     /// Builds a linear image from 8-bit sRGB-encoded RGBA (alpha is linear).
     pub fn from_srgb8(width: usize, height: usize, rgba: &[u8]) -> Self {
-        let mut lut = Box::new([0f32; 256]);
-        for (i, v) in lut.iter_mut().enumerate() {
-            *v = srgb_to_linear(i as f32 / 255.0);
-        }
+        let lut = srgb8_table();
         let rgba: Vec<u32> = rgba
             .chunks_exact(4)
             .map(|p| u32::from_le_bytes([p[0], p[1], p[2], p[3]]))
             .collect();
         // Level 0's linear values, then the pyramid below it.
-        let linear = rgba.iter().map(|&p| decode_srgb8(p, &lut)).collect();
+        let linear = rgba.iter().map(|&p| decode_srgb8(p, lut)).collect();
         let (levels, mips) = mip_pyramid(width, height, linear);
         let mut all = rgba;
         for m in &mips[1..] {
@@ -435,11 +444,11 @@ fn footprint_level(levels: usize, area: f32, level_u: f32) -> u32 {
     if a > 1.0 { level as u32 } else { 0 }
 }
 
-/// [`footprint_level`] of each lane, with selects and i32 levels: the same values.
+/// [`footprint_level`] of each lane (`top`: its image's level count less one, as f32), with
+/// selects and i32 levels: the same values.
 #[inline(always)]
-fn footprint_level_packet(levels: usize, area: F, level_u: F) -> I {
+fn footprint_level_packet(top: F, area: F, level_u: F) -> I {
     let a = Vf::splat(0.3025) * area;
-    let top = Vf::splat((levels - 1) as f32);
     // `min_or` is `f32::min` with a number as its second operand; the log2 is never NaN.
     let bits = a.min_or(Vf::splat(1e30)).to_bits();
     let e = bits.map(|b| ((b >> 23) & 0xff) - 127);
@@ -454,6 +463,14 @@ fn footprint_level_packet(levels: usize, area: F, level_u: F) -> I {
     let level = l0.zip(Vi(up.0), |l, up| l - up);
     a.cmp(Vf::splat(1.0), |a, one| a > one)
         .select_i(level, Vi::splat(0))
+}
+
+/// The 8-bit images of a packet's lanes and their texels: one for every lane, or one per
+/// lane.
+#[derive(Clone, Copy)]
+enum LaneImages<'a> {
+    One(&'a Image, &'a [u32]),
+    Each(&'a PerRay<&'a Image>, &'a PerRay<&'a [u32]>),
 }
 
 /// The affine UV transform of KHR_texture_transform: `uv' = T·R·S·uv`.
@@ -604,7 +621,8 @@ impl TextureRef {
     ) -> [PerRay<f32>; 4] {
         if let (Texels::Srgb8 { texels, lut }, false) = (&img.texels, self.nearest) {
             let footprints = area.filter(|_| self.mipmaps).map(|area| (area, level_u));
-            if let Some(out) = self.bilinear_srgb8_packet(img, texels, lut, uv, footprints) {
+            let lanes = LaneImages::One(img, texels);
+            if let Some(out) = self.bilinear_srgb8_packet(lanes, lut, uv, footprints) {
                 return out;
             }
         }
@@ -630,24 +648,73 @@ impl TextureRef {
     #[inline(never)]
     fn bilinear_srgb8_packet(
         &self,
-        img: &Image,
-        texels: &[u32],
+        images: LaneImages<'_>,
         lut: &[f32; 256],
         uv: &[PerRay<f32>; 2],
         footprints: Option<(&PerRay<f32>, &PerRay<f32>)>,
     ) -> Option<[PerRay<f32>; 4]> {
-        let base = img.level(0);
-        if !lcdepth_simd::active()
-            || texels.len() > lcdepth_simd::rgba8::MAX_VALUES
-            || base.width > MAX_PACKET_AXIS
-            || base.height > MAX_PACKET_AXIS
-        {
+        let fits = |img: &Image, texels: &[u32]| {
+            let base = img.level(0);
+            texels.len() <= lcdepth_simd::rgba8::MAX_VALUES
+                && base.width <= MAX_PACKET_AXIS
+                && base.height <= MAX_PACKET_AXIS
+        };
+        let all_fit = match images {
+            LaneImages::One(img, texels) => fits(img, texels),
+            LaneImages::Each(imgs, texels) => (0..PACKET_SIZE).all(|k| fits(imgs[k], texels[k])),
+        };
+        if !lcdepth_simd::active() || !all_fit {
             return None;
         }
         lcdepth_simd::run(
             #[inline(always)]
-            || self.bilinear_srgb8_packet_avx2(img, texels, lut, uv, footprints),
+            || self.bilinear_srgb8_packet_avx2(images, lut, uv, footprints),
         )
+    }
+
+    /// [`Self::sample_packet`] where lane `k` looks up `images[image_of[k]]` (the same
+    /// value per lane as `sample_packet` of that image): for the lanes of a packet on
+    /// materials that differ only in their base-colour image
+    /// ([`crate::scene::Scene::shading_class`]). Lanes of 8-bit images take the AVX2 lookups
+    /// together; otherwise each lane is looked up on its own.
+    pub fn sample_packet_lanes(
+        &self,
+        images: &[Image],
+        image_of: &PerRay<usize>,
+        uv: &[PerRay<f32>; 2],
+        area: Option<&PerRay<f32>>,
+        level_u: &PerRay<f32>,
+    ) -> [PerRay<f32>; 4] {
+        let first = image_of[0];
+        if image_of.iter().all(|&i| i == first) {
+            return self.sample_packet(&images[first], uv, area, level_u);
+        }
+        let imgs: PerRay<&Image> = std::array::from_fn(|k| &images[image_of[k]]);
+        if let (Texels::Srgb8 { lut, .. }, false) = (&imgs[0].texels, self.nearest) {
+            let mut texels: PerRay<&[u32]> = [&[]; PACKET_SIZE];
+            let mut shared = true;
+            for k in 0..PACKET_SIZE {
+                match &imgs[k].texels {
+                    Texels::Srgb8 { texels: t, lut: l } if std::ptr::eq(*l, *lut) => texels[k] = t,
+                    _ => shared = false,
+                }
+            }
+            let footprints = area.filter(|_| self.mipmaps).map(|area| (area, level_u));
+            let lanes = LaneImages::Each(&imgs, &texels);
+            if shared && let Some(out) = self.bilinear_srgb8_packet(lanes, lut, uv, footprints) {
+                return out;
+            }
+        }
+        let mut out = [[0.0; PACKET_SIZE]; 4];
+        for k in 0..PACKET_SIZE {
+            let p = Vec2::new(uv[0][k], uv[1][k]);
+            let v = match area {
+                Some(a) => self.sample_footprint(imgs[k], p, a[k], level_u[k]),
+                None => self.sample(imgs[k], p),
+            };
+            (out[0][k], out[1][k], out[2][k], out[3][k]) = (v.x, v.y, v.z, v.w);
+        }
+        out
     }
 
     /// The body of [`Self::bilinear_srgb8_packet`] (compiled into its AVX2 function): per
@@ -658,8 +725,7 @@ impl TextureRef {
     #[inline(always)]
     fn bilinear_srgb8_packet_avx2(
         &self,
-        img: &Image,
-        texels: &[u32],
+        images: LaneImages<'_>,
         lut: &[f32; 256],
         uv: &[PerRay<f32>; 2],
         footprints: Option<(&PerRay<f32>, &PerRay<f32>)>,
@@ -667,18 +733,34 @@ impl TextureRef {
         // The level table rows of the lanes (all within i32: the texels are).
         // (No `array::map` here: it is not always inlined into large callers.)
         let row = |l: &Level| [l.width as i32, l.height as i32, l.offset as i32];
-        let [w, h, offset] = match footprints {
-            None => {
+        let [w, h, offset] = match (footprints, images) {
+            (None, LaneImages::One(img, _)) => {
                 let r = row(img.level(0));
                 [Vi::splat(r[0]), Vi::splat(r[1]), Vi::splat(r[2])]
             }
-            Some((area, level_u)) => {
-                let levels = img.levels.len();
-                let level = footprint_level_packet(levels, Vf(*area), Vf(*level_u));
+            (None, LaneImages::Each(imgs, _)) => {
+                let mut rows = [[0i32; PACKET_SIZE]; 3];
+                for k in 0..PACKET_SIZE {
+                    let r = row(imgs[k].level(0));
+                    (rows[0][k], rows[1][k], rows[2][k]) = (r[0], r[1], r[2]);
+                }
+                [Vi(rows[0]), Vi(rows[1]), Vi(rows[2])]
+            }
+            (Some((area, level_u)), _) => {
+                let img = |k: usize| match images {
+                    LaneImages::One(img, _) => img,
+                    LaneImages::Each(imgs, _) => imgs[k],
+                };
+                let mut top = [0.0f32; PACKET_SIZE];
+                for k in 0..PACKET_SIZE {
+                    top[k] = (img(k).levels.len() - 1) as f32;
+                }
+                let level = footprint_level_packet(Vf(top), Vf(*area), Vf(*level_u));
                 let mut rows = [[0i32; PACKET_SIZE]; 3];
                 for k in 0..PACKET_SIZE {
                     // (Clamped for the bounds check only: the level is at most the top.)
-                    let r = row(img.level((level.0[k] as usize).min(levels - 1)));
+                    let levels = img(k).levels.len();
+                    let r = row(img(k).level((level.0[k] as usize).min(levels - 1)));
                     (rows[0][k], rows[1][k], rows[2][k]) = (r[0], r[1], r[2]);
                 }
                 [Vi(rows[0]), Vi(rows[1]), Vi(rows[2])]
@@ -693,7 +775,14 @@ impl TextureRef {
             row.zip(x, i32::wrapping_add).0
         };
         let index = [at(y0, x0), at(y0, x1), at(y1, x0), at(y1, x1)];
-        lcdepth_simd::rgba8::bilinear_x8(texels, lut, &index, &[fx.0, fy.0])
+        match images {
+            LaneImages::One(_, texels) => {
+                lcdepth_simd::rgba8::bilinear_x8(texels, lut, &index, &[fx.0, fy.0])
+            }
+            LaneImages::Each(_, texels) => {
+                lcdepth_simd::rgba8::bilinear_x8_lanes(texels, lut, &index, &[fx.0, fy.0])
+            }
+        }
     }
 
     /// Bilinear lookup of one level at transformed coordinates `uv`.
@@ -880,6 +969,53 @@ mod tests {
                 (-1e-12..=0.5 + 1e-12).contains(&p.x) && (0.5 - 1e-12..=1.0 + 1e-12).contains(&p.y),
                 "{u},{v} → {p}"
             );
+        }
+    }
+
+    #[test]
+    fn lanes_on_several_images_equal_their_own_lookups() {
+        // Lanes spread over 8-bit images of different sizes (and level counts), with and
+        // without footprints, on the lanes' own images one by one; with a 16-bit image among
+        // them the lanes are looked up one by one, with the same values.
+        let images = [
+            random_srgb8(37, 5),
+            random_srgb8(64, 64),
+            random_srgb8(3, 17),
+            Image::from_srgb16(8, 8, &vec![40_000u16; 8 * 8 * 4]),
+        ];
+        let u = |i: u64, k: u64| (crate::sampler::hash(&[i, k, 9]) >> 8) as f32 / 16_777_216.0;
+        let mut t = tex(Wrap::Repeat);
+        t.wrap_t = Wrap::Mirror;
+        for batch in 0..60u64 {
+            let with_linear = batch % 3 == 2;
+            let mut image_of = [0usize; PACKET_SIZE];
+            let mut uv = [[0.0f32; PACKET_SIZE]; 2];
+            let (mut area, mut lu) = ([0.0f32; PACKET_SIZE], [0.0f32; PACKET_SIZE]);
+            for k in 0..PACKET_SIZE {
+                let j = batch * 16 + k as u64;
+                image_of[k] = (j * 7 % if with_linear { 4 } else { 3 }) as usize;
+                uv[0][k] = (u(j, 1) - 0.43) * 7.0;
+                uv[1][k] = (u(j, 2) - 0.43) * 7.0;
+                area[k] = (u(j, 3) * 14.0).exp2() - 1.0;
+                lu[k] = u(j, 4);
+            }
+            for a in [Some(&area), None] {
+                let lanes = t.sample_packet_lanes(&images, &image_of, &uv, a, &lu);
+                for k in 0..PACKET_SIZE {
+                    let (img, p) = (&images[image_of[k]], Vec2::new(uv[0][k], uv[1][k]));
+                    let one = match a {
+                        Some(a) => t.sample_footprint(img, p, a[k], lu[k]),
+                        None => t.sample(img, p),
+                    };
+                    for c in 0..4 {
+                        assert_eq!(
+                            lanes[c][k].to_bits(),
+                            one[c].to_bits(),
+                            "batch {batch} lane {k}"
+                        );
+                    }
+                }
+            }
         }
     }
 

@@ -1,7 +1,7 @@
 //! The AVX2 path of the render loop (`lcdepth_render::simd`) gives the same bytes as the
 //! baseline (SSE2) path: frames (fixed and adaptive sample counts) and the all-in-focus image,
 //! with and without a polariser, whole and partial sample batches,
-//! a textured diffuse card and an unlit one; and packets of rays are shaded lane-parallel
+//! two textured diffuse cards (one shading class, two images) and an unlit one; and packets of rays are shaded lane-parallel
 //! with the same bits as one ray at a time. A test binary of its own: the switch is
 //! process-wide.
 
@@ -26,6 +26,12 @@ fn scene() -> lcdepth_render::scene::Scene {
         .collect();
     let mut tex = CardMaterial::diffuse([1.0; 3]);
     tex.texture_png = Some(png_rgb8(16, 16, rgb));
+    // A second textured card beside it, of the same shading class (another image).
+    let rgb2: Vec<u8> = (0..8 * 24)
+        .flat_map(|i| [(i * 53 % 256) as u8, (i * 5 % 256) as u8, 200])
+        .collect();
+    let mut tex2 = CardMaterial::diffuse([1.0; 3]);
+    tex2.texture_png = Some(png_rgb8(8, 24, rgb2));
     let b = SceneBuilder {
         cards: vec![
             Card {
@@ -34,6 +40,13 @@ fn scene() -> lcdepth_render::scene::Scene {
                 y: [-0.002, 0.002],
                 z: -0.12,
                 material: tex,
+            },
+            Card {
+                name: "beside".into(),
+                x: [0.0005, 0.004],
+                y: [-0.002, 0.002],
+                z: -0.13,
+                material: tex2,
             },
             Card {
                 name: "far".into(),
@@ -263,4 +276,20 @@ fn a_window_of_a_frame_has_the_frame_s_pixels() {
             assert_eq!(v, r.pixel(2, x0 + x, y0 + y), "({x}, {y}) one by one");
         }
     }
+}
+
+#[test]
+fn textured_cards_share_a_shading_class() {
+    // The two textured cards differ only in their image: one class, shaded together; the
+    // unlit card and glTF's default material each form their own.
+    let s = scene();
+    let n = s.materials.len();
+    let joined: Vec<usize> = (0..n)
+        .filter(|&m| s.shading_class(m) as usize != m)
+        .collect();
+    assert_eq!(joined.len(), 1, "{n} materials, joined {joined:?}");
+    let m = joined[0];
+    let first = s.shading_class(m) as usize;
+    let image = |m: usize| s.materials[m].base_color_texture.map(|t| t.image);
+    assert!(image(m).is_some() && image(first).is_some() && image(m) != image(first));
 }

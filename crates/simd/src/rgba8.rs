@@ -45,12 +45,64 @@ pub fn bilinear_x8<const N: usize>(
     None
 }
 
+/// [`bilinear_x8`] with an array of its own per lane: lane `k` reads `values[k]` (each index
+/// clamped into that array), for lanes of a packet that look up different images. `None`
+/// under the conditions of [`bilinear_x8`], for any of the arrays.
+#[inline]
+pub fn bilinear_x8_lanes<const N: usize>(
+    values: &[&[u32]; N],
+    table: &[f32; 256],
+    index: &[[i32; N]; 4],
+    weight: &[[f32; N]; 2],
+) -> Option<[[f32; N]; 4]> {
+    #[cfg(target_arch = "x86_64")]
+    if crate::kernel_takes(N)
+        && values
+            .iter()
+            .all(|v| !v.is_empty() && v.len() <= MAX_VALUES)
+    {
+        #[allow(unsafe_code)]
+        // SAFETY: as in `bilinear_x8`, for every lane's array.
+        return Some(unsafe { avx2::blend_all(avx2::PerLane(values), table, index, weight) });
+    }
+    let _ = (values, table, index, weight);
+    None
+}
+
 #[cfg(target_arch = "x86_64")]
 #[allow(unsafe_code)]
 mod avx2 {
     //! The kernel: the operations of [`super::bilinear_x8`]'s formula, in its order.
     use super::REGISTER_LANES as L;
     use std::arch::x86_64::*;
+
+    /// Where the lanes' values are read: one array for all lanes, or one per lane.
+    pub(super) trait Source: Copy {
+        /// The value at `index` (clamped into the array) of lane `lane`.
+        ///
+        /// Safety: the array(s) non-empty.
+        unsafe fn read(self, lane: usize, index: i32) -> u32;
+    }
+
+    impl Source for &[u32] {
+        #[inline(always)]
+        unsafe fn read(self, _lane: usize, index: i32) -> u32 {
+            // A negative index is a large unsigned value, clamped to the last.
+            self[(index as u32 as usize).min(self.len() - 1)]
+        }
+    }
+
+    /// One array per lane (lane `k` of a call reads array `k`).
+    #[derive(Clone, Copy)]
+    pub(super) struct PerLane<'a, const N: usize>(pub &'a [&'a [u32]; N]);
+
+    impl<const N: usize> Source for PerLane<'_, N> {
+        #[inline(always)]
+        unsafe fn read(self, lane: usize, index: i32) -> u32 {
+            let v = self.0[lane];
+            v[(index as u32 as usize).min(v.len() - 1)]
+        }
+    }
 
     /// Lanes `first..first + 8` of an `N`-lane array.
     #[inline(always)]
@@ -63,8 +115,8 @@ mod avx2 {
     /// Safety: the CPU must have AVX2, `N` must be a multiple of eight, `values` non-empty
     /// with at most `i32::MAX` entries.
     #[target_feature(enable = "avx2,fma")]
-    pub(super) unsafe fn blend_all<const N: usize>(
-        values: &[u32],
+    pub(super) unsafe fn blend_all<S: Source, const N: usize>(
+        values: S,
         table: &[f32; 256],
         index: &[[i32; N]; 4],
         weight: &[[f32; N]; 2],
@@ -74,7 +126,7 @@ mod avx2 {
             let index = [0, 1, 2, 3].map(|c| part(&index[c], first));
             let weight = [part(&weight[0], first), part(&weight[1], first)];
             // SAFETY: the caller's contract.
-            let v = unsafe { blend(values, table, index, weight) };
+            let v = unsafe { blend(values, first, table, index, weight) };
             for (o, v) in out.iter_mut().zip(&v) {
                 o[first..first + L].copy_from_slice(v);
             }
@@ -92,12 +144,16 @@ mod avx2 {
     /// Safety: the CPU must have AVX2; `values` non-empty with at most `i32::MAX` entries.
     #[inline]
     #[target_feature(enable = "avx2,fma")]
-    unsafe fn fetch(values: &[u32], table: &[f32; 256], index: &[i32; L]) -> [__m256; 4] {
-        let last = values.len() - 1;
+    unsafe fn fetch<S: Source>(
+        values: S,
+        first: usize,
+        table: &[f32; 256],
+        index: &[i32; L],
+    ) -> [__m256; 4] {
         let (mut r, mut g, mut b, mut a) = ([0f32; L], [0f32; L], [0f32; L], [0i32; L]);
         for k in 0..L {
-            // A negative index is a large unsigned value, clamped to the last.
-            let p = values[(index[k] as u32 as usize).min(last)].to_le_bytes();
+            // SAFETY: the caller's contract (non-empty arrays).
+            let p = unsafe { values.read(first + k, index[k]) }.to_le_bytes();
             (r[k], g[k], b[k]) = (
                 table[p[0] as usize],
                 table[p[1] as usize],
@@ -124,8 +180,9 @@ mod avx2 {
     /// Safety: the CPU must have AVX2; `values` non-empty with at most `i32::MAX` entries.
     #[inline]
     #[target_feature(enable = "avx2,fma")]
-    unsafe fn blend(
-        values: &[u32],
+    unsafe fn blend<S: Source>(
+        values: S,
+        first: usize,
         table: &[f32; 256],
         index: [&[i32; L]; 4],
         weight: [&[f32; L]; 2],
@@ -133,10 +190,10 @@ mod avx2 {
         // SAFETY: the caller's contract; unaligned loads of eight weights.
         let (v00, v10, v01, v11, wx, wy) = unsafe {
             (
-                fetch(values, table, index[0]),
-                fetch(values, table, index[1]),
-                fetch(values, table, index[2]),
-                fetch(values, table, index[3]),
+                fetch(values, first, table, index[0]),
+                fetch(values, first, table, index[1]),
+                fetch(values, first, table, index[2]),
+                fetch(values, first, table, index[3]),
                 _mm256_loadu_ps(weight[0].as_ptr()),
                 _mm256_loadu_ps(weight[1].as_ptr()),
             )
@@ -210,6 +267,36 @@ mod tests {
         check::<8>(&values, &table);
         check::<16>(&values, &table);
         check::<32>(&values, &table);
+        // One array per lane (three arrays of different lengths, lanes cycling over them).
+        let arrays: [Vec<u32>; 3] = std::array::from_fn(|a| {
+            (0..(5 + 13 * a as u32))
+                .map(|i| i.wrapping_mul(0x85eb_ca6b) ^ (a as u32 * 0x1234_5678))
+                .collect()
+        });
+        let per_lane: [&[u32]; 16] = std::array::from_fn(|k| arrays[k * 5 % 3].as_slice());
+        for r in 0..20 {
+            let index: [[i32; 16]; 4] = std::array::from_fn(|c| {
+                std::array::from_fn(|k| ((r * 11 + k * 7 + c * 5) % 49) as i32 - 4)
+            });
+            let weight: [[f32; 16]; 2] = std::array::from_fn(|a| {
+                std::array::from_fn(|k| ((r * 3 + k + a * 17) % 29) as f32 / 28.0)
+            });
+            let Some(got) = bilinear_x8_lanes(&per_lane, &table, &index, &weight) else {
+                assert!(!crate::active(), "AVX2 present: a result is expected");
+                break;
+            };
+            for k in 0..16 {
+                let i = [0, 1, 2, 3].map(|c| index[c][k]);
+                let want = reference(per_lane[k], &table, i, [weight[0][k], weight[1][k]]);
+                for c in 0..4 {
+                    assert_eq!(
+                        got[c][k].to_bits(),
+                        want[c].to_bits(),
+                        "lane {k}, own array"
+                    );
+                }
+            }
+        }
         // Not a multiple of eight, or no values: the caller blends lane by lane.
         let (i, w) = ([[0i32; 12]; 4], [[0.0f32; 12]; 2]);
         assert!(bilinear_x8(&values, &table, &i, &w).is_none());

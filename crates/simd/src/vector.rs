@@ -136,7 +136,7 @@ impl<const N: usize> Vf<N> {
             let s = x + MAGIC;
             let i = (s.to_bits() as i32).wrapping_sub(MAGIC.to_bits() as i32);
             let i = i.wrapping_sub(i32::from(s - MAGIC > x));
-            r[k] = if x == x { i } else { 0 };
+            r[k] = if x.is_nan() { 0 } else { i };
         }
         Vi(r)
     }
