@@ -209,13 +209,24 @@ impl FftConv {
         );
     }
 
+    /// `src` (`rows × cols`, row-major) transposed. Each task writes `BLOCK` output rows (source
+    /// columns) and reads the source a cache line (8 values) at a time, instead of one value
+    /// per source row and output value.
     fn transpose(src: &[Complex32], rows: usize, cols: usize) -> Vec<Complex32> {
+        const BLOCK: usize = 8;
         let mut dst = vec![Complex32::new(0.0, 0.0); src.len()];
-        dst.par_chunks_mut(rows).enumerate().for_each(|(c, out)| {
-            for (r, o) in out.iter_mut().enumerate() {
-                *o = src[r * cols + c];
-            }
-        });
+        dst.par_chunks_mut(rows * BLOCK)
+            .enumerate()
+            .for_each(|(b, out)| {
+                let c0 = b * BLOCK;
+                let n = out.len() / rows;
+                for r in 0..rows {
+                    let line = &src[r * cols + c0..r * cols + c0 + n];
+                    for (j, &v) in line.iter().enumerate() {
+                        out[j * rows + r] = v;
+                    }
+                }
+            });
         dst
     }
 
@@ -283,6 +294,26 @@ impl FftConv {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn transpose_moves_every_value() {
+        // Shapes with and without a whole last block of columns, against the definition.
+        for (rows, cols) in [(3, 8), (5, 13), (16, 1), (1, 17), (9, 24)] {
+            let src: Vec<Complex32> = (0..rows * cols)
+                .map(|i| Complex32::new(i as f32, -(i as f32) * 0.5))
+                .collect();
+            let t = FftConv::transpose(&src, rows, cols);
+            for r in 0..rows {
+                for c in 0..cols {
+                    assert_eq!(
+                        t[c * rows + r],
+                        src[r * cols + c],
+                        "{rows}×{cols} at ({r}, {c})"
+                    );
+                }
+            }
+        }
+    }
 
     #[test]
     fn fft_convolution_matches_direct_convolution() {
