@@ -17,8 +17,8 @@ use lcdepth_dff::input::{
     ImageFolder, StackInput, open_folder, open_folder_relative, open_stack_json,
 };
 use lcdepth_dff::{
-    DepthResult, DffParams, FocusCalibration, FocusMeasure, FrameSource, GuideKind, Pipeline,
-    Register, ScaleRegistered, SolveEvent, solve,
+    DepthResult, DffParams, FocusCalibration, FocusMeasure, FrameSource, GuideKind, InnerWindow,
+    Pipeline, Register, ScaleRegistered, SolveEvent, solve,
 };
 use lcdepth_io::StagingDir;
 use std::path::PathBuf;
@@ -58,6 +58,11 @@ pub struct Args {
     /// Fast guided filter with subsampling factor S (1 = exact).
     #[arg(long, value_name = "S")]
     pub gf_subsample: Option<usize>,
+    /// Inner window of the aggregation as RADIUS:WEIGHT (px, in [0, 1]): FM_c = (1 − w)·GF_r +
+    /// w·GF_ρ, a centre-weighted kernel (`refined`: 5:0.3); `off` for the aggregation's window
+    /// alone.
+    #[arg(long, value_name = "R:W|off", value_parser = parse_inner)]
+    pub gf_inner: Option<Inner>,
     /// Stop after the all-in-focus image (skip the spatial-consistency refinement).
     #[arg(long)]
     pub no_refine: bool,
@@ -118,10 +123,38 @@ fn camera_calibration(path: &std::path::Path, frames: &ImageFolder) -> Result<Fo
     )?)
 }
 
+/// The value of `--gf-inner`.
+#[derive(Debug, Clone, Copy)]
+pub enum Inner {
+    Off,
+    Window(InnerWindow),
+}
+
+fn parse_inner(v: &str) -> std::result::Result<Inner, String> {
+    if v == "off" {
+        return Ok(Inner::Off);
+    }
+    let bad = || format!("{v}: expected RADIUS:WEIGHT (e.g. 5:0.3) or off");
+    let (r, w) = v.split_once(':').ok_or_else(bad)?;
+    let radius: usize = r.parse().map_err(|_| bad())?;
+    let weight: f64 = w.parse().map_err(|_| bad())?;
+    if radius == 0 || !(0.0..=1.0).contains(&weight) {
+        return Err(format!(
+            "{v}: the radius must be ≥ 1 and the weight in [0, 1]"
+        ));
+    }
+    Ok(Inner::Window(InnerWindow { radius, weight }))
+}
+
 fn params(a: &Args) -> Result<DffParams> {
     let mut p = a.pipeline.params();
     if let Some(m) = a.measure {
         p.measure = m;
+    }
+    match a.gf_inner {
+        Some(Inner::Off) => p.inner_window = None,
+        Some(Inner::Window(w)) => p.inner_window = Some(w),
+        None => {}
     }
     let g = p
         .aggregation

@@ -302,4 +302,38 @@ fn a_pipeline_solves_with_its_own_measure_unless_one_is_given() {
         params_of(&d.join("paper"), &[]),
         lcdepth_dff::DffParams::paper()
     );
+    // `--gf-inner` sets or drops the inner aggregation window; a bad one is refused.
+    let off = params_of(
+        &d.join("inner-off"),
+        &["--pipeline", "refined", "--gf-inner", "off"],
+    );
+    assert_eq!(off.inner_window, None);
+    let set = params_of(&d.join("inner-set"), &["--gf-inner", "3:0.5"]);
+    assert_eq!(
+        set.inner_window,
+        Some(lcdepth_dff::InnerWindow {
+            radius: 3,
+            weight: 0.5
+        })
+    );
+    for bad in ["0:0.3", "3:1.5", "3", "x:0.2"] {
+        let out = d.join("inner-bad");
+        let o = solve(
+            &d,
+            &out,
+            &[
+                "--focus-distances",
+                csv.to_str().expect("utf8"),
+                "--gf-inner",
+                bad,
+            ],
+        );
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{bad}: {err}");
+        assert!(
+            err.contains("--gf-inner") && err.contains(bad),
+            "{bad}: {err}"
+        );
+        assert!(!out.exists(), "{bad}: no output");
+    }
 }

@@ -54,5 +54,5 @@ pub use guided::{GuideKind, GuidedFilter, GuidedFilterParams};
 pub use noise::NoiseParams;
 pub use preset::Pipeline;
 pub use register::{Register, ScaleRegistered};
-pub use solve::{DepthResult, DffParams, NoiseEstimate, SolveEvent, Timing, solve};
+pub use solve::{DepthResult, DffParams, InnerWindow, NoiseEstimate, SolveEvent, Timing, solve};
 pub use tseng::{RefineParams, RefineStats};

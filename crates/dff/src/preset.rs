@@ -20,8 +20,9 @@ pub enum Pipeline {
     #[default]
     Paper,
     /// The preset chosen on the DFF benchmark: gray-level variance (5 × 5), guided-filter
-    /// aggregation r = 20, ε = 0.1, sub-frame Gaussian interpolation, noise-aware confidence
-    /// (none at peaks on the sweep's ends) weighting the refinement (λ = 0.02).
+    /// aggregation r = 20, ε = 0.1 with an inner window (ρ = 5, weight 0.3), sub-frame Gaussian
+    /// interpolation, noise-aware confidence (none at peaks on the sweep's ends) weighting the
+    /// refinement (λ = 0.02).
     ///
     /// The parameters: [`DffParams::refined`].
     Refined,

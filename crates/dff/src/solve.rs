@@ -34,6 +34,27 @@ pub struct DffParams {
     /// ([`crate::noise`]); `None`: the measure's fixed thresholds, the curve confidence alone.
     #[serde(default)]
     pub noise: Option<NoiseParams>,
+    /// A second, smaller window mixed into the aggregation ([`InnerWindow`]); `None`: the
+    /// aggregation's window alone. Needs `aggregation`.
+    #[serde(default)]
+    pub inner_window: Option<InnerWindow>,
+}
+
+/// A centre-weighted aggregation kernel from two windows: with the aggregation filter GF_r
+/// (radius r) and the same filter with this smaller radius ρ,
+/// `FM_c = (1 − w)·GF_r(FM) + w·GF_ρ(FM)`.
+///
+/// With ε far above the frames' local variances (the `refined` preset) both filters are close
+/// to box means, so the kernel is a (2r+1)² box with a raised (2ρ+1)² centre: it keeps the large
+/// window's support where texture is weak, and a strong neighbour — a near, high-contrast card
+/// edge beside a faint background — moves a pixel's focus curve less than through the box
+/// alone. Same ε, guide and subsampling as the aggregation.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct InnerWindow {
+    /// Radius ρ of the inner window (side 2ρ+1), in pixels; ≥ 1.
+    pub radius: usize,
+    /// Weight w of the inner window's filter, in [0, 1].
+    pub weight: f64,
 }
 
 impl DffParams {
@@ -47,13 +68,15 @@ impl DffParams {
             subframe: false,
             refine: Some(RefineParams::default()),
             noise: None,
+            inner_window: None,
         }
     }
 
     /// The preset chosen on the DFF benchmark (docs/dff.md, "The solver benchmark"; never on
     /// the paper's two scenes alone): gray-level variance over 5 × 5 windows, guided-filter
     /// aggregation with r = 20 and ε = 0.1 (above the local variance of nearly every window of a
-    /// defocused frame, so close to a box mean of FM), sub-frame Gaussian interpolation, the
+    /// defocused frame, so close to a box mean of FM) with an inner window ρ = 5 of weight 0.3
+    /// ([`InnerWindow`]), sub-frame Gaussian interpolation, the
     /// noise-aware signal confidence with no confidence where the peak is the sweep's first or
     /// last frame ([`NoiseParams::end_peak_confidence`] = 0), weighting the refinement
     /// (λ = 0.02, r = 1).
@@ -73,6 +96,10 @@ impl DffParams {
             noise: Some(NoiseParams {
                 end_peak_confidence: 0.0,
                 ..NoiseParams::default()
+            }),
+            inner_window: Some(InnerWindow {
+                radius: 5,
+                weight: 0.3,
             }),
         }
     }
@@ -325,6 +352,8 @@ struct Lane {
     /// This 8-bit RGB frame's samples are in `bytes` (FM in `fm`, `frame` unused).
     rgb_bytes: bool,
     q: Vec<f32>,
+    /// The inner window's filter output ([`InnerWindow`]).
+    q_inner: Vec<f32>,
     /// FM_c values with |v| < floor count as 0.
     floor: f32,
     fs: FocusScratch,
@@ -336,6 +365,8 @@ struct Setup<'a> {
     /// The focus measure (the parameters' or its noise-aware form).
     measure: FocusMeasure,
     gf: Option<GuidedFilter>,
+    /// The inner window's filter and weight ([`InnerWindow`]).
+    inner: Option<(GuidedFilter, f32)>,
     width: usize,
     height: usize,
     channels: Channels,
@@ -428,11 +459,11 @@ impl Lane {
         let [r, g, b] = &self.guide;
         let guide = color.then_some([r.as_slice(), g.as_slice(), b.as_slice()]);
         self.floor = aggregate(
-            s.gf.as_ref(),
+            s,
             gray,
             guide,
             &self.fm,
-            &mut self.q,
+            (&mut self.q, &mut self.q_inner),
             &mut self.gs,
         );
         self.frame = Some(frame);
@@ -469,11 +500,11 @@ impl Lane {
         let [r, g, b] = &self.guide;
         let guide = color.then_some([r.as_slice(), g.as_slice(), b.as_slice()]);
         self.floor = aggregate(
-            s.gf.as_ref(),
+            s,
             &self.gray,
             guide,
             &self.fm,
-            &mut self.q,
+            (&mut self.q, &mut self.q_inner),
             &mut self.gs,
         );
     }
@@ -495,6 +526,17 @@ impl Lane {
                     &mut self.q,
                     &mut self.gs,
                 );
+                if let Some((inner, wt)) = &s.inner {
+                    self.q_inner.resize(self.q.len(), 0.0);
+                    inner.filter_gray_u8(
+                        &self.bytes,
+                        &self.fm_sum,
+                        1.0 / n as f64,
+                        &mut self.q_inner,
+                        &mut self.gs,
+                    );
+                    mix_inner(&mut self.q, &self.q_inner, *wt);
+                }
                 // As `aggregate`'s `max_abs(FM) · 1e-6` (FM ≥ 0 and n·FM ↦ FM is monotone).
                 let max = self.fm_sum.iter().copied().max().unwrap_or(0);
                 self.floor = (max as f32 * inv) * 1e-6;
@@ -528,34 +570,59 @@ impl Lane {
 }
 
 /// FM_c of one frame on the float path: the guided filter of `fm` with the gray plane (or, with
-/// a colour guide, the three colour planes; guide in 8-bit units) into `q`, or `fm` itself
-/// without aggregation. Returns the fold's zero floor of FM_c.
+/// a colour guide, the three colour planes; guide in 8-bit units) into `q`, mixed with the inner
+/// window's filter (computed into `q_inner`) if there is one, or `fm` itself without
+/// aggregation. Returns the fold's zero floor of FM_c.
 fn aggregate(
-    gf: Option<&GuidedFilter>,
+    s: &Setup<'_>,
+    gray: &[f32],
+    color: Option<[&[f32]; 3]>,
+    fm: &[f32],
+    (q, q_inner): (&mut [f32], &mut Vec<f32>),
+    gs: &mut GfScratch,
+) -> f32 {
+    let Some(gf) = s.gf.as_ref() else {
+        q.copy_from_slice(fm);
+        return 0.0;
+    };
+    filter(gf, gray, color, fm, q, gs);
+    if let Some((inner, w)) = &s.inner {
+        q_inner.resize(q.len(), 0.0);
+        filter(inner, gray, color, fm, q_inner, gs);
+        mix_inner(q, q_inner, *w);
+    }
+    // Running sums leave rounding residue where the input is exactly zero (~1e-12 of the
+    // local magnitudes in f64, below `F32_RESIDUE` in f32); left alone, WTA would rank frames
+    // by that residue. The fold reads |FM_c| < floor as 0. (With an inner window both filters'
+    // residues stay below the floor, and so does their convex combination.)
+    max_abs(fm)
+        * match color {
+            Some(_) => 1e-6,
+            None => F32_RESIDUE,
+        }
+}
+
+/// One aggregation filter of `fm` into `q`, with the colour guide or the gray plane. The guide
+/// stays in 8-bit units: `gf` was built with ε·255², which gives the same filter as a guide in
+/// [0, 1] with ε (q is invariant under I → sI, ε → s²ε).
+fn filter(
+    gf: &GuidedFilter,
     gray: &[f32],
     color: Option<[&[f32]; 3]>,
     fm: &[f32],
     q: &mut [f32],
     gs: &mut GfScratch,
-) -> f32 {
-    let Some(gf) = gf else {
-        q.copy_from_slice(fm);
-        return 0.0;
-    };
-    // The guide stays in 8-bit units: `gf` was built with ε·255², which gives the same filter as
-    // a guide in [0, 1] with ε (q is invariant under I → sI, ε → s²ε).
-    // Running sums leave rounding residue where the input is exactly zero (~1e-12 of the
-    // local magnitudes in f64, below `F32_RESIDUE` in f32); left alone, WTA would rank frames
-    // by that residue. The fold reads |FM_c| < floor as 0.
+) {
     match color {
-        Some(guide) => {
-            gf.filter_color(guide, fm, q, gs);
-            max_abs(fm) * 1e-6
-        }
-        None => {
-            gf.filter_gray_f32(gray, fm, q, gs);
-            max_abs(fm) * F32_RESIDUE
-        }
+        Some(guide) => gf.filter_color(guide, fm, q, gs),
+        None => gf.filter_gray_f32(gray, fm, q, gs),
+    }
+}
+
+/// `q ← (1 − w)·q + w·inner` ([`InnerWindow`]).
+fn mix_inner(q: &mut [f32], inner: &[f32], w: f32) {
+    for (q, &v) in q.iter_mut().zip(inner) {
+        *q = (1.0 - w) * *q + w * v;
     }
 }
 
@@ -974,6 +1041,23 @@ fn check_inputs(
             format!("{} must be finite and > 0", g.eps),
         ));
     }
+    if let Some(iw) = &params.inner_window {
+        if params.aggregation.is_none() {
+            return Err(DffError::param(
+                "inner window",
+                "needs the guided-filter aggregation",
+            ));
+        }
+        if iw.radius == 0 || !(0.0..=1.0).contains(&iw.weight) {
+            return Err(DffError::param(
+                "inner window",
+                format!(
+                    "radius {} must be ≥ 1 and weight {} in [0, 1]",
+                    iw.radius, iw.weight
+                ),
+            ));
+        }
+    }
     if let Some(r) = &params.refine
         && !(r.eps > 0.0 && r.eps.is_finite() && r.lambda >= 0.0 && r.lambda.is_finite())
     {
@@ -988,18 +1072,27 @@ fn check_inputs(
 impl<'a> Setup<'a> {
     fn new(source: &'a dyn FrameSource, params: &DffParams, measure: FocusMeasure) -> Self {
         let (width, height) = source.size();
+        // The guide stays in 8-bit units: ε·255² (see `filter`).
+        let filter = |g: GuidedFilterParams| {
+            GuidedFilter::new(
+                width,
+                height,
+                GuidedFilterParams {
+                    eps: g.eps * 255.0 * 255.0,
+                    ..g
+                },
+            )
+        };
         Self {
             source,
             measure,
-            gf: params.aggregation.map(|g| {
-                GuidedFilter::new(
-                    width,
-                    height,
-                    GuidedFilterParams {
-                        eps: g.eps * 255.0 * 255.0,
-                        ..g
-                    },
-                )
+            gf: params.aggregation.map(filter),
+            inner: params.aggregation.zip(params.inner_window).map(|(g, iw)| {
+                let inner = GuidedFilterParams {
+                    radius: iw.radius,
+                    ..g
+                };
+                (filter(inner), iw.weight as f32)
             }),
             width,
             height,

@@ -340,3 +340,168 @@ fn decoding_into_a_reused_frame_gives_the_same_frame_as_a_fresh_decode() {
     assert!((frame.data[1] - 499.0 * 255.0 / 65535.0).abs() < 1e-4);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The inner window's FM_c is `(1 − w)·GF_r(FM) + w·GF_ρ(FM)`: the solver's aggregated labels
+/// are the winners of that mixture, built here frame by frame from the public measure and
+/// filter, wherever the mixture's best frame leads the runner-up by more than rounding.
+#[test]
+fn inner_window_aggregates_with_the_mixture_of_two_filters() {
+    use lcdepth_dff::focus::{FocusMeasure, FocusScratch};
+    use lcdepth_dff::guided::{GfScratch, GuidedFilter, GuidedFilterParams};
+    let (w, h) = (48, 40);
+    let tex = texture(w, h, 7);
+    let (depth, _) = quadrants(w, h, [0.13, 0.2, 0.3, 0.45], 0);
+    let focus = focus_distances();
+    let s = stack(w, h, &tex, &depth, &focus);
+    let (r, rho, wt, eps) = (6, 2, 0.3, 1e-2);
+    let agg = GuidedFilterParams {
+        radius: r,
+        eps,
+        ..GuidedFilterParams::paper()
+    };
+    let measure = FocusMeasure::Glva { window_radius: 2 };
+    let p = DffParams {
+        measure,
+        aggregation: Some(agg),
+        inner_window: Some(lcdepth_dff::InnerWindow {
+            radius: rho,
+            weight: wt,
+        }),
+        refine: None,
+        subframe: false,
+        noise: None,
+    };
+    let got = run(&s, &focus, &p);
+    // The solver's filters take guides in 8-bit units with ε·255².
+    let filter = |radius| {
+        GuidedFilter::new(
+            w,
+            h,
+            GuidedFilterParams {
+                radius,
+                eps: eps * 255.0 * 255.0,
+                ..agg
+            },
+        )
+    };
+    let (outer, inner) = (filter(r), filter(rho));
+    let (mut fs, mut gs) = (FocusScratch::default(), GfScratch::default());
+    let mut curves = vec![Vec::new(); w * h];
+    for f in &s.frames {
+        let mut fm = vec![0.0f32; w * h];
+        measure.compute(&f.data, w, h, &mut fm, &mut fs);
+        let (mut a, mut b) = (vec![0.0f32; w * h], vec![0.0f32; w * h]);
+        outer.filter_gray_f32(&f.data, &fm, &mut a, &mut gs);
+        inner.filter_gray_f32(&f.data, &fm, &mut b, &mut gs);
+        for (c, (a, b)) in curves.iter_mut().zip(a.iter().zip(&b)) {
+            c.push((1.0 - wt) * *a as f64 + wt * *b as f64);
+        }
+    }
+    let (mut checked, mut wrong) = (0, 0);
+    for (i, c) in curves.iter().enumerate() {
+        let mut order: Vec<usize> = (0..c.len()).collect();
+        order.sort_by(|&x, &y| c[y].total_cmp(&c[x]));
+        if c[order[0]] - c[order[1]] > 1e-4 * c[order[0]].abs() {
+            checked += 1;
+            wrong += (got.label_aggregated[i] as usize != order[0]) as usize;
+        }
+    }
+    assert!(
+        checked > w * h * 9 / 10,
+        "{checked} of {} px checked",
+        w * h
+    );
+    assert_eq!(
+        wrong, 0,
+        "{wrong} of {checked} labels differ from the mixture's winner"
+    );
+    // Weight 0 is the outer filter alone; a bad inner window is refused.
+    let alone = DffParams {
+        inner_window: None,
+        ..p.clone()
+    };
+    let zero = DffParams {
+        inner_window: Some(lcdepth_dff::InnerWindow {
+            radius: rho,
+            weight: 0.0,
+        }),
+        ..p.clone()
+    };
+    assert_eq!(
+        run(&s, &focus, &zero).label_aggregated,
+        run(&s, &focus, &alone).label_aggregated
+    );
+    let cal = FocusCalibration::new(focus.clone(), "test").expect("valid focus distances");
+    for (radius, weight) in [(0, 0.3), (2, 1.5), (2, f64::NAN)] {
+        let bad = DffParams {
+            inner_window: Some(lcdepth_dff::InnerWindow { radius, weight }),
+            ..p.clone()
+        };
+        assert!(
+            solve(&s, &cal, &bad, &mut |_| {}).is_err(),
+            "{radius} {weight}"
+        );
+    }
+}
+
+/// A near, high-contrast plane beside a far, faint one: box aggregation spreads the near
+/// plane's focus response over the far plane next to the boundary; the inner window narrows
+/// that band (against the true depth).
+#[test]
+fn inner_window_narrows_the_halo_of_a_strong_neighbour() {
+    let (w, h) = (96, 48);
+    let base = texture(w, h, 11);
+    let (z_near, z_far) = (0.13, 0.4);
+    let near = |x: usize| x < w / 2;
+    let tex: Vec<f32> = base
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| {
+            let c = if near(i % w) { 1.0 } else { 0.3 };
+            (128.0 + c * (v - 128.0)).clamp(0.0, 255.0)
+        })
+        .collect();
+    let depth: Vec<f64> = (0..w * h)
+        .map(|i| if near(i % w) { z_near } else { z_far })
+        .collect();
+    let focus = focus_distances();
+    let s = stack(w, h, &tex, &depth, &focus);
+    let truth = true_index(&focus, z_far);
+    let box_like = DffParams {
+        measure: lcdepth_dff::FocusMeasure::Glva { window_radius: 2 },
+        aggregation: Some(lcdepth_dff::GuidedFilterParams {
+            radius: 14,
+            eps: 0.1,
+            ..lcdepth_dff::GuidedFilterParams::paper()
+        }),
+        inner_window: None,
+        refine: None,
+        subframe: false,
+        noise: None,
+    };
+    let centred = DffParams {
+        inner_window: Some(lcdepth_dff::InnerWindow {
+            radius: 3,
+            weight: 0.3,
+        }),
+        ..box_like.clone()
+    };
+    // Far-plane pixels 4–23 px from the boundary, away from the top and bottom borders. (The
+    // halo is wider than the window: in this blur model a far pixel's defocus gathers the near
+    // plane's texture too.)
+    let band_right = |p: &DffParams| {
+        let r = run(&s, &focus, p);
+        let mut ok = 0;
+        for y in 8..h - 8 {
+            for x in w / 2 + 4..w / 2 + 24 {
+                ok += ((r.label_aggregated[y * w + x] as f64 - truth).abs() <= 1.0) as usize;
+            }
+        }
+        ok
+    };
+    let (a, b) = (band_right(&box_like), band_right(&centred));
+    assert!(
+        b >= a + 40,
+        "band pixels within one frame: box {a}, with the inner window {b}"
+    );
+}
