@@ -18,7 +18,7 @@ use lcdepth_dff::input::{
 };
 use lcdepth_dff::{
     DepthResult, DffParams, FocusCalibration, FocusMeasure, FrameSource, GuideKind, InnerWindow,
-    Pipeline, Register, ScaleRegistered, SolveEvent, solve,
+    MedianParams, Pipeline, Register, ScaleRegistered, SolveEvent, solve,
 };
 use lcdepth_io::StagingDir;
 use std::path::PathBuf;
@@ -63,7 +63,13 @@ pub struct Args {
     /// alone.
     #[arg(long, value_name = "R:W|off", value_parser = parse_inner)]
     pub gf_inner: Option<Inner>,
-    /// Stop after the all-in-focus image (skip the spatial-consistency refinement).
+    /// Joint weighted median filter of the depth as RADIUS:SIGMA (px, 8-bit units of the AIF):
+    /// each pixel takes the confidence- and colour-weighted median of its window (`refined`:
+    /// 4:10); `off` for none.
+    #[arg(long, value_name = "R:S|off", value_parser = parse_median)]
+    pub median: Option<Median>,
+    /// Stop after the all-in-focus image (skip the spatial-consistency refinement and the
+    /// median filter).
     #[arg(long)]
     pub no_refine: bool,
     /// Register the frames before the focus measure: `scale` resamples every frame to the
@@ -146,6 +152,33 @@ fn parse_inner(v: &str) -> std::result::Result<Inner, String> {
     Ok(Inner::Window(InnerWindow { radius, weight }))
 }
 
+/// The value of `--median`.
+#[derive(Debug, Clone, Copy)]
+pub enum Median {
+    Off,
+    Filter(MedianParams),
+}
+
+fn parse_median(v: &str) -> std::result::Result<Median, String> {
+    if v == "off" {
+        return Ok(Median::Off);
+    }
+    let bad = || format!("{v}: expected RADIUS:SIGMA (e.g. 4:10) or off");
+    let (r, s) = v.split_once(':').ok_or_else(bad)?;
+    let radius: usize = r.parse().map_err(|_| bad())?;
+    let sigma_dn: f64 = s.parse().map_err(|_| bad())?;
+    if radius == 0 || !(sigma_dn > 0.0 && sigma_dn.is_finite()) {
+        return Err(format!(
+            "{v}: the radius must be ≥ 1 and sigma a finite number > 0"
+        ));
+    }
+    Ok(Median::Filter(MedianParams {
+        radius,
+        sigma_dn,
+        iterations: 1,
+    }))
+}
+
 fn params(a: &Args) -> Result<DffParams> {
     let mut p = a.pipeline.params();
     if let Some(m) = a.measure {
@@ -154,6 +187,11 @@ fn params(a: &Args) -> Result<DffParams> {
     match a.gf_inner {
         Some(Inner::Off) => p.inner_window = None,
         Some(Inner::Window(w)) => p.inner_window = Some(w),
+        None => {}
+    }
+    match a.median {
+        Some(Median::Off) => p.median = None,
+        Some(Median::Filter(m)) => p.median = Some(m),
         None => {}
     }
     let g = p
@@ -183,6 +221,7 @@ fn params(a: &Args) -> Result<DffParams> {
     }
     if a.no_refine {
         p.refine = None;
+        p.median = None;
     }
     Ok(p)
 }

@@ -316,24 +316,45 @@ fn a_pipeline_solves_with_its_own_measure_unless_one_is_given() {
             weight: 0.5
         })
     );
-    for bad in ["0:0.3", "3:1.5", "3", "x:0.2"] {
-        let out = d.join("inner-bad");
-        let o = solve(
-            &d,
-            &out,
-            &[
-                "--focus-distances",
-                csv.to_str().expect("utf8"),
-                "--gf-inner",
-                bad,
-            ],
-        );
+    // `--median` likewise; `--no-refine` stops before it.
+    let median = params_of(
+        &d.join("median"),
+        &["--pipeline", "refined", "--median", "2:7.5"],
+    );
+    assert_eq!(
+        median.median,
+        Some(lcdepth_dff::MedianParams {
+            radius: 2,
+            sigma_dn: 7.5,
+            iterations: 1
+        })
+    );
+    let off = params_of(
+        &d.join("median-off"),
+        &["--pipeline", "refined", "--median", "off"],
+    );
+    assert_eq!(off.median, None);
+    let early = params_of(
+        &d.join("no-refine"),
+        &["--pipeline", "refined", "--no-refine"],
+    );
+    assert_eq!((early.refine, early.median), (None, None));
+    let rejects = |flag: &str, bad: &str| {
+        let out = d.join("bad-value");
+        let csv = csv.to_str().expect("utf8");
+        let o = solve(&d, &out, &["--focus-distances", csv, flag, bad]);
         let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{bad}: {err}");
+        assert_eq!(o.status.code(), Some(2), "{flag} {bad}: {err}");
         assert!(
-            err.contains("--gf-inner") && err.contains(bad),
-            "{bad}: {err}"
+            err.contains(flag) && err.contains(bad),
+            "{flag} {bad}: {err}"
         );
-        assert!(!out.exists(), "{bad}: no output");
+        assert!(!out.exists(), "{flag} {bad}: no output");
+    };
+    for bad in ["0:0.3", "3:1.5", "3", "x:0.2"] {
+        rejects("--gf-inner", bad);
+    }
+    for bad in ["0:10", "3:0", "3:-1", "3:nan", "3", "off:3"] {
+        rejects("--median", bad);
     }
 }

@@ -22,7 +22,7 @@ pub enum Pipeline {
     /// The preset chosen on the DFF benchmark: gray-level variance (5 × 5), guided-filter
     /// aggregation r = 20, ε = 0.1 with an inner window (ρ = 5, weight 0.3), sub-frame Gaussian
     /// interpolation, noise-aware confidence (none at peaks on the sweep's ends) weighting the
-    /// refinement (λ = 0.02).
+    /// refinement (λ = 0.02), a joint weighted median filter of the depth (r = 4, σ = 10 DN).
     ///
     /// The parameters: [`DffParams::refined`].
     Refined,

@@ -12,6 +12,7 @@ use crate::DffError;
 use crate::focus::{FocusMeasure, FocusScratch};
 use crate::frame::{Channels, FocusCalibration, Frame, FrameSource, luma_u8};
 use crate::guided::{F32_RESIDUE, GfScratch, GuideKind, GuidedFilter, GuidedFilterParams};
+use crate::median::{self, MedianParams};
 use crate::noise::{self, NoiseParams};
 use crate::tseng::{self, Features, RefineParams, RefineStats};
 use rayon::prelude::*;
@@ -38,6 +39,10 @@ pub struct DffParams {
     /// aggregation's window alone. Needs `aggregation`.
     #[serde(default)]
     pub inner_window: Option<InnerWindow>,
+    /// Joint weighted median filter of the (refined) depth index, guided by the AIF and weighted
+    /// by the confidence ([`crate::median`]); `None`: none.
+    #[serde(default)]
+    pub median: Option<MedianParams>,
 }
 
 /// A centre-weighted aggregation kernel from two windows: with the aggregation filter GF_r
@@ -69,6 +74,7 @@ impl DffParams {
             refine: Some(RefineParams::default()),
             noise: None,
             inner_window: None,
+            median: None,
         }
     }
 
@@ -76,10 +82,10 @@ impl DffParams {
     /// the paper's two scenes alone): gray-level variance over 5 × 5 windows, guided-filter
     /// aggregation with r = 20 and ε = 0.1 (above the local variance of nearly every window of a
     /// defocused frame, so close to a box mean of FM) with an inner window ρ = 5 of weight 0.3
-    /// ([`InnerWindow`]), sub-frame Gaussian interpolation, the
-    /// noise-aware signal confidence with no confidence where the peak is the sweep's first or
-    /// last frame ([`NoiseParams::end_peak_confidence`] = 0), weighting the refinement
-    /// (λ = 0.02, r = 1).
+    /// ([`InnerWindow`]), sub-frame Gaussian interpolation, the noise-aware signal confidence
+    /// with no confidence where the peak is the sweep's first or last frame
+    /// ([`NoiseParams::end_peak_confidence`] = 0), weighting the refinement (λ = 0.02, r = 1),
+    /// then one pass of the joint weighted median filter (r = 4, σ = 10 DN; [`crate::median`]).
     pub fn refined() -> Self {
         Self {
             measure: FocusMeasure::Glva { window_radius: 2 },
@@ -100,6 +106,11 @@ impl DffParams {
             inner_window: Some(InnerWindow {
                 radius: 5,
                 weight: 0.3,
+            }),
+            median: Some(MedianParams {
+                radius: 4,
+                sigma_dn: 10.0,
+                iterations: 1,
             }),
         }
     }
@@ -1058,6 +1069,17 @@ fn check_inputs(
             ));
         }
     }
+    if let Some(m) = &params.median
+        && (m.radius == 0 || m.iterations == 0 || !(m.sigma_dn > 0.0 && m.sigma_dn.is_finite()))
+    {
+        return Err(DffError::param(
+            "median",
+            format!(
+                "radius {} and iterations {} must be ≥ 1, sigma_dn {} finite and > 0",
+                m.radius, m.iterations, m.sigma_dn
+            ),
+        ));
+    }
     if let Some(r) = &params.refine
         && !(r.eps > 0.0 && r.eps.is_finite() && r.lambda >= 0.0 && r.lambda.is_finite())
     {
@@ -1379,6 +1401,14 @@ pub fn solve(
         Some(rp) => {
             let (d, stats) = refine_depth(&aif, &d0, &confidence, rp, k, progress);
             (d, Some(stats))
+        }
+    };
+    let depth_index = match &params.median {
+        None => depth_index,
+        Some(mp) => {
+            let mut luma = Vec::new();
+            aif.gray_into(&mut luma);
+            median::filter(width, height, &depth_index, &luma, &confidence, mp)
         }
     };
     let depth_m: Vec<f32> = depth_index

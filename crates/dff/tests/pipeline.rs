@@ -370,6 +370,7 @@ fn inner_window_aggregates_with_the_mixture_of_two_filters() {
         refine: None,
         subframe: false,
         noise: None,
+        median: None,
     };
     let got = run(&s, &focus, &p);
     // The solver's filters take guides in 8-bit units with ε·255².
@@ -478,6 +479,7 @@ fn inner_window_narrows_the_halo_of_a_strong_neighbour() {
         refine: None,
         subframe: false,
         noise: None,
+        median: None,
     };
     let centred = DffParams {
         inner_window: Some(lcdepth_dff::InnerWindow {
@@ -504,4 +506,48 @@ fn inner_window_narrows_the_halo_of_a_strong_neighbour() {
         b >= a + 40,
         "band pixels within one frame: box {a}, with the inner window {b}"
     );
+}
+
+/// The median filter runs last: the solver's depth with it is the filter of its depth without
+/// it, guided by the AIF's luma and weighted by the confidence; depth in metres follows it.
+#[test]
+fn the_median_filter_applies_to_the_refined_depth() {
+    use lcdepth_dff::median::{MedianParams, filter};
+    let (w, h) = (40, 32);
+    let tex = texture(w, h, 5);
+    let (depth, _) = quadrants(w, h, [0.12, 0.19, 0.27, 0.4], 0);
+    let focus = focus_distances();
+    let s = stack(w, h, &tex, &depth, &focus);
+    let mp = MedianParams {
+        radius: 2,
+        sigma_dn: 8.0,
+        iterations: 2,
+    };
+    let with = DffParams {
+        median: Some(mp),
+        ..DffParams::refined()
+    };
+    let without = DffParams {
+        median: None,
+        ..DffParams::refined()
+    };
+    let (a, b) = (run(&s, &focus, &with), run(&s, &focus, &without));
+    let mut luma = Vec::new();
+    b.aif.gray_into(&mut luma);
+    let want = filter(w, h, &b.depth_index, &luma, &b.confidence, &mp);
+    assert_eq!(a.depth_index, want);
+    assert_ne!(a.depth_index, b.depth_index, "the filter changed nothing");
+    let cal = FocusCalibration::new(focus.clone(), "test").expect("valid focus distances");
+    for (i, (&t, &z)) in a.depth_index.iter().zip(&a.depth_m).enumerate() {
+        let zt = cal.depth_at_row(i / w, t as f64) as f32;
+        assert_eq!(z, zt, "pixel {i}");
+    }
+    let bad = DffParams {
+        median: Some(MedianParams {
+            sigma_dn: 0.0,
+            ..mp
+        }),
+        ..DffParams::refined()
+    };
+    assert!(solve(&s, &cal, &bad, &mut |_| {}).is_err());
 }
