@@ -137,19 +137,7 @@ pub enum Inner {
 }
 
 fn parse_inner(v: &str) -> std::result::Result<Inner, String> {
-    if v == "off" {
-        return Ok(Inner::Off);
-    }
-    let bad = || format!("{v}: expected RADIUS:WEIGHT (e.g. 5:0.3) or off");
-    let (r, w) = v.split_once(':').ok_or_else(bad)?;
-    let radius: usize = r.parse().map_err(|_| bad())?;
-    let weight: f64 = w.parse().map_err(|_| bad())?;
-    if radius == 0 || !(0.0..=1.0).contains(&weight) {
-        return Err(format!(
-            "{v}: the radius must be ≥ 1 and the weight in [0, 1]"
-        ));
-    }
-    Ok(Inner::Window(InnerWindow { radius, weight }))
+    InnerWindow::parse(v).map(|w| w.map_or(Inner::Off, Inner::Window))
 }
 
 /// The value of `--median`.
@@ -160,23 +148,7 @@ pub enum Median {
 }
 
 fn parse_median(v: &str) -> std::result::Result<Median, String> {
-    if v == "off" {
-        return Ok(Median::Off);
-    }
-    let bad = || format!("{v}: expected RADIUS:SIGMA (e.g. 4:10) or off");
-    let (r, s) = v.split_once(':').ok_or_else(bad)?;
-    let radius: usize = r.parse().map_err(|_| bad())?;
-    let sigma_dn: f64 = s.parse().map_err(|_| bad())?;
-    if radius == 0 || !(sigma_dn > 0.0 && sigma_dn.is_finite()) {
-        return Err(format!(
-            "{v}: the radius must be ≥ 1 and sigma a finite number > 0"
-        ));
-    }
-    Ok(Median::Filter(MedianParams {
-        radius,
-        sigma_dn,
-        iterations: 1,
-    }))
+    MedianParams::parse(v).map(|m| m.map_or(Median::Off, Median::Filter))
 }
 
 fn params(a: &Args) -> Result<DffParams> {

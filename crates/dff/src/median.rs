@@ -38,6 +38,31 @@ pub struct MedianParams {
     pub iterations: usize,
 }
 
+impl MedianParams {
+    /// Parses `RADIUS:SIGMA` (e.g. `4:10`; radius ≥ 1, σ in 8-bit units, finite and > 0; one
+    /// pass) or `off` (`None`): the syntax of `lcdepth solve --median` and of the sweep key
+    /// `dff.median`.
+    pub fn parse(v: &str) -> Result<Option<Self>, String> {
+        if v == "off" {
+            return Ok(None);
+        }
+        let bad = || format!("{v}: expected RADIUS:SIGMA (e.g. 4:10) or off");
+        let (r, s) = v.split_once(':').ok_or_else(bad)?;
+        let radius: usize = r.trim().parse().map_err(|_| bad())?;
+        let sigma_dn: f64 = s.trim().parse().map_err(|_| bad())?;
+        if radius == 0 || !(sigma_dn > 0.0 && sigma_dn.is_finite()) {
+            return Err(format!(
+                "{v}: the radius must be ≥ 1 and sigma a finite number > 0"
+            ));
+        }
+        Ok(Some(Self {
+            radius,
+            sigma_dn,
+            iterations: 1,
+        }))
+    }
+}
+
 /// Steps per 8-bit unit of the colour term's table: exp(−ΔI²/(2σ²)) is looked up at the
 /// nearest multiple of 1/16 DN of |ΔI| (off by at most 0.02/σ of its peak, relative).
 const TABLE_STEPS_PER_DN: f32 = 16.0;

@@ -62,6 +62,26 @@ pub struct InnerWindow {
     pub weight: f64,
 }
 
+impl InnerWindow {
+    /// Parses `RADIUS:WEIGHT` (e.g. `5:0.3`; radius ≥ 1, weight in [0, 1]) or `off` (`None`):
+    /// the syntax of `lcdepth solve --gf-inner` and of the sweep key `dff.gf_inner`.
+    pub fn parse(v: &str) -> Result<Option<Self>, String> {
+        if v == "off" {
+            return Ok(None);
+        }
+        let bad = || format!("{v}: expected RADIUS:WEIGHT (e.g. 5:0.3) or off");
+        let (r, w) = v.split_once(':').ok_or_else(bad)?;
+        let radius: usize = r.trim().parse().map_err(|_| bad())?;
+        let weight: f64 = w.trim().parse().map_err(|_| bad())?;
+        if radius == 0 || !(0.0..=1.0).contains(&weight) {
+            return Err(format!(
+                "{v}: the radius must be ≥ 1 and the weight in [0, 1]"
+            ));
+        }
+        Ok(Some(Self { radius, weight }))
+    }
+}
+
 impl DffParams {
     /// The paper's pipeline (Xiao et al. 2023 §4, Fig. 8): MLAP with T1 = 20, T2 = 230 and a
     /// 3×3 mean, WTA, guided-filter aggregation (r = 10, ε = 1e-3, gray guide = the frame), WTA,

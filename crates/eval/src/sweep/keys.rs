@@ -45,6 +45,8 @@ pub const ALIASES: &[(&str, &str)] = &[
     ("gf_radius", "dff.gf_radius"),
     ("gf_eps", "dff.gf_eps"),
     ("gf_subsample", "dff.gf_subsample"),
+    ("gf_inner", "dff.gf_inner"),
+    ("median", "dff.median"),
     ("pipeline", "dff.pipeline"),
     ("subframe", "dff.subframe"),
     ("refine", "dff.refine"),
@@ -59,6 +61,8 @@ pub const SOLVER_KEYS: &[&str] = &[
     "dff.gf_radius",
     "dff.gf_eps",
     "dff.gf_subsample",
+    "dff.gf_inner",
+    "dff.median",
     "dff.subframe",
     "dff.refine",
 ];
@@ -264,6 +268,17 @@ pub fn apply(base: &DesignSettings, pairs: &[(String, String)]) -> Result<Design
                     }
                 }
             }
+            "dff.gf_inner" => {
+                if d.dff.aggregation.is_none() {
+                    return Err(bad(key, v, "the pipeline has no guided-filter aggregation"));
+                }
+                d.dff.inner_window =
+                    lcdepth_dff::InnerWindow::parse(v.trim()).map_err(|m| bad(key, v, m))?;
+            }
+            "dff.median" => {
+                d.dff.median =
+                    lcdepth_dff::MedianParams::parse(v.trim()).map_err(|m| bad(key, v, m))?;
+            }
             "dff.subframe" => d.dff.subframe = parse_bool(key, v)?,
             "dff.refine" => {
                 d.dff.refine = if parse_bool(key, v)? {
@@ -314,6 +329,8 @@ mod tests {
     fn aliases_and_dotted_keys_set_the_config() {
         assert_eq!(canonical("aperture_mm").unwrap(), "lens.aperture_mm");
         assert_eq!(canonical("frames").unwrap(), "capture.frame_count");
+        assert_eq!(canonical("median").unwrap(), "dff.median");
+        assert_eq!(canonical("gf_inner").unwrap(), "dff.gf_inner");
         assert_eq!(
             canonical("sensor.read_noise_e").unwrap(),
             "sensor.read_noise_e"
@@ -327,10 +344,27 @@ mod tests {
                 ("transient.model".into(), "logistic".into()),
                 ("dff.measure".into(), "rdf".into()),
                 ("dff.gf_radius".into(), "5".into()),
+                ("dff.gf_inner".into(), "2:0.4".into()),
+                ("dff.median".into(), "3:12".into()),
                 ("render.spp".into(), "2".into()),
             ],
         )
         .unwrap();
+        assert_eq!(
+            d.dff.inner_window,
+            Some(lcdepth_dff::InnerWindow {
+                radius: 2,
+                weight: 0.4
+            })
+        );
+        assert_eq!(
+            d.dff.median,
+            Some(lcdepth_dff::MedianParams {
+                radius: 3,
+                sigma_dn: 12.0,
+                iterations: 1
+            })
+        );
         assert_eq!(d.camera.lens.aperture_mm, 3.0);
         assert_eq!(d.camera.capture.frame_count, 20);
         assert_eq!(d.camera.transient.duration_s, Some(1.7));
@@ -366,6 +400,8 @@ mod tests {
             ("lens.aperture_mm", "wide"),
             ("transient.model", "cubic"),
             ("dff.measure", "sobel"),
+            ("dff.gf_inner", "0:0.3"),
+            ("dff.median", "4"),
             ("sensor.binning", "7"),
         ] {
             let e = apply(&base(), &[(k.into(), v.into())])
