@@ -4,7 +4,8 @@
 //! Every other crate hands in and takes out [`Raster`] buffers (row-major, interleaved
 //! channels, row 0 at the top). Encoding keeps each caller's settings bit for bit:
 //! [`PngCompression::Default`] is the `image` crate's default (what `save_with_format` and
-//! `write_to` use), [`PngCompression::Best`] is best compression with adaptive filters.
+//! `write_to` use), [`PngCompression::Best`] is best compression with adaptive filters,
+//! [`PngCompression::Frames`] fast compression with the Up filter (quick to decode).
 
 use crate::error::{FormatError, IoError};
 use ::image::codecs::png::{CompressionType, FilterType, PngEncoder};
@@ -115,12 +116,18 @@ impl<'a> From<&'a Raster<u16>> for ImageRef<'a> {
 /// PNG encoder settings (the written bytes depend on them).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum PngCompression {
-    /// The `image` crate's default compression and filter (stack frames, the AIF, solver
+    /// The `image` crate's default compression and filter (`fdeflate`, adaptive filters: solver
     /// outputs, glTF textures written by the scene builder).
     #[default]
     Default,
     /// Best compression with adaptive filters (the evaluation scenes' textures).
     Best,
+    /// The default's fast DEFLATE (`fdeflate`) with the Up filter on every row (rendered stack
+    /// frames): the files are read far more often than written, and Up rows unfilter in a few
+    /// vector operations where the adaptive choice mostly picks Paeth, which unfilters a pixel
+    /// at a time. On the 80 × 640×480 RGB card stack: 523 KiB and 1.27 ms to decode a frame
+    /// against 492 KiB and 1.89 ms (`cargo run --release -p lcdepth-io --example png_reencode`).
+    Frames,
 }
 
 fn extended_color(layout: PixelLayout, sixteen: bool) -> ExtendedColorType {
@@ -168,6 +175,10 @@ pub fn encode_png(img: ImageRef<'_>, compression: PngCompression) -> Result<Vec<
         PngCompression::Default => PngEncoder::new(&mut out).write_image(bytes, w, h, color),
         PngCompression::Best => {
             PngEncoder::new_with_quality(&mut out, CompressionType::Best, FilterType::Adaptive)
+                .write_image(bytes, w, h, color)
+        }
+        PngCompression::Frames => {
+            PngEncoder::new_with_quality(&mut out, CompressionType::Fast, FilterType::Up)
                 .write_image(bytes, w, h, color)
         }
     };
@@ -495,22 +506,26 @@ mod tests {
     fn png_roundtrips_8_and_16_bit_gray_and_rgb() {
         for layout in [PixelLayout::Gray, PixelLayout::Rgb, PixelLayout::Rgba] {
             let r8 = gradient(layout, 5, 3);
-            for c in [PngCompression::Default, PngCompression::Best] {
-                let png = encode_png((&r8).into(), c).unwrap();
-                let back = decode_image(&png).unwrap();
-                assert_eq!(back.header().layout, layout);
-                assert_eq!(back.into_u8().unwrap(), r8);
-            }
             let r16 = Raster {
                 width: r8.width,
                 height: r8.height,
                 layout,
                 data: r8.data.iter().map(|&v| v as u16 * 257 + 3).collect(),
             };
-            let png = encode_png((&r16).into(), PngCompression::Default).unwrap();
-            let back = decode_image(&png).unwrap();
-            assert_eq!(back.header().bits_per_sample, 16);
-            assert_eq!(back.into_u16().unwrap(), r16);
+            for c in [
+                PngCompression::Default,
+                PngCompression::Best,
+                PngCompression::Frames,
+            ] {
+                let png = encode_png((&r8).into(), c).unwrap();
+                let back = decode_image(&png).unwrap();
+                assert_eq!(back.header().layout, layout);
+                assert_eq!(back.into_u8().unwrap(), r8);
+                let png = encode_png((&r16).into(), c).unwrap();
+                let back = decode_image(&png).unwrap();
+                assert_eq!(back.header().bits_per_sample, 16);
+                assert_eq!(back.into_u16().unwrap(), r16);
+            }
         }
     }
 

@@ -144,8 +144,8 @@ pub struct SensorFrame {
 
 impl SensorFrame {
     /// Writes a PNG: 8-bit for `bit_depth ≤ 8`, otherwise 16-bit holding the DN unscaled
-    /// (a 12-bit frame stores 0 … 4095). Grey for mono, RGB otherwise. The `image` crate's
-    /// default PNG settings.
+    /// (a 12-bit frame stores 0 … 4095). Grey for mono, RGB otherwise. Encoded with
+    /// [`PngCompression::Frames`] (fast DEFLATE, Up filter: quick to decode).
     pub fn write_png(&self, path: &Path) -> std::result::Result<(), IoError> {
         let narrow: Vec<u8>;
         let samples = if self.bit_depth <= 8 {
@@ -164,7 +164,7 @@ impl SensorFrame {
             },
             samples,
         };
-        write_png(path, img, PngCompression::Default)
+        write_png(path, img, PngCompression::Frames)
     }
 }
 
