@@ -18,7 +18,7 @@ use lcdepth_dff::input::{
 };
 use lcdepth_dff::{
     DepthResult, DffParams, FocusCalibration, FocusMeasure, FrameSource, GuideKind, InnerWindow,
-    MedianParams, Pipeline, Register, ScaleRegistered, SolveEvent, solve,
+    MedianParams, NearSideGuard, Pipeline, Register, ScaleRegistered, SolveEvent, solve,
 };
 use lcdepth_io::StagingDir;
 use std::path::PathBuf;
@@ -58,16 +58,22 @@ pub struct Args {
     /// Fast guided filter with subsampling factor S (1 = exact).
     #[arg(long, value_name = "S")]
     pub gf_subsample: Option<usize>,
-    /// Inner window of the aggregation as RADIUS:WEIGHT (px, in [0, 1]): FM_c = (1 − w)·GF_r +
-    /// w·GF_ρ, a centre-weighted kernel (`refined`: 5:0.3); `off` for the aggregation's window
-    /// alone.
-    #[arg(long, value_name = "R:W|off", value_parser = parse_inner)]
-    pub gf_inner: Option<Inner>,
+    /// Inner windows of the aggregation as RADIUS:WEIGHT[,RADIUS:WEIGHT…] (px, weights in
+    /// [0, 1] summing to ≤ 1): FM_c = (1 − Σw)·GF_r + Σ w·GF_ρ, a centre-weighted kernel
+    /// (`refined`: 5:0.3,10:0.15); `off` for the aggregation's window alone.
+    #[arg(long, value_name = "R:W[,R:W…]|off", value_parser = parse_inner)]
+    pub gf_inner: Option<InnerList>,
     /// Joint weighted median filter of the depth as RADIUS:SIGMA (px, 8-bit units of the AIF):
     /// each pixel takes the confidence- and colour-weighted median of its window (`refined`:
-    /// 4:10); `off` for none.
+    /// 10:10); keeps the pipeline's guard (`--median-guard`); `off` for none.
     #[arg(long, value_name = "R:S|off", value_parser = parse_median)]
     pub median: Option<Median>,
+    /// The median filter's foreground-fattening guard as RADIUS:JUMP:WEIGHT (px, frames, in
+    /// [0, 1]): pixels with a pixel farther by more than JUMP frames within RADIUS have their
+    /// weight in the median multiplied by WEIGHT (`refined`: 8:4:0.15); `off` for none. Needs
+    /// a median filter; off without focus distances.
+    #[arg(long, value_name = "R:J:W|off", value_parser = parse_guard)]
+    pub median_guard: Option<Guard>,
     /// Stop after the all-in-focus image (skip the spatial-consistency refinement and the
     /// median filter).
     #[arg(long)]
@@ -129,15 +135,23 @@ fn camera_calibration(path: &std::path::Path, frames: &ImageFolder) -> Result<Fo
     )?)
 }
 
-/// The value of `--gf-inner`.
-#[derive(Debug, Clone, Copy)]
-pub enum Inner {
-    Off,
-    Window(InnerWindow),
+/// The value of `--gf-inner` (empty: `off`).
+#[derive(Debug, Clone)]
+pub struct InnerList(pub Vec<InnerWindow>);
+
+fn parse_inner(v: &str) -> std::result::Result<InnerList, String> {
+    InnerWindow::parse_list(v).map(InnerList)
 }
 
-fn parse_inner(v: &str) -> std::result::Result<Inner, String> {
-    InnerWindow::parse(v).map(|w| w.map_or(Inner::Off, Inner::Window))
+/// The value of `--median-guard`.
+#[derive(Debug, Clone, Copy)]
+pub enum Guard {
+    Off,
+    On(NearSideGuard),
+}
+
+fn parse_guard(v: &str) -> std::result::Result<Guard, String> {
+    NearSideGuard::parse(v).map(|g| g.map_or(Guard::Off, Guard::On))
 }
 
 /// The value of `--median`.
@@ -156,15 +170,27 @@ fn params(a: &Args) -> Result<DffParams> {
     if let Some(m) = a.measure {
         p.measure = m;
     }
-    match a.gf_inner {
-        Some(Inner::Off) => p.inner_window = None,
-        Some(Inner::Window(w)) => p.inner_window = Some(w),
-        None => {}
+    if let Some(InnerList(w)) = &a.gf_inner {
+        p.inner_windows = w.clone();
     }
     match a.median {
         Some(Median::Off) => p.median = None,
-        Some(Median::Filter(m)) => p.median = Some(m),
+        Some(Median::Filter(m)) => {
+            p.median = Some(MedianParams {
+                near_side: p.median.and_then(|m| m.near_side),
+                ..m
+            })
+        }
         None => {}
+    }
+    if let Some(g) = a.median_guard {
+        let Some(m) = p.median.as_mut() else {
+            bail!("--median-guard needs a median filter (--median RADIUS:SIGMA)");
+        };
+        m.near_side = match g {
+            Guard::Off => None,
+            Guard::On(g) => Some(g),
+        };
     }
     let g = p
         .aggregation

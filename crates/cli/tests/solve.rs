@@ -302,33 +302,62 @@ fn a_pipeline_solves_with_its_own_measure_unless_one_is_given() {
         params_of(&d.join("paper"), &[]),
         lcdepth_dff::DffParams::paper()
     );
-    // `--gf-inner` sets or drops the inner aggregation window; a bad one is refused.
+    // `--gf-inner` sets or drops the inner aggregation windows; a bad one is refused.
     let off = params_of(
         &d.join("inner-off"),
         &["--pipeline", "refined", "--gf-inner", "off"],
     );
-    assert_eq!(off.inner_window, None);
-    let set = params_of(&d.join("inner-set"), &["--gf-inner", "3:0.5"]);
+    assert_eq!(off.inner_windows, []);
+    let set = params_of(&d.join("inner-set"), &["--gf-inner", "3:0.5,7:0.25"]);
     assert_eq!(
-        set.inner_window,
-        Some(lcdepth_dff::InnerWindow {
-            radius: 3,
-            weight: 0.5
-        })
+        set.inner_windows,
+        [
+            lcdepth_dff::InnerWindow {
+                radius: 3,
+                weight: 0.5
+            },
+            lcdepth_dff::InnerWindow {
+                radius: 7,
+                weight: 0.25
+            }
+        ]
     );
-    // `--median` likewise; `--no-refine` stops before it.
+    // `--median` likewise, keeping the pipeline's guard; `--median-guard` sets the guard;
+    // `--no-refine` stops before the filter.
     let median = params_of(
         &d.join("median"),
         &["--pipeline", "refined", "--median", "2:7.5"],
     );
+    let refined_guard = lcdepth_dff::DffParams::refined()
+        .median
+        .and_then(|m| m.near_side);
+    assert!(refined_guard.is_some());
     assert_eq!(
         median.median,
         Some(lcdepth_dff::MedianParams {
             radius: 2,
             sigma_dn: 7.5,
-            iterations: 1
+            iterations: 1,
+            near_side: refined_guard,
         })
     );
+    let guard = params_of(
+        &d.join("guard"),
+        &["--pipeline", "refined", "--median-guard", "5:3:0"],
+    );
+    assert_eq!(
+        guard.median.and_then(|m| m.near_side),
+        Some(lcdepth_dff::NearSideGuard {
+            radius: 5,
+            jump: 3.0,
+            weight: 0.0
+        })
+    );
+    let unguarded = params_of(
+        &d.join("guard-off"),
+        &["--pipeline", "refined", "--median-guard", "off"],
+    );
+    assert_eq!(unguarded.median.map(|m| m.near_side), Some(None));
     let off = params_of(
         &d.join("median-off"),
         &["--pipeline", "refined", "--median", "off"],
@@ -351,8 +380,11 @@ fn a_pipeline_solves_with_its_own_measure_unless_one_is_given() {
         );
         assert!(!out.exists(), "{flag} {bad}: no output");
     };
-    for bad in ["0:0.3", "3:1.5", "3", "x:0.2"] {
+    for bad in ["0:0.3", "3:1.5", "3", "x:0.2", "3:0.6,5:0.6"] {
         rejects("--gf-inner", bad);
+    }
+    for bad in ["8:4", "0:4:0.1", "8:4:2"] {
+        rejects("--median-guard", bad);
     }
     for bad in ["0:10", "3:0", "3:-1", "3:nan", "3", "off:3"] {
         rejects("--median", bad);

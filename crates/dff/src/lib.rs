@@ -52,7 +52,7 @@ pub use error::DffError;
 pub use focus::FocusMeasure;
 pub use frame::{Channels, FocusCalibration, Frame, FrameSource, MemoryStack};
 pub use guided::{GuideKind, GuidedFilter, GuidedFilterParams};
-pub use median::MedianParams;
+pub use median::{Farther, MedianParams, NearSideGuard};
 pub use noise::NoiseParams;
 pub use preset::Pipeline;
 pub use register::{Register, ScaleRegistered};

@@ -20,6 +20,16 @@
 //! card's outline spread over the faint background next to it — moves back onto that edge,
 //! because the background pixels beside it take the depths of the colour-similar, confident
 //! background pixels around them. Unlike a mean it never invents an in-between depth at an edge.
+//!
+//! **Foreground-fattening guard** ([`NearSideGuard`]): focus, like stereo matching, fattens the
+//! near side of a depth edge — a near, high-contrast edge's focus response spread by the focus
+//! and aggregation windows over the faint background beside it gives those background pixels
+//! the near depth, in a band up to the aggregation radius wide, too wide for the colour term
+//! alone to undo. As in stereo's handling of occlusions, the pixels on the near side of a depth
+//! edge of the input (a pixel farther by more than `jump` frames within `radius`) are the
+//! suspects: their weight is multiplied by `weight` in that pass, so that a fattened band takes
+//! the depth of the confident, like-coloured pixels beyond it, while a true near surface, whose
+//! pixels are alike in colour among themselves and far from the edge, keeps its own.
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -36,6 +46,112 @@ pub struct MedianParams {
     pub sigma_dn: f64,
     /// Passes of the filter (each on the previous pass's output); ≥ 1.
     pub iterations: usize,
+    /// The foreground-fattening guard ([`NearSideGuard`]); `None`: off.
+    #[serde(default)]
+    pub near_side: Option<NearSideGuard>,
+}
+
+/// The near side of a depth edge as a weak vote (module documentation): in each pass, a pixel
+/// p with a pixel q within the (2·`radius`+1)² window around it (clipped at the borders) that is
+/// farther by more than `jump` frames has its weight multiplied by `weight`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct NearSideGuard {
+    /// Radius of the window searched for a farther pixel, in pixels; ≥ 1.
+    pub radius: usize,
+    /// Depth difference that makes a depth edge, in frames; finite and ≥ 0.
+    pub jump: f32,
+    /// Factor of the near side's weights, in [0, 1].
+    pub weight: f32,
+}
+
+impl NearSideGuard {
+    /// Parses `RADIUS:JUMP:WEIGHT` (e.g. `8:4:0.15`; radius ≥ 1 px, jump ≥ 0 frames, weight in
+    /// [0, 1]) or `off` (`None`): the syntax of `lcdepth solve --median-guard` and of the sweep
+    /// key `dff.median_guard`.
+    pub fn parse(v: &str) -> Result<Option<Self>, String> {
+        if v == "off" {
+            return Ok(None);
+        }
+        let bad = || format!("{v}: expected RADIUS:JUMP:WEIGHT (e.g. 8:4:0.15) or off");
+        let mut it = v.split(':');
+        let (Some(r), Some(j), Some(w), None) = (it.next(), it.next(), it.next(), it.next()) else {
+            return Err(bad());
+        };
+        let g = Self {
+            radius: r.trim().parse().map_err(|_| bad())?,
+            jump: j.trim().parse().map_err(|_| bad())?,
+            weight: w.trim().parse().map_err(|_| bad())?,
+        };
+        g.check().map_err(|m| format!("{v}: {m}"))?;
+        Ok(Some(g))
+    }
+
+    /// `Err` with a message if a field is out of its range.
+    pub fn check(&self) -> Result<(), String> {
+        if self.radius == 0
+            || !(self.jump >= 0.0 && self.jump.is_finite())
+            || !(0.0..=1.0).contains(&self.weight)
+        {
+            return Err(format!(
+                "radius {} must be ≥ 1, jump {} finite and ≥ 0, weight {} in [0, 1]",
+                self.radius, self.jump, self.weight
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Which way the frame index runs in depth, for [`NearSideGuard`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Farther {
+    /// A larger frame index is farther (focus distance increasing with the index).
+    HigherIndex,
+    /// A smaller frame index is farther.
+    LowerIndex,
+}
+
+/// The pixels on the near side of a depth edge of `depth` (frame indices, w × h): those with a
+/// pixel farther by more than `g.jump` within the (2·`g.radius`+1)² window. With `farther` =
+/// [`Farther::HigherIndex`]: max over the window > d_p + jump (a separable max filter).
+pub fn near_side(
+    width: usize,
+    height: usize,
+    depth: &[f32],
+    g: &NearSideGuard,
+    farther: Farther,
+) -> Vec<bool> {
+    assert_eq!(depth.len(), width * height);
+    let sign = match farther {
+        Farther::HigherIndex => 1.0f32,
+        Farther::LowerIndex => -1.0,
+    };
+    let d: Vec<f32> = depth.iter().map(|&v| sign * v).collect();
+    let r = g.radius;
+    let w = width.max(1);
+    // Row maxima, then column maxima of those.
+    let mut rows = vec![0.0f32; d.len()];
+    rows.par_chunks_mut(w)
+        .zip(d.par_chunks(w))
+        .for_each(|(out, row)| {
+            for (x, o) in out.iter_mut().enumerate() {
+                let (x0, x1) = (x.saturating_sub(r), (x + r).min(width - 1));
+                *o = row[x0..=x1]
+                    .iter()
+                    .copied()
+                    .fold(f32::NEG_INFINITY, f32::max);
+            }
+        });
+    let mut near = vec![false; d.len()];
+    near.par_chunks_mut(w).enumerate().for_each(|(y, out)| {
+        let (y0, y1) = (y.saturating_sub(r), (y + r).min(height - 1));
+        for (x, o) in out.iter_mut().enumerate() {
+            let far = (y0..=y1)
+                .map(|yy| rows[yy * width + x])
+                .fold(f32::NEG_INFINITY, f32::max);
+            *o = far > d[y * width + x] + g.jump;
+        }
+    });
+    near
 }
 
 impl MedianParams {
@@ -59,6 +175,7 @@ impl MedianParams {
             radius,
             sigma_dn,
             iterations: 1,
+            near_side: None,
         }))
     }
 }
@@ -179,7 +296,9 @@ fn select_weighted_median(pairs: &mut [(f32, f32)], half: f32) -> f32 {
     s.last().map_or(f32::NAN, |p| p.0)
 }
 
-/// `p.iterations` passes of [`weighted_median`].
+/// `p.iterations` passes of [`weighted_median`]; with [`MedianParams::near_side`] and a known
+/// direction `farther` (`None`: a stack without focus distances, the guard is off), each pass
+/// first scales the confidences of the input's near side ([`near_side`]).
 pub fn filter(
     width: usize,
     height: usize,
@@ -187,10 +306,22 @@ pub fn filter(
     guide: &[f32],
     confidence: &[f32],
     p: &MedianParams,
+    farther: Option<Farther>,
 ) -> Vec<f32> {
     let mut d = depth.to_vec();
     for _ in 0..p.iterations {
-        d = weighted_median(width, height, &d, guide, confidence, p.radius, p.sigma_dn);
+        d = match p.near_side.zip(farther) {
+            None => weighted_median(width, height, &d, guide, confidence, p.radius, p.sigma_dn),
+            Some((g, dir)) => {
+                let near = near_side(width, height, &d, &g, dir);
+                let c: Vec<f32> = confidence
+                    .iter()
+                    .zip(&near)
+                    .map(|(&c, &n)| if n { c * g.weight } else { c })
+                    .collect();
+                weighted_median(width, height, &d, guide, &c, p.radius, p.sigma_dn)
+            }
+        };
     }
     d
 }
@@ -272,7 +403,9 @@ mod tests {
                 radius: 5,
                 sigma_dn: 10.0,
                 iterations: 1,
+                near_side: None,
             },
+            Some(Farther::HigherIndex),
         );
         for y in 0..h {
             for x in 0..w {
@@ -284,6 +417,105 @@ mod tests {
         let flat = vec![100.0f32; w * h];
         let kept = weighted_median(w, h, &depth, &flat, &conf, 1, 10.0);
         assert_eq!(kept, depth);
+    }
+
+    #[test]
+    fn near_side_is_the_brute_force_window_test_in_either_direction() {
+        let (w, h) = (23, 17);
+        let mut s = 11u64;
+        let depth: Vec<f32> = (0..w * h).map(|_| (lcg(&mut s) * 12.0).floor()).collect();
+        for (radius, jump) in [(1, 0.0), (3, 4.0), (8, 2.5)] {
+            let g = NearSideGuard {
+                radius,
+                jump,
+                weight: 0.1,
+            };
+            for (dir, sign) in [(Farther::HigherIndex, 1.0f32), (Farther::LowerIndex, -1.0)] {
+                let got = near_side(w, h, &depth, &g, dir);
+                for y in 0..h {
+                    for x in 0..w {
+                        let p = sign * depth[y * w + x];
+                        let mut want = false;
+                        for yy in y.saturating_sub(radius)..=(y + radius).min(h - 1) {
+                            for xx in x.saturating_sub(radius)..=(x + radius).min(w - 1) {
+                                want |= sign * depth[yy * w + xx] > p + jump;
+                            }
+                        }
+                        assert_eq!(got[y * w + x], want, "({x}, {y}), r {radius}, {dir:?}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_guard_returns_a_fattened_band_to_the_far_side_and_keeps_the_near_surface() {
+        // A near card (colour 200, x < 20) on a far background (colour 40); focus has fattened
+        // the card over the background by 6 px (x = 20..25 at the card's depth).
+        let (w, h) = (48, 14);
+        let guide: Vec<f32> = (0..w * h)
+            .map(|i| if i % w < 20 { 200.0 } else { 40.0 })
+            .collect();
+        let (near, far) = (5.0f32, 30.0f32);
+        let depth: Vec<f32> = (0..w * h)
+            .map(|i| if i % w < 26 { near } else { far })
+            .collect();
+        let conf = vec![0.8f32; w * h];
+        let mut p = MedianParams {
+            radius: 10,
+            sigma_dn: 10.0,
+            iterations: 1,
+            near_side: None,
+        };
+        // Without the guard the band's like-coloured pixels outvote the far side next to the
+        // card (at x = 20 six band pixels of the window against five far ones).
+        let plain = filter(w, h, &depth, &guide, &conf, &p, Some(Farther::HigherIndex));
+        assert!((0..h).all(|y| plain[y * w + 20] == near));
+        p.near_side = Some(NearSideGuard {
+            radius: 8,
+            jump: 4.0,
+            weight: 0.15,
+        });
+        let want = |x: usize| if x < 20 { near } else { far };
+        let guarded = filter(w, h, &depth, &guide, &conf, &p, Some(Farther::HigherIndex));
+        for y in 0..h {
+            for x in 0..w {
+                assert_eq!(guarded[y * w + x], want(x), "({x}, {y})");
+            }
+        }
+        // The same with the frame index running the other way.
+        let flipped: Vec<f32> = depth.iter().map(|&d| 40.0 - d).collect();
+        let back = filter(w, h, &flipped, &guide, &conf, &p, Some(Farther::LowerIndex));
+        for y in 0..h {
+            for x in 0..w {
+                assert_eq!(back[y * w + x], 40.0 - want(x), "flipped ({x}, {y})");
+            }
+        }
+        // Without a known direction (no focus distances) the guard is off.
+        assert_eq!(filter(w, h, &depth, &guide, &conf, &p, None), plain);
+    }
+
+    #[test]
+    fn guard_syntax() {
+        assert_eq!(NearSideGuard::parse("off"), Ok(None));
+        assert_eq!(
+            NearSideGuard::parse("8:4:0.15"),
+            Ok(Some(NearSideGuard {
+                radius: 8,
+                jump: 4.0,
+                weight: 0.15
+            }))
+        );
+        for bad in [
+            "8:4",
+            "0:4:0.1",
+            "8:-1:0.1",
+            "8:4:1.5",
+            "8:4:0.1:2",
+            "a:4:0.1",
+        ] {
+            assert!(NearSideGuard::parse(bad).is_err(), "{bad}");
+        }
     }
 
     #[test]

@@ -12,15 +12,17 @@ use crate::DffError;
 use crate::focus::{FocusMeasure, FocusScratch};
 use crate::frame::{Channels, FocusCalibration, Frame, FrameSource, luma_u8};
 use crate::guided::{F32_RESIDUE, GfScratch, GuideKind, GuidedFilter, GuidedFilterParams};
-use crate::median::{self, MedianParams};
+use crate::median::{self, Farther, MedianParams, NearSideGuard};
 use crate::noise::{self, NoiseParams};
 use crate::tseng::{self, Features, RefineParams, RefineStats};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
-/// Everything the solver needs to know besides the frames.
+/// Everything the solver needs to know besides the frames. Unknown fields are refused when it
+/// is read from JSON, so that a misspelt or renamed option is an error, not a silent default.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct DffParams {
     /// Focus measure.
     pub measure: FocusMeasure,
@@ -35,19 +37,20 @@ pub struct DffParams {
     /// ([`crate::noise`]); `None`: the measure's fixed thresholds, the curve confidence alone.
     #[serde(default)]
     pub noise: Option<NoiseParams>,
-    /// A second, smaller window mixed into the aggregation ([`InnerWindow`]); `None`: the
-    /// aggregation's window alone. Needs `aggregation`.
+    /// Smaller windows mixed into the aggregation ([`InnerWindow`]); empty: the aggregation's
+    /// window alone. Needs `aggregation`; the weights sum to at most 1.
     #[serde(default)]
-    pub inner_window: Option<InnerWindow>,
+    pub inner_windows: Vec<InnerWindow>,
     /// Joint weighted median filter of the (refined) depth index, guided by the AIF and weighted
     /// by the confidence ([`crate::median`]); `None`: none.
     #[serde(default)]
     pub median: Option<MedianParams>,
 }
 
-/// A centre-weighted aggregation kernel from two windows: with the aggregation filter GF_r
-/// (radius r) and the same filter with this smaller radius ρ,
-/// `FM_c = (1 − w)·GF_r(FM) + w·GF_ρ(FM)`.
+/// A centre-weighted aggregation kernel from several windows: with the aggregation filter GF_r
+/// (radius r) and the same filter with smaller radii ρ_j and weights w_j,
+/// `FM_c = (1 − Σ_j w_j)·GF_r(FM) + Σ_j w_j·GF_ρj(FM)` (one inner window:
+/// `(1 − w)·GF_r(FM) + w·GF_ρ(FM)`).
 ///
 /// With ε far above the frames' local variances (the `refined` preset) both filters are close
 /// to box means, so the kernel is a (2r+1)² box with a raised (2ρ+1)² centre: it keeps the large
@@ -63,23 +66,45 @@ pub struct InnerWindow {
 }
 
 impl InnerWindow {
-    /// Parses `RADIUS:WEIGHT` (e.g. `5:0.3`; radius ≥ 1, weight in [0, 1]) or `off` (`None`):
-    /// the syntax of `lcdepth solve --gf-inner` and of the sweep key `dff.gf_inner`.
-    pub fn parse(v: &str) -> Result<Option<Self>, String> {
-        if v == "off" {
-            return Ok(None);
+    /// Parses a comma-separated list of `RADIUS:WEIGHT` (e.g. `5:0.3,10:0.15`; radius ≥ 1,
+    /// weights in [0, 1] summing to at most 1) or `off` (none): the syntax of
+    /// `lcdepth solve --gf-inner` and of the sweep key `dff.gf_inner`.
+    pub fn parse_list(v: &str) -> Result<Vec<Self>, String> {
+        if v.trim() == "off" {
+            return Ok(Vec::new());
         }
-        let bad = || format!("{v}: expected RADIUS:WEIGHT (e.g. 5:0.3) or off");
-        let (r, w) = v.split_once(':').ok_or_else(bad)?;
-        let radius: usize = r.trim().parse().map_err(|_| bad())?;
-        let weight: f64 = w.trim().parse().map_err(|_| bad())?;
-        if radius == 0 || !(0.0..=1.0).contains(&weight) {
+        let bad = || format!("{v}: expected RADIUS:WEIGHT[,RADIUS:WEIGHT…] (e.g. 5:0.3) or off");
+        let list = v
+            .split(',')
+            .map(|item| {
+                let (r, w) = item.split_once(':').ok_or_else(bad)?;
+                Ok(Self {
+                    radius: r.trim().parse().map_err(|_| bad())?,
+                    weight: w.trim().parse().map_err(|_| bad())?,
+                })
+            })
+            .collect::<Result<Vec<_>, String>>()?;
+        check_inner_windows(&list).map_err(|m| format!("{v}: {m}"))?;
+        Ok(list)
+    }
+}
+
+/// `Err` with a message unless every radius is ≥ 1 and the weights lie in [0, 1] with a sum of
+/// at most 1.
+fn check_inner_windows(list: &[InnerWindow]) -> Result<(), String> {
+    for iw in list {
+        if iw.radius == 0 || !(0.0..=1.0).contains(&iw.weight) {
             return Err(format!(
-                "{v}: the radius must be ≥ 1 and the weight in [0, 1]"
+                "radius {} must be ≥ 1 and weight {} in [0, 1]",
+                iw.radius, iw.weight
             ));
         }
-        Ok(Some(Self { radius, weight }))
     }
+    let sum: f64 = list.iter().map(|iw| iw.weight).sum();
+    if sum > 1.0 + 1e-12 {
+        return Err(format!("the weights sum to {sum}, more than 1"));
+    }
+    Ok(())
 }
 
 impl DffParams {
@@ -93,7 +118,7 @@ impl DffParams {
             subframe: false,
             refine: Some(RefineParams::default()),
             noise: None,
-            inner_window: None,
+            inner_windows: Vec::new(),
             median: None,
         }
     }
@@ -101,11 +126,13 @@ impl DffParams {
     /// The preset chosen on the DFF benchmark (docs/dff.md, "The solver benchmark"; never on
     /// the paper's two scenes alone): gray-level variance over 5 × 5 windows, guided-filter
     /// aggregation with r = 20 and ε = 0.1 (above the local variance of nearly every window of a
-    /// defocused frame, so close to a box mean of FM) with an inner window ρ = 5 of weight 0.3
-    /// ([`InnerWindow`]), sub-frame Gaussian interpolation, the noise-aware signal confidence
-    /// with no confidence where the peak is the sweep's first or last frame
-    /// ([`NoiseParams::end_peak_confidence`] = 0), weighting the refinement (λ = 0.02, r = 1),
-    /// then one pass of the joint weighted median filter (r = 4, σ = 10 DN; [`crate::median`]).
+    /// defocused frame, so close to a box mean of FM) mixed with inner windows ρ = 5 of weight
+    /// 0.3 and ρ = 10 of weight 0.15 ([`InnerWindow`]), sub-frame Gaussian interpolation, the
+    /// noise-aware signal confidence with no confidence where the peak is the sweep's first or
+    /// last frame ([`NoiseParams::end_peak_confidence`] = 0), weighting the refinement
+    /// (λ = 0.02, r = 1), then one pass of the joint weighted median filter (r = 10,
+    /// σ = 10 DN) with the foreground-fattening guard (8 px, 4 frames, weight 0.15;
+    /// [`crate::median`]).
     pub fn refined() -> Self {
         Self {
             measure: FocusMeasure::Glva { window_radius: 2 },
@@ -123,14 +150,25 @@ impl DffParams {
                 end_peak_confidence: 0.0,
                 ..NoiseParams::default()
             }),
-            inner_window: Some(InnerWindow {
-                radius: 5,
-                weight: 0.3,
-            }),
+            inner_windows: vec![
+                InnerWindow {
+                    radius: 5,
+                    weight: 0.3,
+                },
+                InnerWindow {
+                    radius: 10,
+                    weight: 0.15,
+                },
+            ],
             median: Some(MedianParams {
-                radius: 4,
+                radius: 10,
                 sigma_dn: 10.0,
                 iterations: 1,
+                near_side: Some(NearSideGuard {
+                    radius: 8,
+                    jump: 4.0,
+                    weight: 0.15,
+                }),
             }),
         }
     }
@@ -383,7 +421,7 @@ struct Lane {
     /// This 8-bit RGB frame's samples are in `bytes` (FM in `fm`, `frame` unused).
     rgb_bytes: bool,
     q: Vec<f32>,
-    /// The inner window's filter output ([`InnerWindow`]).
+    /// An inner window's filter output ([`InnerWindow`]).
     q_inner: Vec<f32>,
     /// FM_c values with |v| < floor count as 0.
     floor: f32,
@@ -396,8 +434,8 @@ struct Setup<'a> {
     /// The focus measure (the parameters' or its noise-aware form).
     measure: FocusMeasure,
     gf: Option<GuidedFilter>,
-    /// The inner window's filter and weight ([`InnerWindow`]).
-    inner: Option<(GuidedFilter, f32)>,
+    /// The inner windows' filters and weights ([`InnerWindow`]).
+    inner: Vec<(GuidedFilter, f32)>,
     width: usize,
     height: usize,
     channels: Channels,
@@ -557,7 +595,8 @@ impl Lane {
                     &mut self.q,
                     &mut self.gs,
                 );
-                if let Some((inner, wt)) = &s.inner {
+                let outer_w = outer_weight(&s.inner);
+                for (j, (inner, wt)) in s.inner.iter().enumerate() {
                     self.q_inner.resize(self.q.len(), 0.0);
                     inner.filter_gray_u8(
                         &self.bytes,
@@ -566,7 +605,7 @@ impl Lane {
                         &mut self.q_inner,
                         &mut self.gs,
                     );
-                    mix_inner(&mut self.q, &self.q_inner, *wt);
+                    mix_inner(&mut self.q, &self.q_inner, (j == 0).then_some(outer_w), *wt);
                 }
                 // As `aggregate`'s `max_abs(FM) · 1e-6` (FM ≥ 0 and n·FM ↦ FM is monotone).
                 let max = self.fm_sum.iter().copied().max().unwrap_or(0);
@@ -617,10 +656,11 @@ fn aggregate(
         return 0.0;
     };
     filter(gf, gray, color, fm, q, gs);
-    if let Some((inner, w)) = &s.inner {
+    let outer_w = outer_weight(&s.inner);
+    for (j, (inner, w)) in s.inner.iter().enumerate() {
         q_inner.resize(q.len(), 0.0);
         filter(inner, gray, color, fm, q_inner, gs);
-        mix_inner(q, q_inner, *w);
+        mix_inner(q, q_inner, (j == 0).then_some(outer_w), *w);
     }
     // Running sums leave rounding residue where the input is exactly zero (~1e-12 of the
     // local magnitudes in f64, below `F32_RESIDUE` in f32); left alone, WTA would rank frames
@@ -650,10 +690,25 @@ fn filter(
     }
 }
 
-/// `q ← (1 − w)·q + w·inner` ([`InnerWindow`]).
-fn mix_inner(q: &mut [f32], inner: &[f32], w: f32) {
-    for (q, &v) in q.iter_mut().zip(inner) {
-        *q = (1.0 - w) * *q + w * v;
+/// The outer filter's weight 1 − Σ_j w_j ([`InnerWindow`]).
+fn outer_weight(inner: &[(GuidedFilter, f32)]) -> f32 {
+    1.0 - inner.iter().map(|(_, w)| w).sum::<f32>()
+}
+
+/// One term of the mixture ([`InnerWindow`]): `q ← outer·q + w·inner` for the first inner
+/// window (`Some(outer)`, the outer weight), `q ← q + w·inner` for the others.
+fn mix_inner(q: &mut [f32], inner: &[f32], outer: Option<f32>, w: f32) {
+    match outer {
+        Some(o) => {
+            for (q, &v) in q.iter_mut().zip(inner) {
+                *q = o * *q + w * v;
+            }
+        }
+        None => {
+            for (q, &v) in q.iter_mut().zip(inner) {
+                *q += w * v;
+            }
+        }
     }
 }
 
@@ -1072,22 +1127,18 @@ fn check_inputs(
             format!("{} must be finite and > 0", g.eps),
         ));
     }
-    if let Some(iw) = &params.inner_window {
+    if !params.inner_windows.is_empty() {
         if params.aggregation.is_none() {
             return Err(DffError::param(
                 "inner window",
                 "needs the guided-filter aggregation",
             ));
         }
-        if iw.radius == 0 || !(0.0..=1.0).contains(&iw.weight) {
-            return Err(DffError::param(
-                "inner window",
-                format!(
-                    "radius {} must be ≥ 1 and weight {} in [0, 1]",
-                    iw.radius, iw.weight
-                ),
-            ));
-        }
+        check_inner_windows(&params.inner_windows)
+            .map_err(|m| DffError::param("inner window", m))?;
+    }
+    if let Some(g) = params.median.as_ref().and_then(|m| m.near_side.as_ref()) {
+        g.check().map_err(|m| DffError::param("median guard", m))?;
     }
     if let Some(m) = &params.median
         && (m.radius == 0 || m.iterations == 0 || !(m.sigma_dn > 0.0 && m.sigma_dn.is_finite()))
@@ -1129,13 +1180,20 @@ impl<'a> Setup<'a> {
             source,
             measure,
             gf: params.aggregation.map(filter),
-            inner: params.aggregation.zip(params.inner_window).map(|(g, iw)| {
-                let inner = GuidedFilterParams {
-                    radius: iw.radius,
-                    ..g
-                };
-                (filter(inner), iw.weight as f32)
-            }),
+            inner: match params.aggregation {
+                None => Vec::new(),
+                Some(g) => params
+                    .inner_windows
+                    .iter()
+                    .map(|iw| {
+                        let inner = GuidedFilterParams {
+                            radius: iw.radius,
+                            ..g
+                        };
+                        (filter(inner), iw.weight as f32)
+                    })
+                    .collect(),
+            },
             width,
             height,
             channels: source.channels(),
@@ -1295,6 +1353,24 @@ fn refine_features(aif: &Frame, guide: GuideKind) -> Vec<Vec<f32>> {
     }
 }
 
+/// Which way the frame index runs in depth, from the first and the last frame's focus
+/// distances, for the median filter's guard; `None` without focus distances
+/// ([`FocusCalibration::is_relative`]) or if both are equal.
+fn farther(calibration: &FocusCalibration) -> Option<Farther> {
+    if calibration.is_relative() {
+        return None;
+    }
+    let z = calibration.focus_distance_m();
+    let (first, last) = (*z.first()?, *z.last()?);
+    if last > first {
+        Some(Farther::HigherIndex)
+    } else if last < first {
+        Some(Farther::LowerIndex)
+    } else {
+        None
+    }
+}
+
 /// The spatial-consistency refinement of the depth `d0` (frame index) of a `k`-frame stack,
 /// clamped to the frames.
 fn refine_depth(
@@ -1428,7 +1504,15 @@ pub fn solve(
         Some(mp) => {
             let mut luma = Vec::new();
             aif.gray_into(&mut luma);
-            median::filter(width, height, &depth_index, &luma, &confidence, mp)
+            median::filter(
+                width,
+                height,
+                &depth_index,
+                &luma,
+                &confidence,
+                mp,
+                farther(calibration),
+            )
         }
     };
     let depth_m: Vec<f32> = depth_index

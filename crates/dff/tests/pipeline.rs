@@ -341,11 +341,12 @@ fn decoding_into_a_reused_frame_gives_the_same_frame_as_a_fresh_decode() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// The inner window's FM_c is `(1 − w)·GF_r(FM) + w·GF_ρ(FM)`: the solver's aggregated labels
-/// are the winners of that mixture, built here frame by frame from the public measure and
-/// filter, wherever the mixture's best frame leads the runner-up by more than rounding.
+/// With inner windows FM_c is `(1 − w₁ − w₂)·GF_r(FM) + w₁·GF_ρ₁(FM) + w₂·GF_ρ₂(FM)`: the
+/// solver's aggregated labels are the winners of that mixture, built here frame by frame from
+/// the public measure and filter, wherever the mixture's best frame leads the runner-up by more
+/// than rounding.
 #[test]
-fn inner_window_aggregates_with_the_mixture_of_two_filters() {
+fn inner_windows_aggregate_with_the_mixture_of_the_filters() {
     use lcdepth_dff::focus::{FocusMeasure, FocusScratch};
     use lcdepth_dff::guided::{GfScratch, GuidedFilter, GuidedFilterParams};
     let (w, h) = (48, 40);
@@ -353,7 +354,7 @@ fn inner_window_aggregates_with_the_mixture_of_two_filters() {
     let (depth, _) = quadrants(w, h, [0.13, 0.2, 0.3, 0.45], 0);
     let focus = focus_distances();
     let s = stack(w, h, &tex, &depth, &focus);
-    let (r, rho, wt, eps) = (6, 2, 0.3, 1e-2);
+    let (r, rho, wt, rho2, wt2, eps) = (6, 2, 0.3, 4, 0.15, 1e-2);
     let agg = GuidedFilterParams {
         radius: r,
         eps,
@@ -363,10 +364,16 @@ fn inner_window_aggregates_with_the_mixture_of_two_filters() {
     let p = DffParams {
         measure,
         aggregation: Some(agg),
-        inner_window: Some(lcdepth_dff::InnerWindow {
-            radius: rho,
-            weight: wt,
-        }),
+        inner_windows: vec![
+            lcdepth_dff::InnerWindow {
+                radius: rho,
+                weight: wt,
+            },
+            lcdepth_dff::InnerWindow {
+                radius: rho2,
+                weight: wt2,
+            },
+        ],
         refine: None,
         subframe: false,
         noise: None,
@@ -385,17 +392,23 @@ fn inner_window_aggregates_with_the_mixture_of_two_filters() {
             },
         )
     };
-    let (outer, inner) = (filter(r), filter(rho));
+    let (outer, inner, inner2) = (filter(r), filter(rho), filter(rho2));
     let (mut fs, mut gs) = (FocusScratch::default(), GfScratch::default());
     let mut curves = vec![Vec::new(); w * h];
     for f in &s.frames {
         let mut fm = vec![0.0f32; w * h];
         measure.compute(&f.data, w, h, &mut fm, &mut fs);
-        let (mut a, mut b) = (vec![0.0f32; w * h], vec![0.0f32; w * h]);
-        outer.filter_gray_f32(&f.data, &fm, &mut a, &mut gs);
-        inner.filter_gray_f32(&f.data, &fm, &mut b, &mut gs);
-        for (c, (a, b)) in curves.iter_mut().zip(a.iter().zip(&b)) {
-            c.push((1.0 - wt) * *a as f64 + wt * *b as f64);
+        let mut a = [
+            vec![0.0f32; w * h],
+            vec![0.0f32; w * h],
+            vec![0.0f32; w * h],
+        ];
+        outer.filter_gray_f32(&f.data, &fm, &mut a[0], &mut gs);
+        inner.filter_gray_f32(&f.data, &fm, &mut a[1], &mut gs);
+        inner2.filter_gray_f32(&f.data, &fm, &mut a[2], &mut gs);
+        for (i, c) in curves.iter_mut().enumerate() {
+            let [o, b, b2] = [a[0][i], a[1][i], a[2][i]].map(f64::from);
+            c.push((1.0 - wt - wt2) * o + wt * b + wt2 * b2);
         }
     }
     let (mut checked, mut wrong) = (0, 0);
@@ -416,16 +429,17 @@ fn inner_window_aggregates_with_the_mixture_of_two_filters() {
         wrong, 0,
         "{wrong} of {checked} labels differ from the mixture's winner"
     );
-    // Weight 0 is the outer filter alone; a bad inner window is refused.
+    // Weight 0 is the outer filter alone; a bad inner window, or weights summing to more
+    // than 1, are refused.
     let alone = DffParams {
-        inner_window: None,
+        inner_windows: Vec::new(),
         ..p.clone()
     };
     let zero = DffParams {
-        inner_window: Some(lcdepth_dff::InnerWindow {
+        inner_windows: vec![lcdepth_dff::InnerWindow {
             radius: rho,
             weight: 0.0,
-        }),
+        }],
         ..p.clone()
     };
     assert_eq!(
@@ -433,9 +447,15 @@ fn inner_window_aggregates_with_the_mixture_of_two_filters() {
         run(&s, &focus, &alone).label_aggregated
     );
     let cal = FocusCalibration::new(focus.clone(), "test").expect("valid focus distances");
-    for (radius, weight) in [(0, 0.3), (2, 1.5), (2, f64::NAN)] {
+    for (radius, weight) in [(0, 0.3), (2, 1.5), (2, f64::NAN), (2, 0.9)] {
         let bad = DffParams {
-            inner_window: Some(lcdepth_dff::InnerWindow { radius, weight }),
+            inner_windows: vec![
+                lcdepth_dff::InnerWindow { radius, weight },
+                lcdepth_dff::InnerWindow {
+                    radius: 3,
+                    weight: 0.2,
+                },
+            ],
             ..p.clone()
         };
         assert!(
@@ -475,17 +495,17 @@ fn inner_window_narrows_the_halo_of_a_strong_neighbour() {
             eps: 0.1,
             ..lcdepth_dff::GuidedFilterParams::paper()
         }),
-        inner_window: None,
+        inner_windows: Vec::new(),
         refine: None,
         subframe: false,
         noise: None,
         median: None,
     };
     let centred = DffParams {
-        inner_window: Some(lcdepth_dff::InnerWindow {
+        inner_windows: vec![lcdepth_dff::InnerWindow {
             radius: 3,
             weight: 0.3,
-        }),
+        }],
         ..box_like.clone()
     };
     // Far-plane pixels 4–23 px from the boundary, away from the top and bottom borders. (The
@@ -509,10 +529,11 @@ fn inner_window_narrows_the_halo_of_a_strong_neighbour() {
 }
 
 /// The median filter runs last: the solver's depth with it is the filter of its depth without
-/// it, guided by the AIF's luma and weighted by the confidence; depth in metres follows it.
+/// it, guided by the AIF's luma and weighted by the confidence, with the guard's direction from
+/// the focus distances; depth in metres follows it.
 #[test]
 fn the_median_filter_applies_to_the_refined_depth() {
-    use lcdepth_dff::median::{MedianParams, filter};
+    use lcdepth_dff::median::{Farther, MedianParams, NearSideGuard, filter};
     let (w, h) = (40, 32);
     let tex = texture(w, h, 5);
     let (depth, _) = quadrants(w, h, [0.12, 0.19, 0.27, 0.4], 0);
@@ -522,6 +543,16 @@ fn the_median_filter_applies_to_the_refined_depth() {
         radius: 2,
         sigma_dn: 8.0,
         iterations: 2,
+        near_side: Some(NearSideGuard {
+            radius: 3,
+            jump: 2.0,
+            weight: 0.2,
+        }),
+    };
+    let farther = if focus[focus.len() - 1] > focus[0] {
+        Farther::HigherIndex
+    } else {
+        Farther::LowerIndex
     };
     let with = DffParams {
         median: Some(mp),
@@ -534,8 +565,22 @@ fn the_median_filter_applies_to_the_refined_depth() {
     let (a, b) = (run(&s, &focus, &with), run(&s, &focus, &without));
     let mut luma = Vec::new();
     b.aif.gray_into(&mut luma);
-    let want = filter(w, h, &b.depth_index, &luma, &b.confidence, &mp);
+    let want = filter(
+        w,
+        h,
+        &b.depth_index,
+        &luma,
+        &b.confidence,
+        &mp,
+        Some(farther),
+    );
     assert_eq!(a.depth_index, want);
+    let unguarded = MedianParams {
+        near_side: None,
+        ..mp
+    };
+    let plain = filter(w, h, &b.depth_index, &luma, &b.confidence, &unguarded, None);
+    assert_ne!(want, plain, "the guard changed nothing");
     assert_ne!(a.depth_index, b.depth_index, "the filter changed nothing");
     let cal = FocusCalibration::new(focus.clone(), "test").expect("valid focus distances");
     for (i, (&t, &z)) in a.depth_index.iter().zip(&a.depth_m).enumerate() {

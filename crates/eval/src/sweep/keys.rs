@@ -47,6 +47,7 @@ pub const ALIASES: &[(&str, &str)] = &[
     ("gf_subsample", "dff.gf_subsample"),
     ("gf_inner", "dff.gf_inner"),
     ("median", "dff.median"),
+    ("median_guard", "dff.median_guard"),
     ("pipeline", "dff.pipeline"),
     ("subframe", "dff.subframe"),
     ("refine", "dff.refine"),
@@ -63,6 +64,7 @@ pub const SOLVER_KEYS: &[&str] = &[
     "dff.gf_subsample",
     "dff.gf_inner",
     "dff.median",
+    "dff.median_guard",
     "dff.subframe",
     "dff.refine",
 ];
@@ -272,12 +274,25 @@ pub fn apply(base: &DesignSettings, pairs: &[(String, String)]) -> Result<Design
                 if d.dff.aggregation.is_none() {
                     return Err(bad(key, v, "the pipeline has no guided-filter aggregation"));
                 }
-                d.dff.inner_window =
-                    lcdepth_dff::InnerWindow::parse(v.trim()).map_err(|m| bad(key, v, m))?;
+                d.dff.inner_windows =
+                    lcdepth_dff::InnerWindow::parse_list(v.trim()).map_err(|m| bad(key, v, m))?;
             }
             "dff.median" => {
-                d.dff.median =
-                    lcdepth_dff::MedianParams::parse(v.trim()).map_err(|m| bad(key, v, m))?;
+                // The pipeline's guard stays (`dff.median_guard` sets it).
+                let guard = d.dff.median.and_then(|m| m.near_side);
+                d.dff.median = lcdepth_dff::MedianParams::parse(v.trim())
+                    .map_err(|m| bad(key, v, m))?
+                    .map(|m| lcdepth_dff::MedianParams {
+                        near_side: guard,
+                        ..m
+                    });
+            }
+            "dff.median_guard" => {
+                let g = lcdepth_dff::NearSideGuard::parse(v.trim()).map_err(|m| bad(key, v, m))?;
+                match d.dff.median.as_mut() {
+                    Some(m) => m.near_side = g,
+                    None => return Err(bad(key, v, "the pipeline has no median filter")),
+                }
             }
             "dff.subframe" => d.dff.subframe = parse_bool(key, v)?,
             "dff.refine" => {
@@ -344,25 +359,37 @@ mod tests {
                 ("transient.model".into(), "logistic".into()),
                 ("dff.measure".into(), "rdf".into()),
                 ("dff.gf_radius".into(), "5".into()),
-                ("dff.gf_inner".into(), "2:0.4".into()),
+                ("dff.gf_inner".into(), "2:0.4,6:0.1".into()),
                 ("dff.median".into(), "3:12".into()),
+                ("dff.median_guard".into(), "5:2:0.25".into()),
                 ("render.spp".into(), "2".into()),
             ],
         )
         .unwrap();
         assert_eq!(
-            d.dff.inner_window,
-            Some(lcdepth_dff::InnerWindow {
-                radius: 2,
-                weight: 0.4
-            })
+            d.dff.inner_windows,
+            [
+                lcdepth_dff::InnerWindow {
+                    radius: 2,
+                    weight: 0.4
+                },
+                lcdepth_dff::InnerWindow {
+                    radius: 6,
+                    weight: 0.1
+                }
+            ]
         );
         assert_eq!(
             d.dff.median,
             Some(lcdepth_dff::MedianParams {
                 radius: 3,
                 sigma_dn: 12.0,
-                iterations: 1
+                iterations: 1,
+                near_side: Some(lcdepth_dff::NearSideGuard {
+                    radius: 5,
+                    jump: 2.0,
+                    weight: 0.25
+                })
             })
         );
         assert_eq!(d.camera.lens.aperture_mm, 3.0);
@@ -401,7 +428,9 @@ mod tests {
             ("transient.model", "cubic"),
             ("dff.measure", "sobel"),
             ("dff.gf_inner", "0:0.3"),
+            ("dff.gf_inner", "5:0.6,10:0.6"),
             ("dff.median", "4"),
+            ("dff.median_guard", "8:4"),
             ("sensor.binning", "7"),
         ] {
             let e = apply(&base(), &[(k.into(), v.into())])
