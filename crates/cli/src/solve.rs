@@ -67,13 +67,13 @@ pub struct Args {
     /// each pixel takes the confidence- and colour-weighted median of its window (`refined`:
     /// 10:10); keeps the pipeline's guard (`--median-guard`); `off` for none.
     #[arg(long, value_name = "R:S|off", value_parser = parse_median)]
-    pub median: Option<Median>,
+    pub median: Option<OrOff<MedianParams>>,
     /// The median filter's foreground-fattening guard as RADIUS:JUMP:WEIGHT (px, frames, in
     /// [0, 1]): pixels with a pixel farther by more than JUMP frames within RADIUS have their
     /// weight in the median multiplied by WEIGHT (`refined`: 8:4:0.15); `off` for none. Needs
     /// a median filter; off without focus distances.
     #[arg(long, value_name = "R:J:W|off", value_parser = parse_guard)]
-    pub median_guard: Option<Guard>,
+    pub median_guard: Option<OrOff<NearSideGuard>>,
     /// Stop after the all-in-focus image (skip the spatial-consistency refinement and the
     /// median filter).
     #[arg(long)]
@@ -143,26 +143,16 @@ fn parse_inner(v: &str) -> std::result::Result<InnerList, String> {
     InnerWindow::parse_list(v).map(InnerList)
 }
 
-/// The value of `--median-guard`.
+/// The value of a flag that takes a setting or `off` (`None`).
 #[derive(Debug, Clone, Copy)]
-pub enum Guard {
-    Off,
-    On(NearSideGuard),
+pub struct OrOff<T>(pub Option<T>);
+
+fn parse_median(v: &str) -> std::result::Result<OrOff<MedianParams>, String> {
+    MedianParams::parse(v).map(OrOff)
 }
 
-fn parse_guard(v: &str) -> std::result::Result<Guard, String> {
-    NearSideGuard::parse(v).map(|g| g.map_or(Guard::Off, Guard::On))
-}
-
-/// The value of `--median`.
-#[derive(Debug, Clone, Copy)]
-pub enum Median {
-    Off,
-    Filter(MedianParams),
-}
-
-fn parse_median(v: &str) -> std::result::Result<Median, String> {
-    MedianParams::parse(v).map(|m| m.map_or(Median::Off, Median::Filter))
+fn parse_guard(v: &str) -> std::result::Result<OrOff<NearSideGuard>, String> {
+    NearSideGuard::parse(v).map(OrOff)
 }
 
 fn params(a: &Args) -> Result<DffParams> {
@@ -173,24 +163,13 @@ fn params(a: &Args) -> Result<DffParams> {
     if let Some(InnerList(w)) = &a.gf_inner {
         p.inner_windows = w.clone();
     }
-    match a.median {
-        Some(Median::Off) => p.median = None,
-        Some(Median::Filter(m)) => {
-            p.median = Some(MedianParams {
-                near_side: p.median.and_then(|m| m.near_side),
-                ..m
-            })
-        }
-        None => {}
+    if let Some(OrOff(m)) = a.median {
+        p.set_median(m);
     }
-    if let Some(g) = a.median_guard {
-        let Some(m) = p.median.as_mut() else {
-            bail!("--median-guard needs a median filter (--median RADIUS:SIGMA)");
-        };
-        m.near_side = match g {
-            Guard::Off => None,
-            Guard::On(g) => Some(g),
-        };
+    if let Some(OrOff(g)) = a.median_guard
+        && p.set_median_guard(g).is_err()
+    {
+        bail!("--median-guard needs a median filter (--median RADIUS:SIGMA)");
     }
     let g = p
         .aggregation

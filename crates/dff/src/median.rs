@@ -164,19 +164,31 @@ impl MedianParams {
         }
         let bad = || format!("{v}: expected RADIUS:SIGMA (e.g. 4:10) or off");
         let (r, s) = v.split_once(':').ok_or_else(bad)?;
-        let radius: usize = r.trim().parse().map_err(|_| bad())?;
-        let sigma_dn: f64 = s.trim().parse().map_err(|_| bad())?;
-        if radius == 0 || !(sigma_dn > 0.0 && sigma_dn.is_finite()) {
-            return Err(format!(
-                "{v}: the radius must be ≥ 1 and sigma a finite number > 0"
-            ));
-        }
-        Ok(Some(Self {
-            radius,
-            sigma_dn,
+        let m = Self {
+            radius: r.trim().parse().map_err(|_| bad())?,
+            sigma_dn: s.trim().parse().map_err(|_| bad())?,
             iterations: 1,
             near_side: None,
-        }))
+        };
+        m.check().map_err(|e| format!("{v}: {e}"))?;
+        Ok(Some(m))
+    }
+
+    /// `Err` with a message if a field, or the guard's, is out of its range.
+    pub fn check(&self) -> Result<(), String> {
+        if self.radius == 0
+            || self.iterations == 0
+            || !(self.sigma_dn > 0.0 && self.sigma_dn.is_finite())
+        {
+            return Err(format!(
+                "radius {} and iterations {} must be ≥ 1, sigma_dn {} finite and > 0",
+                self.radius, self.iterations, self.sigma_dn
+            ));
+        }
+        match &self.near_side {
+            Some(g) => g.check().map_err(|e| format!("guard: {e}")),
+            None => Ok(()),
+        }
     }
 }
 

@@ -52,8 +52,8 @@ pub struct DffParams {
 /// `FM_c = (1 − Σ_j w_j)·GF_r(FM) + Σ_j w_j·GF_ρj(FM)` (one inner window:
 /// `(1 − w)·GF_r(FM) + w·GF_ρ(FM)`).
 ///
-/// With ε far above the frames' local variances (the `refined` preset) both filters are close
-/// to box means, so the kernel is a (2r+1)² box with a raised (2ρ+1)² centre: it keeps the large
+/// With ε far above the frames' local variances (the `refined` preset) the filters are close to
+/// box means, so the kernel is a (2r+1)² box with raised (2ρ_j+1)² centres: it keeps the large
 /// window's support where texture is weak, and a strong neighbour — a near, high-contrast card
 /// edge beside a faint background — moves a pixel's focus curve less than through the box
 /// alone. Same ε, guide and subsampling as the aggregation.
@@ -108,6 +108,27 @@ fn check_inner_windows(list: &[InnerWindow]) -> Result<(), String> {
 }
 
 impl DffParams {
+    /// Replaces the median filter's radius and σ (`m`'s; `None` drops the filter), keeping the
+    /// present filter's guard: what `lcdepth solve --median` and the sweep key `dff.median` do.
+    pub fn set_median(&mut self, m: Option<MedianParams>) {
+        let guard = self.median.and_then(|m| m.near_side);
+        self.median = m.map(|m| MedianParams {
+            near_side: guard,
+            ..m
+        });
+    }
+
+    /// Sets (or, `None`, drops) the median filter's guard: `--median-guard` and the sweep key
+    /// `dff.median_guard`. `Err` if there is no median filter.
+    pub fn set_median_guard(&mut self, g: Option<NearSideGuard>) -> Result<(), &'static str> {
+        let m = self
+            .median
+            .as_mut()
+            .ok_or("the pipeline has no median filter")?;
+        m.near_side = g;
+        Ok(())
+    }
+
     /// The paper's pipeline (Xiao et al. 2023 §4, Fig. 8): MLAP with T1 = 20, T2 = 230 and a
     /// 3×3 mean, WTA, guided-filter aggregation (r = 10, ε = 1e-3, gray guide = the frame), WTA,
     /// AIF, then the (reconstructed) Tseng–Wang refinement of D_c.
@@ -664,8 +685,8 @@ fn aggregate(
     }
     // Running sums leave rounding residue where the input is exactly zero (~1e-12 of the
     // local magnitudes in f64, below `F32_RESIDUE` in f32); left alone, WTA would rank frames
-    // by that residue. The fold reads |FM_c| < floor as 0. (With an inner window both filters'
-    // residues stay below the floor, and so does their convex combination.)
+    // by that residue. The fold reads |FM_c| < floor as 0. (With inner windows every filter's
+    // residue stays below the floor, and so does their convex combination.)
     max_abs(fm)
         * match color {
             Some(_) => 1e-6,
@@ -1137,19 +1158,8 @@ fn check_inputs(
         check_inner_windows(&params.inner_windows)
             .map_err(|m| DffError::param("inner window", m))?;
     }
-    if let Some(g) = params.median.as_ref().and_then(|m| m.near_side.as_ref()) {
-        g.check().map_err(|m| DffError::param("median guard", m))?;
-    }
-    if let Some(m) = &params.median
-        && (m.radius == 0 || m.iterations == 0 || !(m.sigma_dn > 0.0 && m.sigma_dn.is_finite()))
-    {
-        return Err(DffError::param(
-            "median",
-            format!(
-                "radius {} and iterations {} must be ≥ 1, sigma_dn {} finite and > 0",
-                m.radius, m.iterations, m.sigma_dn
-            ),
-        ));
+    if let Some(m) = &params.median {
+        m.check().map_err(|e| DffError::param("median", e))?;
     }
     if let Some(r) = &params.refine
         && !(r.eps > 0.0 && r.eps.is_finite() && r.lambda >= 0.0 && r.lambda.is_finite())

@@ -8,9 +8,18 @@
 //! timed on the same files.
 use image::ImageEncoder;
 use image::codecs::png::{CompressionType, FilterType, PngEncoder};
-use lcdepth_io::raster::{PixelLayout, read_u8_into};
+use lcdepth_io::raster::{PixelLayout, PngCompression, Raster, encode_png, read_u8_into};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+
+/// How a variant is encoded.
+#[derive(Clone, Copy)]
+enum Encoding {
+    /// With the project's encoder ([`encode_png`]).
+    Project(PngCompression),
+    /// With the `image` crate's encoder at these settings.
+    Other(CompressionType, FilterType),
+}
 
 /// Best-of-five time (s) to decode every file of `names` in `dir`.
 fn decode_time(dir: &Path, names: &[PathBuf]) -> f64 {
@@ -54,33 +63,58 @@ fn main() {
         size_of(src),
         per_frame(decode_time(src, &names))
     );
-    let images: Vec<_> = names
+    let images: Vec<Raster<u8>> = names
         .iter()
-        .map(|n| image::open(src.join(n)).expect("open").to_rgb8())
+        .map(|n| {
+            let mut data = Vec::new();
+            let h = read_u8_into(&src.join(n), &[PixelLayout::Rgb], &mut data)
+                .expect("decode")
+                .expect("an 8-bit RGB PNG");
+            Raster {
+                width: h.width,
+                height: h.height,
+                layout: PixelLayout::Rgb,
+                data,
+            }
+        })
         .collect();
-    for (variant, compression, filter) in [
+    // The project's own settings (the renderer's frames, the solver's outputs), then other
+    // DEFLATE levels and filters of the same encoder.
+    let encodings: [(&str, Encoding); 5] = [
+        ("frames", Encoding::Project(PngCompression::Frames)),
+        ("default", Encoding::Project(PngCompression::Default)),
         (
             "balanced-adaptive",
-            CompressionType::Default,
-            FilterType::Adaptive,
+            Encoding::Other(CompressionType::Default, FilterType::Adaptive),
         ),
-        ("balanced-up", CompressionType::Default, FilterType::Up),
-        ("fast-adaptive", CompressionType::Fast, FilterType::Adaptive),
-        ("fast-up", CompressionType::Fast, FilterType::Up),
-        ("fast-sub", CompressionType::Fast, FilterType::Sub),
-    ] {
+        (
+            "balanced-up",
+            Encoding::Other(CompressionType::Default, FilterType::Up),
+        ),
+        (
+            "fast-sub",
+            Encoding::Other(CompressionType::Fast, FilterType::Sub),
+        ),
+    ];
+    for (variant, encoding) in encodings {
         let dir = out.join(variant);
         std::fs::create_dir_all(&dir).expect("create OUT_DIR");
         for (n, img) in names.iter().zip(&images) {
-            let mut png = Vec::new();
-            PngEncoder::new_with_quality(&mut png, compression, filter)
-                .write_image(
-                    img.as_raw(),
-                    img.width(),
-                    img.height(),
-                    image::ExtendedColorType::Rgb8,
-                )
-                .expect("encode");
+            let png = match encoding {
+                Encoding::Project(c) => encode_png(img.into(), c).expect("encode"),
+                Encoding::Other(compression, filter) => {
+                    let mut png = Vec::new();
+                    PngEncoder::new_with_quality(&mut png, compression, filter)
+                        .write_image(
+                            &img.data,
+                            img.width as u32,
+                            img.height as u32,
+                            image::ExtendedColorType::Rgb8,
+                        )
+                        .expect("encode");
+                    png
+                }
+            };
             std::fs::write(dir.join(n), png).expect("write");
         }
         println!(

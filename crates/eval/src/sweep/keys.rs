@@ -277,23 +277,15 @@ pub fn apply(base: &DesignSettings, pairs: &[(String, String)]) -> Result<Design
                 d.dff.inner_windows =
                     lcdepth_dff::InnerWindow::parse_list(v.trim()).map_err(|m| bad(key, v, m))?;
             }
-            "dff.median" => {
-                // The pipeline's guard stays (`dff.median_guard` sets it).
-                let guard = d.dff.median.and_then(|m| m.near_side);
-                d.dff.median = lcdepth_dff::MedianParams::parse(v.trim())
-                    .map_err(|m| bad(key, v, m))?
-                    .map(|m| lcdepth_dff::MedianParams {
-                        near_side: guard,
-                        ..m
-                    });
-            }
-            "dff.median_guard" => {
-                let g = lcdepth_dff::NearSideGuard::parse(v.trim()).map_err(|m| bad(key, v, m))?;
-                match d.dff.median.as_mut() {
-                    Some(m) => m.near_side = g,
-                    None => return Err(bad(key, v, "the pipeline has no median filter")),
-                }
-            }
+            "dff.median" => d.dff.set_median(
+                lcdepth_dff::MedianParams::parse(v.trim()).map_err(|m| bad(key, v, m))?,
+            ),
+            "dff.median_guard" => d
+                .dff
+                .set_median_guard(
+                    lcdepth_dff::NearSideGuard::parse(v.trim()).map_err(|m| bad(key, v, m))?,
+                )
+                .map_err(|m| bad(key, v, m))?,
             "dff.subframe" => d.dff.subframe = parse_bool(key, v)?,
             "dff.refine" => {
                 d.dff.refine = if parse_bool(key, v)? {
