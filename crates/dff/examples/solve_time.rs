@@ -36,7 +36,13 @@ fn main() {
         let mut h = std::collections::hash_map::DefaultHasher::new();
         r.label_initial.hash(&mut h);
         r.label_aggregated.hash(&mut h);
-        for v in r.confidence.iter().chain(&r.depth_index).chain(&r.aif.data) {
+        for v in r
+            .confidence
+            .iter()
+            .flatten()
+            .chain(&r.depth_index)
+            .chain(&r.aif.data)
+        {
             v.to_bits().hash(&mut h);
         }
         println!(

@@ -56,5 +56,8 @@ pub use median::{Farther, MedianParams, NearSideGuard};
 pub use noise::NoiseParams;
 pub use preset::Pipeline;
 pub use register::{Register, ScaleRegistered};
-pub use solve::{DepthResult, DffParams, InnerWindow, NoiseEstimate, SolveEvent, Timing, solve};
+pub use solve::{
+    DepthResult, DffParams, InnerWindow, NoiseEstimate, Products, SolveEvent, Timing, solve,
+    solve_for,
+};
 pub use tseng::{RefineParams, RefineStats};

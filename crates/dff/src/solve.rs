@@ -6,7 +6,9 @@
 //! neighbouring frames (for Gaussian interpolation), the two largest local maxima of the FM_c
 //! curve (for the confidence), and the winning frame's pixel (the AIF, eq. 9). Frames are folded
 //! in index order with strict `>`, so ties go to the lowest index and the result does not depend
-//! on the chunking or the thread count. No K×H×W volume is ever held.
+//! on the chunking or the thread count. No K×H×W volume is ever held. A caller that needs
+//! neither the confidence nor the raw-FM labels nor sub-frame interpolation ([`Products`])
+//! gets a fold that keeps only the FM_c winner and the AIF (the same depth and AIF).
 
 use crate::DffError;
 use crate::focus::{FocusMeasure, FocusScratch};
@@ -239,8 +241,9 @@ pub struct DepthResult {
     pub width: usize,
     /// Rows.
     pub height: usize,
-    /// D: WTA of the raw focus measure (eq. 6), frame index per pixel.
-    pub label_initial: Vec<u16>,
+    /// D: WTA of the raw focus measure (eq. 6), frame index per pixel (`None` if
+    /// [`Products::initial_labels`] did not ask for it and nothing else needed the full fold).
+    pub label_initial: Option<Vec<u16>>,
     /// D_c: WTA of the aggregated focus measure (eq. 8), frame index per pixel.
     pub label_aggregated: Vec<u16>,
     /// Sub-frame index from Gaussian interpolation of the aggregated focus curve (if enabled).
@@ -250,8 +253,9 @@ pub struct DepthResult {
     pub depth_index: Vec<f32>,
     /// Final depth (m).
     pub depth_m: Vec<f32>,
-    /// Confidence in [0, 1] per pixel.
-    pub confidence: Vec<f32>,
+    /// Confidence in [0, 1] per pixel (`None` if [`Products::confidence`] did not ask for it
+    /// and the pipeline does not use it: no refinement, no median filter).
+    pub confidence: Option<Vec<f32>>,
     /// All-in-focus image (eq. 9), 8-bit units, in the stack's channel layout.
     pub aif: Frame,
     /// Refinement statistics (if it ran).
@@ -260,6 +264,29 @@ pub struct DepthResult {
     pub noise: Option<NoiseEstimate>,
     /// Time per stage.
     pub timing: Timing,
+}
+
+/// What [`solve_for`] computes besides the depth, the labels of the FM_c winner and the AIF.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Products {
+    /// The per-pixel confidence (computed anyway when the pipeline refines or median-filters,
+    /// which weigh by it).
+    pub confidence: bool,
+    /// D, the labels of the raw-FM winner (eq. 6).
+    pub initial_labels: bool,
+}
+
+impl Products {
+    /// Everything: what [`solve`] computes.
+    pub const ALL: Self = Self {
+        confidence: true,
+        initial_labels: true,
+    };
+    /// Depth and the AIF alone (with `--no-refine`, the paper pipeline's own product).
+    pub const DEPTH_AND_AIF: Self = Self {
+        confidence: false,
+        initial_labels: false,
+    };
 }
 
 /// What the noise-aware solver estimated and derived ([`crate::noise`]).
@@ -821,8 +848,8 @@ struct FoldState {
     idx: Vec<u32>,
 }
 
-/// One band of pixels of [`FoldState`], and their AIF samples (`nc` per pixel).
-struct FoldBand<'a> {
+/// One band of pixels of [`FoldState`], and their AIF samples (`nc` per pixel, of type `A`).
+struct FoldBand<'a, A> {
     d0_best: &'a mut [f32],
     best: &'a mut [f32],
     left: &'a mut [f32],
@@ -833,7 +860,7 @@ struct FoldBand<'a> {
     prev2: &'a mut [f32],
     d0_idx: &'a mut [u32],
     idx: &'a mut [u32],
-    aif: &'a mut [f32],
+    aif: &'a mut [A],
 }
 
 impl FoldState {
@@ -855,7 +882,12 @@ impl FoldState {
 
     /// Consecutive bands of `chunk` pixels (the last one may be shorter); `aif` has `nc`
     /// samples per pixel.
-    fn bands<'a>(&'a mut self, aif: &'a mut [f32], chunk: usize, nc: usize) -> Vec<FoldBand<'a>> {
+    fn bands<'a, A>(
+        &'a mut self,
+        aif: &'a mut [A],
+        chunk: usize,
+        nc: usize,
+    ) -> Vec<FoldBand<'a, A>> {
         let mut rest = FoldBand {
             d0_best: &mut self.d0_best,
             best: &mut self.best,
@@ -879,12 +911,36 @@ impl FoldState {
         out
     }
 
+    #[inline(always)]
     fn pixel(&self, k: usize) -> PixelState {
         pixel_state!(self, k)
     }
+
+    /// Pixels in the image.
+    fn len(&self) -> usize {
+        self.best.len()
+    }
+
+    /// Counts the last folded frame as a local maximum of each pixel's FM_c curve where it is
+    /// above the frame before it (the fold only sees a local maximum once the next frame is
+    /// folded).
+    fn last_frame(&mut self) {
+        let (lm1, lm2) = (&mut self.lm1, &mut self.lm2);
+        for (((&p1, &p2), l1), l2) in self.prev1.iter().zip(&self.prev2).zip(lm1).zip(lm2) {
+            if p1 > p2 {
+                let mut s = PixelState {
+                    lm1: *l1,
+                    lm2: *l2,
+                    ..PixelState::INIT
+                };
+                s.push_local_max(p1);
+                (*l1, *l2) = (s.lm1, s.lm2);
+            }
+        }
+    }
 }
 
-impl<'a> FoldBand<'a> {
+impl<'a, A> FoldBand<'a, A> {
     /// Pixels in the band.
     fn len(&self) -> usize {
         self.best.len()
@@ -954,7 +1010,7 @@ impl<'a> FoldBand<'a> {
     /// The same band with every plane cut to exactly `n` pixels (so that a loop over `0..n`
     /// needs no bounds checks).
     #[inline(always)]
-    fn first(&mut self, n: usize, nc: usize) -> FoldBand<'_> {
+    fn first(&mut self, n: usize, nc: usize) -> FoldBand<'_, A> {
         FoldBand {
             d0_best: &mut self.d0_best[..n],
             best: &mut self.best[..n],
@@ -971,109 +1027,266 @@ impl<'a> FoldBand<'a> {
     }
 }
 
+/// The AIF samples of the fold (channels interleaved): bytes while every folded frame's
+/// samples are bytes, else f32 (8-bit units either way; the same values).
+enum AifPlane {
+    U8(Vec<u8>),
+    F32(Vec<f32>),
+}
+
+impl AifPlane {
+    /// The samples as f32 (exact).
+    fn into_f32(self) -> Vec<f32> {
+        match self {
+            Self::U8(v) => v.into_iter().map(f32::from).collect(),
+            Self::F32(v) => v,
+        }
+    }
+
+    /// Turns byte samples into f32 ones, before a frame with f32 samples is folded.
+    fn widen(&mut self) {
+        if let Self::U8(v) = self {
+            *self = Self::F32(v.iter().map(|&b| f32::from(b)).collect());
+        }
+    }
+}
+
+/// The fold's per-pixel state: all of it, or only the FM_c winner (value and frame) where
+/// nothing else is needed ([`Products`]).
+enum Folded {
+    Full(FoldState),
+    Wta { best: Vec<f32>, idx: Vec<u32> },
+}
+
 /// Folds frames `start..start + lanes.len()` (in that order) into the per-pixel state, in one
 /// pass over the state.
 fn fold(
-    state: &mut FoldState,
-    aif: &mut [f32],
+    state: &mut Folded,
+    aif: &mut AifPlane,
     lanes: &[Lane],
     start: usize,
     width: usize,
     nc: usize,
 ) {
     let frames: Vec<FoldInput<'_>> = lanes.iter().map(Lane::fold_input).collect();
+    if frames.iter().any(|f| matches!(f.samples, Samples::F32(_))) {
+        aif.widen();
+    }
     let chunk = FOLD_ROWS * width;
+    match (state, aif) {
+        (Folded::Full(st), AifPlane::U8(a)) => fold_bands(st, a, &frames, start, chunk, nc),
+        (Folded::Full(st), AifPlane::F32(a)) => fold_bands(st, a, &frames, start, chunk, nc),
+        (Folded::Wta { best, idx }, AifPlane::U8(a)) => {
+            fold_wta(best, idx, a, &frames, start, chunk, nc)
+        }
+        (Folded::Wta { best, idx }, AifPlane::F32(a)) => {
+            fold_wta(best, idx, a, &frames, start, chunk, nc)
+        }
+    }
+}
+
+/// [`fold`] of the whole state into AIF samples of type `A`.
+fn fold_bands<A: AifSample>(
+    state: &mut FoldState,
+    aif: &mut [A],
+    frames: &[FoldInput<'_>],
+    start: usize,
+    chunk: usize,
+    nc: usize,
+) {
     state
         .bands(aif, chunk, nc)
         .into_par_iter()
         .enumerate()
         .for_each(|(c, mut band)| {
             let r = c * chunk..c * chunk + band.len();
-            // The winner masks of one frame (RGB: the state and the AIF are folded apart).
-            let mut wins = if nc == 3 { vec![0u32; 3 * band.len()] } else { Vec::new() };
+            // The winner mask of each of the band's AIF samples for one frame.
+            let mut wins = vec![0u32; nc * band.len()];
             // Frame-major inside the band: the band's state stays in cache across the chunk.
             for (j, f) in frames.iter().enumerate() {
                 let step = FrameStep::new(start + j, f.floor);
                 let q = &f.q[r.clone()];
-                match (f.fm, f.samples, nc) {
-                    (FmPlane::F32(fm), Samples::F32(d), 3) => {
-                        let (fm, d) = (&fm[r.clone()], &d[r.start * 3..r.end * 3]);
-                        lcdepth_simd::run(#[inline(always)]
-                            || fold_rgb(&mut band, step, fm, q, d, &mut wins));
+                match f.fm {
+                    FmPlane::F32(fm) => {
+                        let fm = &fm[r.clone()];
+                        lcdepth_simd::run(
+                            #[inline(always)]
+                            || fold_state(&mut band, step, fm, 1.0, q, nc, &mut wins),
+                        );
                     }
-                    (FmPlane::F32(fm), Samples::U8(d), 3) => {
-                        let (fm, d) = (&fm[r.clone()], &d[r.start * 3..r.end * 3]);
-                        lcdepth_simd::run(#[inline(always)]
-                            || fold_rgb(&mut band, step, fm, q, d, &mut wins));
+                    FmPlane::Sums(fm, scale) => {
+                        let fm = &fm[r.clone()];
+                        lcdepth_simd::run(
+                            #[inline(always)]
+                            || fold_state(&mut band, step, fm, scale, q, nc, &mut wins),
+                        );
                     }
-                    (FmPlane::F32(fm), Samples::F32(d), 1) => {
-                        let (fm, d) = (&fm[r.clone()], &d[r.clone()]);
-                        lcdepth_simd::run(|| {
-                            fold_gray(&mut band, step, fm, 1.0, q, d)
-                        });
-                    }
-                    (FmPlane::Sums(fm, scale), Samples::U8(d), 1) => {
-                        let (fm, d) = (&fm[r.clone()], &d[r.clone()]);
-                        lcdepth_simd::run(|| {
-                            fold_gray(&mut band, step, fm, scale, q, d)
-                        });
-                    }
-                    _ => unreachable!(
-                        "a lane's FM and samples come from the same path; RGB frames take the float path"
-                    ),
                 }
+                pick_aif(band.aif, f.samples, r.clone(), nc, &wins);
             }
         });
 }
 
-/// Folds one gray frame into one band, pixel by pixel ([`PixelState::fold`]): FM is
-/// `fm[k] · fm_scale` (`fm_scale` = 1 for f32 planes), read exactly as on the float path;
-/// `data` holds one sample per pixel. Called through [`lcdepth_simd::run`] (the loop
-/// vectorises); RGB frames go through [`fold_rgb`].
+/// [`fold`] of the FM_c winner alone into AIF samples of type `A`: the same winners, labels and
+/// AIF as the whole state's fold ([`PixelState::fold`]).
+fn fold_wta<A: AifSample>(
+    best: &mut [f32],
+    idx: &mut [u32],
+    aif: &mut [A],
+    frames: &[FoldInput<'_>],
+    start: usize,
+    chunk: usize,
+    nc: usize,
+) {
+    best.par_chunks_mut(chunk)
+        .zip(idx.par_chunks_mut(chunk))
+        .zip(aif.par_chunks_mut(chunk * nc))
+        .enumerate()
+        .for_each(|(c, ((best, idx), aif))| {
+            let n = best.len();
+            let r = c * chunk..c * chunk + n;
+            let mut wins = vec![0u32; nc * n];
+            for (j, f) in frames.iter().enumerate() {
+                let step = FrameStep::new(start + j, f.floor);
+                let q = &f.q[r.clone()];
+                lcdepth_simd::run(
+                    #[inline(always)]
+                    || wta_state(best, &mut idx[..n], step, q, nc, &mut wins),
+                );
+                pick_aif(aif, f.samples, r.clone(), nc, &wins);
+            }
+        });
+}
+
+/// The FM_c winner's part of [`PixelState::fold`] for one frame and one band, with the winner
+/// masks as [`fold_state`] writes them.
 #[inline(always)]
-fn fold_gray<F: Sample, P: Sample>(
-    band: &mut FoldBand<'_>,
+fn wta_state(
+    best: &mut [f32],
+    idx: &mut [u32],
+    step: FrameStep,
+    q: &[f32],
+    nc: usize,
+    wins: &mut [u32],
+) {
+    let n = best.len();
+    let (idx, q) = (&mut idx[..n], &q[..n]);
+    // Two loops rather than one closure: the closure would not be inlined (nor vectorised).
+    if nc == 3 {
+        for (k, w) in wins[..3 * n].chunks_exact_mut(3).enumerate() {
+            let v = Mask::of(q[k].abs() < step.floor).f32(0.0, q[k]);
+            let win = Mask::of(v > best[k]);
+            best[k] = win.f32(v, best[k]);
+            idx[k] = win.u32(step.index, idx[k]);
+            w.copy_from_slice(&[win.0; 3]);
+        }
+    } else {
+        for (k, w) in wins[..n].iter_mut().enumerate() {
+            let v = Mask::of(q[k].abs() < step.floor).f32(0.0, q[k]);
+            let win = Mask::of(v > best[k]);
+            best[k] = win.f32(v, best[k]);
+            idx[k] = win.u32(step.index, idx[k]);
+            *w = win.0;
+        }
+    }
+}
+
+/// The AIF part of the fold: one frame's `samples` of the band's pixels `r` (`nc` per pixel)
+/// into `aif` where their winner mask `wins` is set.
+fn pick_aif<A: AifSample>(
+    aif: &mut [A],
+    samples: Samples<'_>,
+    r: std::ops::Range<usize>,
+    nc: usize,
+    wins: &[u32],
+) {
+    let s = r.start * nc..r.end * nc;
+    match samples {
+        Samples::U8(d) => {
+            let d = &d[s];
+            lcdepth_simd::run(
+                #[inline(always)]
+                || A::pick_u8(aif, d, wins),
+            );
+        }
+        Samples::F32(d) => {
+            let d = &d[s];
+            lcdepth_simd::run(
+                #[inline(always)]
+                || A::pick_f32(aif, d, wins),
+            );
+        }
+    }
+}
+
+/// Folds one frame's FM (`fm[k] · fm_scale`; `fm_scale` = 1 for f32 planes, read exactly as on
+/// the float path) and FM_c into one band, pixel by pixel ([`PixelState::fold`]), and writes
+/// each pixel's winner mask (all ones: this frame is its new FM_c winner) `nc` times into `wins`,
+/// one per AIF sample. Called through [`lcdepth_simd::run`] (the loop vectorises).
+#[inline(always)]
+fn fold_state<F: Sample, A>(
+    band: &mut FoldBand<'_, A>,
     step: FrameStep,
     fm: &[F],
     fm_scale: f32,
     q: &[f32],
-    data: &[P],
-) {
-    let n = band.len();
-    let (fm, q, data) = (&fm[..n], &q[..n], &data[..n]);
-    let mut b = band.first(n, 1);
-    for k in 0..n {
-        let mut s = b.get(k);
-        let win = s.fold(&step, fm[k].value() * fm_scale, q[k]);
-        b.set(k, s);
-        b.aif[k] = win.f32(data[k].value(), b.aif[k]);
-    }
-}
-
-/// Folds one RGB frame into one band: the state as the gray fold does it (selecting with
-/// [`Mask`], so that the loop vectorises), each pixel's winner mask three times into `wins`
-/// (one per AIF sample), then the AIF's interleaved samples where their mask is set (a loop
-/// over samples, which vectorises). The same values as one loop over pixels.
-#[inline(always)]
-fn fold_rgb<P: Sample>(
-    band: &mut FoldBand<'_>,
-    step: FrameStep,
-    fm: &[f32],
-    q: &[f32],
-    data: &[P],
+    nc: usize,
     wins: &mut [u32],
 ) {
     let n = band.len();
-    let (fm, q, data, wins) = (&fm[..n], &q[..n], &data[..3 * n], &mut wins[..3 * n]);
-    let mut b = band.first(n, 3);
-    for (k, w) in wins.chunks_exact_mut(3).enumerate() {
-        let mut s = b.get(k);
-        let win = s.fold(&step, fm[k], q[k]);
-        b.set(k, s);
-        w.copy_from_slice(&[win.0; 3]);
+    let (fm, q) = (&fm[..n], &q[..n]);
+    let mut b = band.first(n, nc);
+    if nc == 3 {
+        for (k, w) in wins[..3 * n].chunks_exact_mut(3).enumerate() {
+            let mut s = b.get(k);
+            let win = s.fold(&step, fm[k].value() * fm_scale, q[k]);
+            b.set(k, s);
+            w.copy_from_slice(&[win.0; 3]);
+        }
+    } else {
+        for (k, w) in wins[..n].iter_mut().enumerate() {
+            let mut s = b.get(k);
+            let win = s.fold(&step, fm[k].value() * fm_scale, q[k]);
+            b.set(k, s);
+            *w = win.0;
+        }
     }
-    for ((a, d), &m) in b.aif.iter_mut().zip(data).zip(wins.iter()) {
-        *a = Mask(m).f32(d.value(), *a);
+}
+
+/// An AIF sample type of the fold: takes a frame's sample where its winner mask is set (a loop
+/// over samples, which vectorises; [`lcdepth_simd::run`]).
+trait AifSample: Copy + Send {
+    /// `aif[i] ← data[i]` where `wins[i]` is set (all ones), for byte samples.
+    fn pick_u8(aif: &mut [Self], data: &[u8], wins: &[u32]);
+    /// The same for f32 samples.
+    fn pick_f32(aif: &mut [Self], data: &[f32], wins: &[u32]);
+}
+
+impl AifSample for u8 {
+    #[inline(always)]
+    fn pick_u8(aif: &mut [u8], data: &[u8], wins: &[u32]) {
+        for ((a, &d), &m) in aif.iter_mut().zip(data).zip(wins) {
+            let m = m as u8;
+            *a = (d & m) | (*a & !m);
+        }
+    }
+    fn pick_f32(_: &mut [u8], _: &[f32], _: &[u32]) {
+        unreachable!("the fold widens byte AIF samples before it folds f32 ones")
+    }
+}
+
+impl AifSample for f32 {
+    #[inline(always)]
+    fn pick_u8(aif: &mut [f32], data: &[u8], wins: &[u32]) {
+        for ((a, &d), &m) in aif.iter_mut().zip(data).zip(wins) {
+            *a = Mask(m).f32(f32::from(d), *a);
+        }
+    }
+    #[inline(always)]
+    fn pick_f32(aif: &mut [f32], data: &[f32], wins: &[u32]) {
+        for ((a, &d), &m) in aif.iter_mut().zip(data).zip(wins) {
+            *a = Mask(m).f32(d, *a);
+        }
     }
 }
 
@@ -1212,20 +1425,28 @@ impl<'a> Setup<'a> {
 }
 
 /// Processes and folds all `k` frames in index order, several in flight at a time; returns
-/// every pixel's final state (the last frame counted as a possible local maximum) and the AIF
-/// samples.
+/// every pixel's final state (`full`: all of it, the last frame counted as a possible local
+/// maximum, [`FoldState::last_frame`]; else the FM_c winner alone) and the AIF samples.
 fn fold_stack(
     s: &Setup<'_>,
     k: usize,
+    full: bool,
     progress: &mut dyn FnMut(SolveEvent),
-) -> Result<(Vec<PixelState>, Vec<f32>), DffError> {
+) -> Result<(Folded, Vec<f32>), DffError> {
     let len = s.width * s.height;
     let nc = s.channels.count();
-    let mut fold_state = FoldState::new(len);
-    let mut aif = vec![0.0f32; len * nc];
+    let mut fold_state = if full {
+        Folded::Full(FoldState::new(len))
+    } else {
+        Folded::Wta {
+            best: vec![PixelState::INIT.best; len],
+            idx: vec![PixelState::INIT.idx; len],
+        }
+    };
+    let mut aif = AifPlane::U8(vec![0; len * nc]);
     // Frames in flight per chunk: enough to keep every thread busy and to fold several frames
     // per pass over the state. Any value gives the same result.
-    let lanes_n = (2 * rayon::current_num_threads()).clamp(4, 16).min(k);
+    let lanes_n = (2 * rayon::current_num_threads()).clamp(2, 16).min(k);
     let mut lanes: Vec<Lane> = (0..lanes_n).map(|_| Lane::default()).collect();
     let mut start = 0;
     while start < k {
@@ -1248,19 +1469,10 @@ fn fold_stack(
         start += n;
     }
     drop(lanes);
-    let mut state: Vec<PixelState> = (0..len)
-        .into_par_iter()
-        .map(|k| fold_state.pixel(k))
-        .collect();
-    drop(fold_state);
-    // The last frame may be a local maximum.
-    state.par_iter_mut().for_each(|s| {
-        if s.prev1 > s.prev2 {
-            let v = s.prev1;
-            s.push_local_max(v);
-        }
-    });
-    Ok((state, aif))
+    if let Folded::Full(st) = &mut fold_state {
+        st.last_frame();
+    }
+    Ok((fold_state, aif.into_f32()))
 }
 
 /// One pixel's sub-frame index (the winning frame, or its Gaussian-interpolated peak when
@@ -1305,7 +1517,7 @@ fn interpolate(
 /// confidence of the peak against the noise floor ([`noise::signal_confidence`]) and, where the
 /// peak is the first or last of the `k` frames, [`NoiseParams::end_peak_confidence`].
 fn confidence(
-    state: &[PixelState],
+    state: &FoldState,
     per_px: &[(f32, f32)],
     noise: Option<(NoiseEstimate, NoiseParams)>,
     k: usize,
@@ -1321,10 +1533,11 @@ fn confidence(
         let mid = curvs.len() / 2;
         *curvs.select_nth_unstable_by(mid, f32::total_cmp).1
     };
-    state
+    per_px
         .par_iter()
-        .zip(per_px.par_iter())
-        .map(|(s, &(_, curv))| {
+        .enumerate()
+        .map(|(i, &(_, curv))| {
+            let s = state.pixel(i);
             if !(s.best > 0.0) || !(s.lm1 > 0.0) {
                 return 0.0;
             }
@@ -1450,14 +1663,32 @@ const SOLVER_PIXEL_BYTES: u64 = 32 + 12 + 12 + 8;
 
 /// Runs the pipeline on `source` with the focus distances of `calibration`: one per frame, or
 /// with a rolling shutter one per row of every frame (row r's frame index, sub-frame
-/// interpolation included, maps to depth through row r's distances).
+/// interpolation included, maps to depth through row r's distances). Computes every product
+/// ([`Products::ALL`]); [`solve_for`] computes only some.
 pub fn solve(
     source: &dyn FrameSource,
     calibration: &FocusCalibration,
     params: &DffParams,
     progress: &mut dyn FnMut(SolveEvent),
 ) -> Result<DepthResult, DffError> {
+    solve_for(source, calibration, params, Products::ALL, progress)
+}
+
+/// [`solve`], computing of the confidence and the raw-FM labels only what `products` asks
+/// for and what the pipeline itself uses. Without either, and without sub-frame
+/// interpolation, the fold keeps only the FM_c winner per pixel: less state to update per
+/// frame, and the same depth, labels D_c and AIF.
+pub fn solve_for(
+    source: &dyn FrameSource,
+    calibration: &FocusCalibration,
+    params: &DffParams,
+    products: Products,
+    progress: &mut dyn FnMut(SolveEvent),
+) -> Result<DepthResult, DffError> {
     let k = check_inputs(source, calibration, params)?;
+    // The refinement and the median filter weigh by the confidence.
+    let want_confidence = products.confidence || params.refine.is_some() || params.median.is_some();
+    let full = want_confidence || products.initial_labels || params.subframe;
     let t0 = Instant::now();
     let noise_est = match &params.noise {
         Some(np) => Some(estimate_noise(source, params.measure, np, k)?),
@@ -1471,24 +1702,37 @@ pub fn solve(
         lcdepth_io::budget::product(&[width as u64, height as u64, SOLVER_PIXEL_BYTES]),
         "the frame size (crop or bin the frames)",
     )?;
-    let (state, aif) = fold_stack(&setup, k, progress)?;
+    let (state, aif) = fold_stack(&setup, k, full, progress)?;
     let frames_s = t0.elapsed().as_secs_f64();
 
     // Interpolation, curvature and confidence.
     let t1 = Instant::now();
-    let per_px: Vec<(f32, f32)> = state
-        .par_iter()
-        .enumerate()
-        .map(|(i, s)| interpolate(s, calibration, i / width, k, params.subframe))
-        .collect();
-    let confidence = confidence(&state, &per_px, noise_est.zip(params.noise), k);
-    let label_initial: Vec<u16> = state.iter().map(|s| s.d0_idx as u16).collect();
-    let label_aggregated: Vec<u16> = state.iter().map(|s| s.idx as u16).collect();
-    drop(state);
-    let index_subframe: Option<Vec<f32>> = params
-        .subframe
-        .then(|| per_px.iter().map(|p| p.0).collect());
-    drop(per_px);
+    let (label_initial, label_aggregated, index_subframe, confidence) = match state {
+        Folded::Full(state) => {
+            let per_px: Vec<(f32, f32)> = (0..state.len())
+                .into_par_iter()
+                .map(|i| interpolate(&state.pixel(i), calibration, i / width, k, params.subframe))
+                .collect();
+            let confidence = want_confidence
+                .then(|| confidence(&state, &per_px, noise_est.zip(params.noise), k));
+            let label_initial: Vec<u16> = state.d0_idx.iter().map(|&v| v as u16).collect();
+            let label_aggregated: Vec<u16> = state.idx.iter().map(|&v| v as u16).collect();
+            drop(state);
+            let index_subframe: Option<Vec<f32>> = params
+                .subframe
+                .then(|| per_px.iter().map(|p| p.0).collect());
+            (
+                Some(label_initial),
+                label_aggregated,
+                index_subframe,
+                confidence,
+            )
+        }
+        Folded::Wta { idx, .. } => {
+            let labels = idx.iter().map(|&v| v as u16).collect();
+            (None, labels, None, None)
+        }
+    };
     let d0: Vec<f32> = match &index_subframe {
         Some(t) => t.clone(),
         None => label_aggregated.iter().map(|&i| i as f32).collect(),
@@ -1505,7 +1749,8 @@ pub fn solve(
     let (depth_index, refine) = match &params.refine {
         None => (d0, None),
         Some(rp) => {
-            let (d, stats) = refine_depth(&aif, &d0, &confidence, rp, k, progress);
+            let conf = confidence.as_deref().expect("the refinement's confidence");
+            let (d, stats) = refine_depth(&aif, &d0, conf, rp, k, progress);
             (d, Some(stats))
         }
     };
@@ -1519,7 +1764,9 @@ pub fn solve(
                 height,
                 &depth_index,
                 &luma,
-                &confidence,
+                confidence
+                    .as_deref()
+                    .expect("the median filter's confidence"),
                 mp,
                 farther(calibration),
             )

@@ -5,7 +5,7 @@
 
 use lcdepth_dff::input::open_folder;
 use lcdepth_dff::synth::{BlurModel, render_layered, texture};
-use lcdepth_dff::{DepthResult, DffParams, solve};
+use lcdepth_dff::{DepthResult, DffParams, Products, solve, solve_for};
 use lcdepth_io::raster::{
     ImageRef, PixelLayout, PngCompression, SampleSlice, encode_jpeg, encode_png,
 };
@@ -114,7 +114,28 @@ fn solve_dir(dir: &Path) -> DepthResult {
         refine: None,
         ..DffParams::paper()
     };
-    solve(&input.frames, &input.calibration, &params, &mut |_| {}).expect("solve")
+    let full = solve(&input.frames, &input.calibration, &params, &mut |_| {}).expect("solve");
+    // Depth and the AIF alone (the fold of the FM_c winner only): the same depth, labels and
+    // AIF, and neither the confidence nor D.
+    let lean = solve_for(
+        &input.frames,
+        &input.calibration,
+        &params,
+        Products::DEPTH_AND_AIF,
+        &mut |_| {},
+    )
+    .expect("solve");
+    let what = dir.display();
+    assert_eq!(lean.depth_m, full.depth_m, "{what}: lean depth");
+    assert_eq!(lean.depth_index, full.depth_index, "{what}: lean index");
+    assert_eq!(
+        lean.label_aggregated, full.label_aggregated,
+        "{what}: lean D_c"
+    );
+    assert_eq!(lean.aif.data, full.aif.data, "{what}: lean AIF");
+    assert!(lean.confidence.is_none() && lean.label_initial.is_none());
+    assert!(full.confidence.is_some() && full.label_initial.is_some());
+    full
 }
 
 fn case(

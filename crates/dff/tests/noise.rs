@@ -157,7 +157,7 @@ fn a_textureless_region_gets_low_confidence() {
         let mut s = 0.0;
         for y in 12..h - 12 {
             for x in x0..x1 {
-                s += r.confidence[y * w + x] as f64;
+                s += r.confidence.as_deref().expect("confidence")[y * w + x] as f64;
             }
         }
         s / ((h - 24) * (x1 - x0)) as f64
@@ -198,6 +198,10 @@ fn a_peak_at_the_end_of_the_sweep_gets_the_end_peak_confidence() {
         solve(&stack, &cal, &p, &mut |_| {}).unwrap()
     };
     let (kept, dropped) = (run(1.0), run(0.0));
+    let (kc, dc) = (
+        kept.confidence.as_deref().expect("confidence"),
+        dropped.confidence.as_deref().expect("confidence"),
+    );
     let (mut n_end, mut n_in) = (0, 0);
     for y in 4..h - 4 {
         for x in (4..w / 2 - 8).chain(w / 2 + 8..w - 4) {
@@ -205,15 +209,11 @@ fn a_peak_at_the_end_of_the_sweep_gets_the_end_peak_confidence() {
             assert_eq!(kept.label_aggregated[i], dropped.label_aggregated[i]);
             if kept.label_aggregated[i] as usize == k - 1 {
                 n_end += 1;
-                assert!(
-                    kept.confidence[i] > 0.0,
-                    "pixel {x},{y}: {}",
-                    kept.confidence[i]
-                );
-                assert_eq!(dropped.confidence[i], 0.0, "pixel {x},{y}");
+                assert!(kc[i] > 0.0, "pixel {x},{y}: {}", kc[i]);
+                assert_eq!(dc[i], 0.0, "pixel {x},{y}");
             } else if x < w / 2 {
                 n_in += 1;
-                assert_eq!(kept.confidence[i], dropped.confidence[i], "pixel {x},{y}");
+                assert_eq!(kc[i], dc[i], "pixel {x},{y}");
             }
         }
     }

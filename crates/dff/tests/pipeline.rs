@@ -89,7 +89,7 @@ fn wta_recovers_the_true_frame_index_on_textured_regions() {
         }
         let q = (i % w >= w / 2) as usize + 2 * (i / w >= h / 2) as usize;
         n += 1;
-        ok0 += (r.label_initial[i] as usize == labels[q]) as usize;
+        ok0 += (r.label_initial.as_deref().expect("D")[i] as usize == labels[q]) as usize;
         okc += (r.label_aggregated[i] as usize == labels[q]) as usize;
         if r.label_aggregated[i] as usize == labels[q] {
             assert_eq!(r.depth_m[i] as f64, focus[labels[q]] as f32 as f64);
@@ -221,7 +221,10 @@ fn parallel_and_serial_give_identical_bits() {
     assert_eq!(a.label_aggregated, b.label_aggregated);
     assert_eq!(bits(&a.depth_index), bits(&b.depth_index));
     assert_eq!(bits(&a.depth_m), bits(&b.depth_m));
-    assert_eq!(bits(&a.confidence), bits(&b.confidence));
+    assert_eq!(
+        bits(a.confidence.as_deref().expect("confidence")),
+        bits(b.confidence.as_deref().expect("confidence"))
+    );
     assert_eq!(bits(&a.aif.data), bits(&b.aif.data));
     assert_eq!(
         a.refine.map(|s| s.iterations),
@@ -570,7 +573,7 @@ fn the_median_filter_applies_to_the_refined_depth() {
         h,
         &b.depth_index,
         &luma,
-        &b.confidence,
+        b.confidence.as_deref().expect("confidence"),
         &mp,
         Some(farther),
     );
@@ -579,7 +582,8 @@ fn the_median_filter_applies_to_the_refined_depth() {
         near_side: None,
         ..mp
     };
-    let plain = filter(w, h, &b.depth_index, &luma, &b.confidence, &unguarded, None);
+    let conf = b.confidence.as_deref().expect("confidence");
+    let plain = filter(w, h, &b.depth_index, &luma, conf, &unguarded, None);
     assert_ne!(want, plain, "the guard changed nothing");
     assert_ne!(a.depth_index, b.depth_index, "the filter changed nothing");
     let cal = FocusCalibration::new(focus.clone(), "test").expect("valid focus distances");

@@ -11,9 +11,16 @@ use lcdepth_dff::{
 };
 
 fn bits(r: &DepthResult) -> Vec<u32> {
-    let mut v: Vec<u32> = r.label_initial.iter().map(|&l| l as u32).collect();
+    let mut v: Vec<u32> = r
+        .label_initial
+        .as_deref()
+        .expect("D")
+        .iter()
+        .map(|&l| l as u32)
+        .collect();
     v.extend(r.label_aggregated.iter().map(|&l| l as u32));
-    for p in [&r.depth_index, &r.depth_m, &r.confidence, &r.aif.data] {
+    let conf = r.confidence.as_ref().expect("confidence");
+    for p in [&r.depth_index, &r.depth_m, conf, &r.aif.data] {
         v.extend(p.iter().map(|x| x.to_bits()));
     }
     v
