@@ -9,7 +9,7 @@ use crate::args::{FramesArgs, OutArgs, SamplingArgs, ThreadArgs};
 use crate::figures;
 use crate::files::write_text;
 use crate::progress::Progress;
-use crate::solution::{Solution, write_solution};
+use crate::solution::{OutputSet, Solution, write_solution};
 use anyhow::{Context, Result};
 use lcdepth_dff::{DepthResult, SolveEvent};
 use lcdepth_eval::EvalRegions;
@@ -416,6 +416,7 @@ fn write_stack_solution(
         calibration: &stack.calibration(calibration)?,
         params: &pipeline.params(),
         result: r,
+        outputs: &OutputSet::all(),
     };
     write_solution(dir, &solution)
 }

@@ -4,7 +4,7 @@
 
 use crate::files::{Image8, write_depth_exr, write_npy_f32, write_png};
 use anyhow::Result;
-use lcdepth_dff::{Channels, DepthResult, DffParams, FocusCalibration};
+use lcdepth_dff::{Channels, DepthResult, DffParams, FocusCalibration, Products};
 use lcdepth_io::DepthMap;
 use lcdepth_io::solve::{SOLVE_SCHEMA_VERSION, SolveSummary};
 use rayon::prelude::*;
@@ -23,23 +23,86 @@ pub struct Solution<'a> {
     pub params: &'a DffParams,
     /// The solver's result.
     pub result: &'a DepthResult,
+    /// The output files to write (`solve.json` is always written).
+    pub outputs: &'a OutputSet,
+}
+
+/// A selection of the output files of [`OUTPUTS`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct OutputSet(Vec<&'static str>);
+
+impl OutputSet {
+    /// Every output file.
+    pub fn all() -> Self {
+        Self(OUTPUTS.iter().map(|(k, _)| *k).collect())
+    }
+
+    /// A comma-separated list of output file names (`depth.npy,aif.png`).
+    pub fn parse(list: &str) -> std::result::Result<Self, String> {
+        let mut v = Vec::new();
+        for name in list.split(',').map(str::trim) {
+            let Some((k, _)) = OUTPUTS.iter().find(|(k, _)| *k == name) else {
+                let known: Vec<&str> = OUTPUTS.iter().map(|(k, _)| *k).collect();
+                return Err(format!(
+                    "{name:?} is not an output file (one of {})",
+                    known.join(", ")
+                ));
+            };
+            if !v.contains(k) {
+                v.push(*k);
+            }
+        }
+        Ok(Self(v))
+    }
+
+    /// True if `name` is selected.
+    pub fn has(&self, name: &str) -> bool {
+        self.0.contains(&name)
+    }
+
+    /// The selected depth-map files, which a relative solve cannot write.
+    pub fn depth_files(&self) -> Vec<&'static str> {
+        self.0
+            .iter()
+            .copied()
+            .filter(|k| RELATIVE.contains(k))
+            .collect()
+    }
+
+    /// What the solver has to compute for these files.
+    pub fn products(&self) -> Products {
+        Products {
+            confidence: self.has("confidence.npy") || self.has("confidence.png"),
+            initial_labels: false,
+        }
+    }
 }
 
 /// A file of the folder, written by one task.
 type Job<'a> = Box<dyn Fn() -> Result<()> + Send + Sync + 'a>;
 
-/// Writes every output file of `s` into the existing folder `dir`, the files in parallel in the
-/// current rayon pool (each file is written by one task, so the bytes do not depend on the
-/// thread count), then `solve.json`. A relative solve (no focus distances) writes no depth
-/// map: only the index map, the all-in-focus image and the confidence.
+/// Writes the selected output files of `s` ([`Solution::outputs`]) into the existing folder
+/// `dir`, the files in parallel in the current rayon pool (each file is written by one task,
+/// so the bytes do not depend on the thread count), then `solve.json`. A relative solve (no
+/// focus distances) writes no depth map: only the index map, the all-in-focus image and the
+/// confidence.
 pub fn write_solution(dir: &Path, s: &Solution<'_>) -> Result<()> {
     let r = s.result;
     let (w, h) = (r.width, r.height);
     let relative = s.calibration.is_relative();
-    let mut jobs: Vec<Job<'_>> = vec![
-        Box::new(|| write_aif(&dir.join("aif.png"), r)),
-        Box::new(|| {
-            let conf: Vec<u8> = r.confidence.iter().map(|v| to_u8(v * 255.0)).collect();
+    let want = |name: &str| s.outputs.has(name) && !(relative && RELATIVE.contains(&name));
+    let confidence = || {
+        r.confidence
+            .as_deref()
+            .ok_or_else(|| anyhow::anyhow!("the solver computed no confidence"))
+    };
+    let mut jobs: Vec<Job<'_>> = Vec::new();
+    if want("aif.png") {
+        jobs.push(Box::new(|| write_aif(&dir.join("aif.png"), r)));
+    }
+    if want("confidence.png") {
+        jobs.push(Box::new(move || {
+            let conf: Vec<u8> = confidence()?.iter().map(|v| to_u8(v * 255.0)).collect();
             let img = Image8 {
                 width: w,
                 height: h,
@@ -47,25 +110,30 @@ pub fn write_solution(dir: &Path, s: &Solution<'_>) -> Result<()> {
                 layout: lcdepth_io::PixelLayout::Gray,
             };
             write_png(&dir.join("confidence.png"), &img)
-        }),
-        Box::new(|| {
-            write_npy_f32(&dir.join("index.npy"), &[h, w], &r.depth_index)?;
-            write_npy_f32(&dir.join("confidence.npy"), &[h, w], &r.confidence)
-        }),
-    ];
-    if relative {
-        return write_jobs(dir, s, &jobs);
+        }));
     }
-    jobs.extend::<[Job<'_>; 3]>([
-        Box::new(|| {
+    if want("index.npy") {
+        jobs.push(Box::new(|| {
+            write_npy_f32(&dir.join("index.npy"), &[h, w], &r.depth_index)
+        }));
+    }
+    if want("confidence.npy") {
+        jobs.push(Box::new(move || {
+            write_npy_f32(&dir.join("confidence.npy"), &[h, w], confidence()?)
+        }));
+    }
+    if want("depth.exr") {
+        jobs.push(Box::new(|| {
             let depth = DepthMap {
                 width: w,
                 height: h,
                 data: r.depth_m.clone(),
             };
             write_depth_exr(&dir.join("depth.exr"), &depth)
-        }),
-        Box::new(|| {
+        }));
+    }
+    if want("depth.png") {
+        jobs.push(Box::new(|| {
             let cv = crate::viz::depth_with_scale_bar(&r.depth_m, w, h)?;
             let img = Image8 {
                 width: cv.w,
@@ -74,9 +142,13 @@ pub fn write_solution(dir: &Path, s: &Solution<'_>) -> Result<()> {
                 layout: lcdepth_io::PixelLayout::Rgb,
             };
             write_png(&dir.join("depth.png"), &img)
-        }),
-        Box::new(|| write_npy_f32(&dir.join("depth.npy"), &[h, w], &r.depth_m)),
-    ]);
+        }));
+    }
+    if want("depth.npy") {
+        jobs.push(Box::new(|| {
+            write_npy_f32(&dir.join("depth.npy"), &[h, w], &r.depth_m)
+        }));
+    }
     write_jobs(dir, s, &jobs)
 }
 
@@ -111,7 +183,7 @@ fn write_aif(path: &Path, r: &DepthResult) -> Result<()> {
 }
 
 /// What each output file holds (the `outputs` of `solve.json`).
-const OUTPUTS: [(&str, &str); 7] = [
+pub const OUTPUTS: [(&str, &str); 7] = [
     ("depth.exr", "Z, f32, metres"),
     ("depth.npy", "float32 [H, W], metres"),
     ("index.npy", "float32 [H, W], fractional frame index"),
@@ -135,7 +207,7 @@ fn summary<'a>(
     let relative = s.calibration.is_relative();
     let outputs = OUTPUTS
         .iter()
-        .filter(|(k, _)| !(relative && RELATIVE.contains(k)))
+        .filter(|(k, _)| s.outputs.has(k) && !(relative && RELATIVE.contains(k)))
         .map(|(k, v)| (k.to_string(), v.to_string()))
         .collect();
     let (depth, focus_distance_m) = if relative {

@@ -11,14 +11,15 @@
 
 use crate::args::{OutArgs, ThreadArgs};
 use crate::progress::Progress;
-use crate::solution::{Solution, write_solution};
+use crate::solution::{OutputSet, Solution, write_solution};
 use anyhow::{Context, Result, bail};
 use lcdepth_dff::input::{
     ImageFolder, StackInput, open_folder, open_folder_relative, open_stack_json,
 };
 use lcdepth_dff::{
     DepthResult, DffParams, FocusCalibration, FocusMeasure, FrameSource, GuideKind, InnerWindow,
-    MedianParams, NearSideGuard, Pipeline, Register, ScaleRegistered, SolveEvent, solve,
+    MedianParams, NearSideGuard, Pipeline, Products, Register, ScaleRegistered, SolveEvent,
+    solve_for,
 };
 use lcdepth_io::StagingDir;
 use std::path::PathBuf;
@@ -83,6 +84,12 @@ pub struct Args {
     /// the frames by a scale-only alignment when the folder records none).
     #[arg(long, value_enum, default_value_t = Register::None)]
     pub register: Register,
+    /// The output files to write, as a comma-separated list of their names (default: all of
+    /// them; `solve.json` is always written): depth.exr, depth.npy, index.npy,
+    /// confidence.npy, depth.png, aif.png, confidence.png. Without the confidence files (and
+    /// with --no-refine) the solver computes no confidence: less work per frame.
+    #[arg(long, value_name = "FILE[,FILE…]", value_parser = OutputSet::parse)]
+    pub outputs: Option<OutputSet>,
     #[command(flatten)]
     pub threads: ThreadArgs,
 }
@@ -208,16 +215,29 @@ pub fn run(a: Args) -> Result<()> {
     let t0 = Instant::now();
     let out = a.out.required()?;
     let params = params(&a)?;
+    let outputs = a.outputs.clone().unwrap_or_else(OutputSet::all);
     let input = open_input(&a)?;
+    if input.calibration.is_relative() && a.outputs.is_some() {
+        let depth = outputs.depth_files();
+        if !depth.is_empty() {
+            bail!(
+                "--outputs {}: depth is relative (no focus distances), so there is no depth map; a relative solve writes index.npy, aif.png, confidence.npy and confidence.png",
+                depth.join(",")
+            );
+        }
+    }
+    let products = outputs.products();
     let pool = a.threads.pool()?;
     let k = input.frames.len();
     let (w, h) = input.frames.size();
     let result = pool.install(|| -> Result<DepthResult> {
         match a.register {
-            Register::None => solve_with_progress(&input.frames, &input.calibration, &params),
+            Register::None => {
+                solve_with_progress(&input.frames, &input.calibration, &params, products)
+            }
             Register::Scale => {
                 let source = scale_registered(&a, &input)?;
-                solve_with_progress(&source, &input.calibration, &params)
+                solve_with_progress(&source, &input.calibration, &params, products)
             }
         }
     })?;
@@ -228,6 +248,7 @@ pub fn run(a: Args) -> Result<()> {
         calibration: &input.calibration,
         params: &params,
         result: &result,
+        outputs: &outputs,
     };
     pool.install(|| write_solution(staging.path(), &solution))?;
     let out = staging.commit()?;
@@ -285,16 +306,17 @@ fn scale_registered<'a>(a: &Args, input: &'a StackInput) -> Result<ScaleRegister
     Ok(ScaleRegistered::new(&input.frames, ratios)?)
 }
 
-/// Solves `frames` with `params` in the current pool, with a progress bar over the frames and
-/// one over the refinement's iterations.
+/// Solves `frames` with `params` for `products` in the current pool, with a progress bar over
+/// the frames and one over the refinement's iterations.
 fn solve_with_progress(
     frames: &dyn FrameSource,
     calibration: &FocusCalibration,
     params: &DffParams,
+    products: Products,
 ) -> Result<DepthResult> {
     let mut bar = Some(Progress::new("frames", frames.len() as u64));
     let mut rbar: Option<Progress> = None;
-    let result = solve(frames, calibration, params, &mut |ev| match ev {
+    let result = solve_for(frames, calibration, params, products, &mut |ev| match ev {
         SolveEvent::Frame { .. } => {
             if let Some(b) = bar.as_mut() {
                 b.inc("");

@@ -144,6 +144,54 @@ fn solves_a_folder_and_writes_every_output() {
 }
 
 #[test]
+fn outputs_selects_the_files_with_the_same_bytes() {
+    let d = tmp("outputs");
+    let csv = write_stack(&d);
+    let csv = csv.to_str().expect("utf8");
+    let (all, some) = (d.join("all"), d.join("some"));
+    let common = ["--focus-distances", csv, "--no-refine", "--gf-radius", "4"];
+    let o = solve(&d, &all, &common);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut args = common.to_vec();
+    args.extend(["--outputs", "depth.npy,aif.png"]);
+    let o = solve(&d, &some, &args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut names: Vec<String> = std::fs::read_dir(&some)
+        .expect("list")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["aif.png", "depth.npy", "solve.json"]);
+    // Computed without the confidence's state: the same depth and AIF.
+    for f in ["depth.npy", "aif.png"] {
+        let (a, b) = (
+            std::fs::read(all.join(f)).expect("read"),
+            std::fs::read(some.join(f)).expect("read"),
+        );
+        assert!(a == b, "{f} differs");
+    }
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(some.join("solve.json")).expect("solve.json"))
+            .expect("json");
+    let listed: Vec<&String> = json["outputs"]
+        .as_object()
+        .expect("outputs")
+        .keys()
+        .collect();
+    assert_eq!(listed, ["aif.png", "depth.npy"]);
+    // Unknown names and depth files of a relative solve are one-line errors.
+    let bad = d.join("bad");
+    let mut args = common.to_vec();
+    args.extend(["--outputs", "depth.npy,depth.tiff"]);
+    let o = solve(&d, &bad, &args);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("\"depth.tiff\" is not an output file"));
+    assert!(!bad.exists());
+    let o = solve(&d, &bad, &["--outputs", "depth.exr,aif.png"]);
+    assert_rejected(&o, &bad, "--outputs depth.exr: depth is relative");
+}
+
+#[test]
 fn frames_of_different_sizes_are_rejected() {
     let d = tmp("sizes");
     let csv = write_stack(&d);
