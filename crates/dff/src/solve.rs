@@ -1446,7 +1446,15 @@ fn fold_stack(
     let mut aif = AifPlane::U8(vec![0; len * nc]);
     // Frames in flight per chunk: enough to keep every thread busy and to fold several frames
     // per pass over the state. Any value gives the same result.
-    let lanes_n = (2 * rayon::current_num_threads()).clamp(2, 16).min(k);
+    let threads = rayon::current_num_threads();
+    let lanes_n = if full {
+        (2 * threads).clamp(2, 16)
+    } else {
+        // The winner's state is small: one frame per thread per pass is cheaper than more
+        // lanes' buffers.
+        threads.clamp(1, 16)
+    }
+    .min(k);
     let mut lanes: Vec<Lane> = (0..lanes_n).map(|_| Lane::default()).collect();
     let mut start = 0;
     while start < k {
