@@ -1098,10 +1098,11 @@ fn fold_bands<A: AifSample>(
         .bands(aif, chunk, nc)
         .into_par_iter()
         .enumerate()
-        .for_each(|(c, mut band)| {
+        // The winner mask of each of the band's AIF samples for one frame (every entry is
+        // written before it is read; one buffer per rayon job, not per band).
+        .for_each_init(Vec::new, |wins, (c, mut band)| {
             let r = c * chunk..c * chunk + band.len();
-            // The winner mask of each of the band's AIF samples for one frame.
-            let mut wins = vec![0u32; nc * band.len()];
+            wins.resize(nc * band.len(), 0);
             // Frame-major inside the band: the band's state stays in cache across the chunk.
             for (j, f) in frames.iter().enumerate() {
                 let step = FrameStep::new(start + j, f.floor);
@@ -1111,18 +1112,18 @@ fn fold_bands<A: AifSample>(
                         let fm = &fm[r.clone()];
                         lcdepth_simd::run(
                             #[inline(always)]
-                            || fold_state(&mut band, step, fm, 1.0, q, nc, &mut wins),
+                            || fold_state(&mut band, step, fm, 1.0, q, nc, wins),
                         );
                     }
                     FmPlane::Sums(fm, scale) => {
                         let fm = &fm[r.clone()];
                         lcdepth_simd::run(
                             #[inline(always)]
-                            || fold_state(&mut band, step, fm, scale, q, nc, &mut wins),
+                            || fold_state(&mut band, step, fm, scale, q, nc, wins),
                         );
                     }
                 }
-                pick_aif(band.aif, f.samples, r.clone(), nc, &wins);
+                pick_aif(band.aif, f.samples, r.clone(), nc, wins);
             }
         });
 }
@@ -1142,18 +1143,18 @@ fn fold_wta<A: AifSample>(
         .zip(idx.par_chunks_mut(chunk))
         .zip(aif.par_chunks_mut(chunk * nc))
         .enumerate()
-        .for_each(|(c, ((best, idx), aif))| {
+        .for_each_init(Vec::new, |wins, (c, ((best, idx), aif))| {
             let n = best.len();
             let r = c * chunk..c * chunk + n;
-            let mut wins = vec![0u32; nc * n];
+            wins.resize(nc * n, 0);
             for (j, f) in frames.iter().enumerate() {
                 let step = FrameStep::new(start + j, f.floor);
                 let q = &f.q[r.clone()];
                 lcdepth_simd::run(
                     #[inline(always)]
-                    || wta_state(best, &mut idx[..n], step, q, nc, &mut wins),
+                    || wta_state(best, &mut idx[..n], step, q, nc, wins),
                 );
-                pick_aif(aif, f.samples, r.clone(), nc, &wins);
+                pick_aif(aif, f.samples, r.clone(), nc, wins);
             }
         });
 }
