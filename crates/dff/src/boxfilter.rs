@@ -648,15 +648,10 @@ impl BoxFilter {
             vec![0.0f32; w],
             vec![0.0f32; w],
         ];
-        let mut win = [
-            vec![0.0f32; w],
-            vec![0.0f32; w],
-            vec![0.0f32; w],
-            vec![0.0f32; w],
-        ];
+        let mut win = vec![[0.0f32; 4]; w];
         let row = |y: usize| (&guide[y * w..][..w], &p[y * w..][..w]);
         let zero = vec![0.0f32; w];
-        let mut diff = vec![0.0f32; w];
+        let mut diff = vec![[0.0f32; 4]; w];
         for yy in y0.saturating_sub(r)..=(y0 + r).min(h - 1) {
             let (g, q) = row(yy);
             let [ci, cp, cii, cip] = &mut col;
@@ -668,17 +663,12 @@ impl BoxFilter {
                 let [ci, cp, cii, cip] = &mut col;
                 slide_moments_f32(ci, cp, cii, cip, ga, pa, gs, ps);
             }
-            for (c, s) in col.iter().zip(win.iter_mut()) {
-                window_sums_f32(c, r, s, &mut diff);
-            }
+            let [ci, cp, cii, cip] = &col;
+            window_sums_f32([ci, cp, cii, cip], r, &mut win, &mut diff);
             let inv_ny = (1.0 / self.ny[y]) as f32;
             let o = (y - y0) * w;
-            let [si, sp, sii, sip] = &win;
             gray_ab_row_f32(
-                si,
-                sp,
-                sii,
-                sip,
+                &win,
                 inv_nx,
                 inv_ny,
                 eps,
@@ -724,10 +714,10 @@ impl BoxFilter {
     ) {
         let (w, h, r) = (self.width, self.height, self.radius);
         let mut col = [vec![0.0f32; w], vec![0.0f32; w]];
-        let mut win = [vec![0.0f32; w], vec![0.0f32; w]];
+        let mut win = vec![[0.0f32; 2]; w];
         let row = |y: usize| (&a[y * w..][..w], &b[y * w..][..w]);
         let zero = vec![0.0f32; w];
-        let mut diff = vec![0.0f32; w];
+        let mut diff = vec![[0.0f32; 2]; w];
         for yy in y0.saturating_sub(r)..=(y0 + r).min(h - 1) {
             let (ra, rb) = row(yy);
             let [ca, cb] = &mut col;
@@ -739,14 +729,12 @@ impl BoxFilter {
                 let [ca, cb] = &mut col;
                 slide_pair_f32(ca, cb, aa, ba, as_, bs);
             }
-            for (c, s) in col.iter().zip(win.iter_mut()) {
-                window_sums_f32(c, r, s, &mut diff);
-            }
+            let [ca, cb] = &col;
+            window_sums_f32([ca, cb], r, &mut win, &mut diff);
             let inv_ny = (1.0 / self.ny[y]) as f32;
             let g = &guide[y * w..][..w];
             let o = &mut out[(y - y0) * w..][..w];
-            let [sa, sb] = &win;
-            for ((((o, &g), &sa), &sb), &ix) in o.iter_mut().zip(g).zip(sa).zip(sb).zip(inv_nx) {
+            for (((o, &g), &[sa, sb]), &ix) in o.iter_mut().zip(g).zip(&win).zip(inv_nx) {
                 let inv = inv_ny * ix;
                 *o = (sa * inv) * g + sb * inv;
             }
@@ -792,15 +780,11 @@ fn slide_pair_f32(ca: &mut [f32], cb: &mut [f32], aa: &[f32], ba: &[f32], as_: &
     }
 }
 
-/// One row of the f32 first pass's finish: window means from the sums and `1/N_r`, then
-/// `a = cov/(var + eps)`, `b = mean(p) − a·mean(I)`.
+/// One row of the f32 first pass's finish: window means from the sums `win` (of I, p, I², I·p
+/// per pixel) and `1/N_r`, then `a = cov/(var + eps)`, `b = mean(p) − a·mean(I)`.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
 fn gray_ab_row_f32(
-    si: &[f32],
-    sp: &[f32],
-    sii: &[f32],
-    sip: &[f32],
+    win: &[[f32; 4]],
     inv_nx: &[f32],
     inv_ny: f32,
     eps: f32,
@@ -808,50 +792,72 @@ fn gray_ab_row_f32(
     b: &mut [f32],
 ) {
     let w = a.len();
-    let (b, si, sp, sii, sip, inv_nx) = (
-        &mut b[..w],
-        &si[..w],
-        &sp[..w],
-        &sii[..w],
-        &sip[..w],
-        &inv_nx[..w],
-    );
+    let (b, win, inv_nx) = (&mut b[..w], &win[..w], &inv_nx[..w]);
     for x in 0..w {
+        let [si, sp, sii, sip] = win[x];
         let inv = inv_ny * inv_nx[x];
-        let (mi, mp) = (si[x] * inv, sp[x] * inv);
-        let var = sii[x] * inv - mi * mi;
-        let cov = sip[x] * inv - mi * mp;
+        let (mi, mp) = (si * inv, sp * inv);
+        let var = sii * inv - mi * mi;
+        let cov = sip * inv - mi * mp;
         let av = cov / (var + eps);
         a[x] = av;
         b[x] = mp - av * mi;
     }
 }
 
-/// Clipped window sums of radius `r` along one row of column sums `col` into `out` (`diff`:
-/// scratch of the same length): direct sums where the window is clipped, sliding sums in
-/// between — the differences `col[x + r + 1] − col[x − r]` first (a loop that vectorises), then
-/// four equal pieces summed as interleaved independent chains (hiding the latency of the
-/// additions), each started from a direct sum; the remainder continues the last chain.
+/// `a += b` lane by lane.
 #[inline(always)]
-fn window_sums_f32(col: &[f32], r: usize, out: &mut [f32], diff: &mut [f32]) {
-    let w = col.len();
+fn add_n<const N: usize>(a: &mut [f32; N], b: &[f32; N]) {
+    for c in 0..N {
+        a[c] += b[c];
+    }
+}
+
+/// Clipped window sums of radius `r` along one row of each of the `N` rows of column sums
+/// `col` into `out` (interleaved: `out[x][c]` for row `c`; `diff`: scratch of the same length):
+/// direct sums where the window is clipped, sliding sums in between — the differences
+/// `col[x + r + 1] − col[x − r]` first (a loop that vectorises), then four equal pieces summed
+/// as interleaved independent chains, each started from a direct sum (the `N` rows of one
+/// piece in one register: the chains' additions are vector additions); the remainder
+/// continues the last chain. Each row's sums are the same operations in the same order as for
+/// that row alone.
+#[inline(always)]
+fn window_sums_f32<const N: usize>(
+    col: [&[f32]; N],
+    r: usize,
+    out: &mut [[f32; N]],
+    diff: &mut [[f32; N]],
+) {
+    let w = col[0].len();
+    let col: [&[f32]; N] = std::array::from_fn(|c| &col[c][..w]);
     let out = &mut out[..w];
-    let direct = |x: usize| -> f32 { col[x.saturating_sub(r)..=(x + r).min(w - 1)].iter().sum() };
+    let direct = |x: usize| -> [f32; N] {
+        std::array::from_fn(|c| {
+            col[c][x.saturating_sub(r)..=(x + r).min(w - 1)]
+                .iter()
+                .sum()
+        })
+    };
     let split1 = r.min(w);
     let split2 = w.saturating_sub(r + 1).max(split1);
     let mut s = direct(0);
     for x in 0..split1 {
         out[x] = s;
         if x + r + 1 < w {
-            s += col[x + r + 1];
+            for c in 0..N {
+                s[c] += col[c][x + r + 1];
+            }
         }
     }
     if split2 > split1 {
         let n = split2 - split1;
         let d = &mut diff[..n];
-        let (hi, lo) = (&col[split1 + r + 1..][..n], &col[split1 - r..][..n]);
-        for ((d, &a), &b) in d.iter_mut().zip(hi).zip(lo) {
-            *d = a - b;
+        let hi: [&[f32]; N] = std::array::from_fn(|c| &col[c][split1 + r + 1..][..n]);
+        let lo: [&[f32]; N] = std::array::from_fn(|c| &col[c][split1 - r..][..n]);
+        for (x, d) in d.iter_mut().enumerate() {
+            for c in 0..N {
+                d[c] = hi[c][x] - lo[c][x];
+            }
         }
         // Four equal pieces, summed as four interleaved chains (locals, zipped: no bounds
         // checks); the remainder continues the last chain.
@@ -873,27 +879,29 @@ fn window_sums_f32(col: &[f32], r: usize, out: &mut [f32], diff: &mut [f32]) {
                 .zip(o1.iter_mut())
                 .zip(o2.iter_mut().zip(o3.iter_mut()));
             let ds = d0.iter().zip(d1).zip(d2.iter().zip(d3));
-            for (((o0, o1), (o2, o3)), ((&e0, &e1), (&e2, &e3))) in outs.zip(ds) {
+            for (((o0, o1), (o2, o3)), ((e0, e1), (e2, e3))) in outs.zip(ds) {
                 (*o0, *o1, *o2, *o3) = (s0, s1, s2, s3);
-                s0 += e0;
-                s1 += e1;
-                s2 += e2;
-                s3 += e3;
+                add_n(&mut s0, e0);
+                add_n(&mut s1, e1);
+                add_n(&mut s2, e2);
+                add_n(&mut s3, e3);
             }
         }
-        for (o, &e) in mid[4 * seg..].iter_mut().zip(&d[4 * seg..]) {
+        for (o, e) in mid[4 * seg..].iter_mut().zip(&d[4 * seg..]) {
             *o = s3;
-            s3 += e;
+            add_n(&mut s3, e);
         }
         s = direct(split2);
     }
     for x in split2..w {
         out[x] = s;
-        if x >= r {
-            s -= col[x - r];
-        }
-        if x + r + 1 < w {
-            s += col[x + r + 1];
+        for c in 0..N {
+            if x >= r {
+                s[c] -= col[c][x - r];
+            }
+            if x + r + 1 < w {
+                s[c] += col[c][x + r + 1];
+            }
         }
     }
 }
