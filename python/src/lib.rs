@@ -294,6 +294,10 @@ fn solve_samples(
             pool.install(|| lcdepth_dff::solve(&stack, &cal, &params, &mut |_| {}))
         })
         .map_err(err)?;
+    // `solve` computes every product (`Products::ALL`), the confidence among them.
+    let confidence = r
+        .confidence
+        .ok_or_else(|| err("the solver computed no confidence"))?;
     let mut aif_shape = vec![h, w];
     if r.aif.channels == lcdepth_dff::Channels::Rgb {
         aif_shape.push(3);
@@ -305,7 +309,7 @@ fn solve_samples(
             to_numpy_f32(py, r.depth_m, &[h, w])?
         },
         aif: to_numpy_f32(py, r.aif.data, &aif_shape)?,
-        confidence: to_numpy_f32(py, r.confidence, &[h, w])?,
+        confidence: to_numpy_f32(py, confidence, &[h, w])?,
         index: to_numpy_f32(py, r.depth_index, &[h, w])?,
     })
 }
