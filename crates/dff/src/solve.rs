@@ -1150,11 +1150,31 @@ fn fold_wta<A: AifSample>(
             for (j, f) in frames.iter().enumerate() {
                 let step = FrameStep::new(start + j, f.floor);
                 let q = &f.q[r.clone()];
+                // The kernel's pixels (8-bit RGB samples into byte AIF samples), then the rest.
+                let done = match f.samples {
+                    Samples::U8(d) if nc == 3 => {
+                        A::wta_rgb8(best, &mut idx[..n], q, step, &d[3 * r.start..], aif)
+                    }
+                    _ => 0,
+                };
+                if done == n {
+                    continue;
+                }
+                let rest = r.start + done..r.end;
                 lcdepth_simd::run(
                     #[inline(always)]
-                    || wta_state(best, &mut idx[..n], step, q, nc, wins),
+                    || {
+                        wta_state(
+                            &mut best[done..],
+                            &mut idx[done..n],
+                            step,
+                            &q[done..],
+                            nc,
+                            wins,
+                        )
+                    },
                 );
-                pick_aif(aif, f.samples, r.clone(), nc, wins);
+                pick_aif(&mut aif[done * nc..], f.samples, rest, nc, wins);
             }
         });
 }
@@ -1261,6 +1281,19 @@ trait AifSample: Copy + Send {
     fn pick_u8(aif: &mut [Self], data: &[u8], wins: &[u32]);
     /// The same for f32 samples.
     fn pick_f32(aif: &mut [Self], data: &[f32], wins: &[u32]);
+    /// [`wta_state`] and [`pick_aif`] of 8-bit RGB samples `rgb` in one pass, for the pixels
+    /// that [`lcdepth_simd::wta::wta_rgb8`] takes (none for f32 AIF samples); returns how
+    /// many pixels, from the first, it did.
+    fn wta_rgb8(
+        _best: &mut [f32],
+        _idx: &mut [u32],
+        _q: &[f32],
+        _step: FrameStep,
+        _rgb: &[u8],
+        _aif: &mut [Self],
+    ) -> usize {
+        0
+    }
 }
 
 impl AifSample for u8 {
@@ -1273,6 +1306,16 @@ impl AifSample for u8 {
     }
     fn pick_f32(_: &mut [u8], _: &[f32], _: &[u32]) {
         unreachable!("the fold widens byte AIF samples before it folds f32 ones")
+    }
+    fn wta_rgb8(
+        best: &mut [f32],
+        idx: &mut [u32],
+        q: &[f32],
+        step: FrameStep,
+        rgb: &[u8],
+        aif: &mut [u8],
+    ) -> usize {
+        lcdepth_simd::wta::wta_rgb8(best, idx, q, step.floor, step.index, rgb, aif)
     }
 }
 

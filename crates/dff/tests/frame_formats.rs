@@ -13,7 +13,8 @@ use lcdepth_io::write_file_atomic;
 use lcdepth_tests::TempDir;
 use std::path::Path;
 
-const W: usize = 64;
+// Not a multiple of 16: the fold's 16-pixel kernels leave a remainder in every band.
+const W: usize = 63;
 const H: usize = 48;
 const K: usize = 8;
 

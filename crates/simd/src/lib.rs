@@ -16,18 +16,21 @@
 //! The lane vectors [`Vf`], [`Vi`] and [`Vm`] (`N` f32, i32 and mask lanes, see [`vector`])
 //! are the form such code takes: loops over the lanes with selects instead of branches.
 //!
-//! Where auto-vectorisation falls short (table reads, indexed reads), the crate has explicit
-//! AVX2 kernels over plain buffers, behind safe functions that return `None` without AVX2; they
-//! work in registers of [`REGISTER_LANES`] lanes and take any multiple of it per call:
+//! Where auto-vectorisation falls short (table reads, indexed reads, byte shuffles), the crate
+//! has explicit AVX2 kernels over plain buffers, behind safe functions that return `None` (or
+//! do nothing and say so) without AVX2; they work in registers of [`REGISTER_LANES`] lanes:
 //! [`rgba8`] (bilinear blends of packed 8-bit RGBA values read from an array by index,
-//! decoded through a table) and [`table`] (a 16-entry table read by register permutes). They
-//! perform the scalar code's operations in the same order; their tests and the callers'
-//! compare them bit for bit.
+//! decoded through a table), [`table`] (a 16-entry table read by register permutes) and
+//! [`wta`] (one frame's winner-take-all step over pixels with 8-bit RGB samples, each
+//! pixel's mask spread to its three samples by a byte shuffle). They perform the scalar
+//! code's operations in the same order; their tests and the callers' compare them bit for
+//! bit.
 #![deny(missing_docs)]
 
 pub mod rgba8;
 pub mod table;
 pub mod vector;
+pub mod wta;
 
 pub use vector::{Vf, Vi, Vm};
 
