@@ -588,7 +588,10 @@ impl BoxFilter {
     /// slide down each band of [`BAND_ROWS`] rows (restarted from direct sums in every band,
     /// so the drift of the running sums is bounded by one band) and each row's window sums
     /// slide along it in [`SEGMENTS`] pieces, each started from a direct sum. Same banding as
-    /// [`BoxFilter::run`], so the result does not depend on the thread count.
+    /// [`BoxFilter::run`], so the result does not depend on the thread count. The bands are
+    /// grouped, one contiguous group per thread, and each group runs the second pass of a band
+    /// as soon as its own first passes have written the rows of `a` and `b` that it reads
+    /// (they are still in cache); the bands at a group's edges follow at the end.
     pub fn guided_gray_f32(
         &self,
         guide: &[f32],
@@ -602,26 +605,89 @@ impl BoxFilter {
             assert_eq!(s.len(), w * h, "box filter plane size");
         }
         let inv_nx: Vec<f32> = self.inv_nx.iter().map(|&v| v as f32).collect();
-        a.par_chunks_mut(BAND_ROWS * w)
-            .zip(b.par_chunks_mut(BAND_ROWS * w))
-            .enumerate()
-            .for_each(|(k, (a, b))| {
-                let y0 = k * BAND_ROWS;
-                let y1 = (y0 + BAND_ROWS).min(h);
+        let r = self.radius;
+        let n_bands = h.div_ceil(BAND_ROWS);
+        let band_rows = |k: usize| k * BAND_ROWS..((k + 1) * BAND_ROWS).min(h);
+        // The rows of a and b that the second pass of band k reads.
+        let needs = |k: usize| {
+            let rows = band_rows(k);
+            rows.start.saturating_sub(r)..(rows.end - 1 + r).min(h - 1) + 1
+        };
+        // Contiguous groups of bands, one job each: a group runs the first pass band by band
+        // and, right behind it, the second pass of every band whose rows of a and b it has
+        // just written (still in cache); the other bands' second passes follow once all groups
+        // are done. Every band's passes are the same operations whatever the grouping, so the
+        // result does not depend on the thread count.
+        let groups = rayon::current_num_threads().clamp(1, n_bands);
+        let first_band = |g: usize| g * n_bands / groups;
+        let group_rows =
+            |g: usize| band_rows(first_band(g)).start..band_rows(first_band(g + 1) - 1).end;
+        let fused = |k: usize| {
+            let g = (0..groups).rfind(|&g| first_band(g) <= k).unwrap_or(0);
+            let (need, rows) = (needs(k), group_rows(g));
+            rows.start <= need.start && need.end <= rows.end
+        };
+        let mut parts = Vec::with_capacity(groups);
+        {
+            let (mut a, mut b, mut o) = (&mut *a, &mut *b, &mut *out);
+            for g in 0..groups {
+                let n = group_rows(g).len() * w;
+                let (ga, ra) = std::mem::take(&mut a).split_at_mut(n);
+                let (gb, rb) = std::mem::take(&mut b).split_at_mut(n);
+                let (go, ro) = std::mem::take(&mut o).split_at_mut(n);
+                parts.push((g, ga, gb, go));
+                (a, b, o) = (ra, rb, ro);
+            }
+        }
+        parts.into_par_iter().for_each(|(g, a, b, o)| {
+            let rows = group_rows(g);
+            let base = rows.start;
+            let bands = first_band(g)..first_band(g + 1);
+            let mut next = bands.start;
+            for k in bands.clone() {
+                let ys = band_rows(k);
+                let (lo, hi) = ((ys.start - base) * w, (ys.end - base) * w);
                 lcdepth_simd::run(
                     #[inline(always)]
-                    || self.gray_ab_band_f32(y0, y1, guide, p, eps, &inv_nx, a, b),
+                    || {
+                        self.gray_ab_band_f32(
+                            ys.start,
+                            ys.end,
+                            guide,
+                            p,
+                            eps,
+                            &inv_nx,
+                            &mut a[lo..hi],
+                            &mut b[lo..hi],
+                        )
+                    },
                 );
-            });
+                while next < bands.end && (!fused(next) || needs(next).end <= ys.end) {
+                    if fused(next) {
+                        let yj = band_rows(next);
+                        let o = &mut o[(yj.start - base) * w..(yj.end - base) * w];
+                        lcdepth_simd::run(
+                            #[inline(always)]
+                            || {
+                                self.gray_apply_band_f32(
+                                    yj.start, yj.end, guide, a, b, base, &inv_nx, o,
+                                )
+                            },
+                        );
+                    }
+                    next += 1;
+                }
+            }
+        });
         let (a, b) = (&*a, &*b);
         out.par_chunks_mut(BAND_ROWS * w)
             .enumerate()
+            .filter(|(k, _)| !fused(*k))
             .for_each(|(k, o)| {
-                let y0 = k * BAND_ROWS;
-                let y1 = (y0 + BAND_ROWS).min(h);
+                let ys = band_rows(k);
                 lcdepth_simd::run(
                     #[inline(always)]
-                    || self.gray_apply_band_f32(y0, y1, guide, a, b, &inv_nx, o),
+                    || self.gray_apply_band_f32(ys.start, ys.end, guide, a, b, 0, &inv_nx, o),
                 );
             });
     }
@@ -699,7 +765,7 @@ impl BoxFilter {
     }
 
     /// Rows `y0..y1` of the second pass of [`BoxFilter::guided_gray_f32`] into the band's
-    /// rows of `out`.
+    /// rows of `out`; `a` and `b` hold the rows from `base` on (all that the band reads).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn gray_apply_band_f32(
@@ -709,13 +775,14 @@ impl BoxFilter {
         guide: &[f32],
         a: &[f32],
         b: &[f32],
+        base: usize,
         inv_nx: &[f32],
         out: &mut [f32],
     ) {
         let (w, h, r) = (self.width, self.height, self.radius);
         let mut col = [vec![0.0f32; w], vec![0.0f32; w]];
         let mut win = vec![[0.0f32; 2]; w];
-        let row = |y: usize| (&a[y * w..][..w], &b[y * w..][..w]);
+        let row = |y: usize| (&a[(y - base) * w..][..w], &b[(y - base) * w..][..w]);
         let zero = vec![0.0f32; w];
         let mut diff = vec![[0.0f32; 2]; w];
         for yy in y0.saturating_sub(r)..=(y0 + r).min(h - 1) {

@@ -679,8 +679,17 @@ mod tests {
     #[test]
     fn f32_gray_path_follows_the_f64_filter() {
         // 8-bit-unit guide, FM-like input with a band of zero columns wide enough that the
-        // exact filter is 0 inside it; several bands of rows, clipped windows on every side.
-        for &(w, h, r) in &[(150usize, 140usize, 10usize), (37, 70, 20), (9, 5, 3)] {
+        // exact filter is 0 inside it; several bands of rows, clipped windows on every side;
+        // a radius beyond one band of rows. At 1 to 4 threads (the bands' passes are grouped
+        // per thread), with the same bits.
+        let cases = [
+            (150usize, 140usize, 10usize),
+            (37, 70, 20),
+            (9, 5, 3),
+            (23, 300, 70),
+            (31, 333, 10),
+        ];
+        for &(w, h, r) in &cases {
             let g: Vec<f32> = noise(w, h, 6).iter().map(|v| (v * 255.0).floor()).collect();
             let p: Vec<f32> = noise(w, h, 7)
                 .iter()
@@ -696,8 +705,23 @@ mod tests {
                 .collect();
             let eps = 1e-3 * 255.0 * 255.0;
             let gf = GuidedFilter::new(w, h, params(r, eps, GuideKind::Gray, 1));
-            let mut out = vec![0.0; w * h];
-            gf.filter_gray_f32(&g, &p, &mut out, &mut GfScratch::default());
+            let run = |threads: usize| {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .expect("pool");
+                let mut out = vec![0.0; w * h];
+                pool.install(|| gf.filter_gray_f32(&g, &p, &mut out, &mut GfScratch::default()));
+                out
+            };
+            let out = run(1);
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<u32>>();
+            for threads in 2..=4 {
+                assert!(
+                    bits(&run(threads)) == bits(&out),
+                    "{w}x{h} r{r}: {threads} threads differ from 1"
+                );
+            }
             let q = brute_gray(&g, &p, w, h, r, eps);
             let max_p = 230.0;
             let err = max_abs_error(&out, &q) / max_p;
