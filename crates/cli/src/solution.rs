@@ -162,8 +162,21 @@ fn write_jobs(dir: &Path, s: &Solution<'_>, jobs: &[Job<'_>]) -> Result<()> {
 }
 
 /// An 8-bit sample: `v` rounded and clamped to 0–255.
+/// `v` rounded half away from zero (as `f32::round`) and clamped to 0–255 (NaN → 0), in inline
+/// arithmetic: on the value clamped to [−1, 256] the cast truncates exactly and `v − trunc(v)`
+/// is exact, so the rounding is that of `f32::round` (a library call on baseline x86-64).
 fn to_u8(v: f32) -> u8 {
-    v.round().clamp(0.0, 255.0) as u8
+    let v = v.clamp(-1.0, 256.0);
+    let t = v as i32 as f32;
+    let d = v - t;
+    let r = if d >= 0.5 {
+        t + 1.0
+    } else if d <= -0.5 {
+        t - 1.0
+    } else {
+        t
+    };
+    r.clamp(0.0, 255.0) as u8
 }
 
 /// `aif.png`: the all-in-focus image, gray or RGB like the frames.
@@ -235,5 +248,45 @@ fn summary<'a>(
         software_version: env!("CARGO_PKG_VERSION").to_owned(),
         timing: &r.timing,
         width: r.width,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn to_u8_rounds_as_f32_round_then_clamps() {
+        let reference = |v: f32| v.round().clamp(0.0, 255.0) as u8;
+        // Every f32 of magnitude 1/4 to 512 (both signs below 4), where the rounding and the
+        // clamps decide, then smaller and larger values and the special ones.
+        let all = |lo: f32, hi: f32| (lo.to_bits()..hi.to_bits()).map(f32::from_bits);
+        let mut n = 0u64;
+        for v in all(0.25, 512.0).chain(all(0.25, 4.0).map(|v| -v)) {
+            assert_eq!(to_u8(v), reference(v), "{v:e}");
+            n += 1;
+        }
+        assert!(n > 100_000_000, "{n} values");
+        let special = [
+            0.0,
+            -0.0,
+            1e-45,
+            -1e-45,
+            1e-30,
+            0.2499999,
+            -0.2499999,
+            1e4,
+            -1e4,
+            1e30,
+            -1e30,
+            f32::MAX,
+            f32::MIN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+        ];
+        for v in special {
+            assert_eq!(to_u8(v), reference(v), "{v:e}");
+        }
     }
 }

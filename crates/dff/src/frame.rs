@@ -395,7 +395,8 @@ impl FocusCalibration {
 fn vergence_at(verg: &[f64], t: f64) -> f64 {
     let k = verg.len();
     let t = t.clamp(0.0, (k - 1) as f64);
-    let i = (t.floor() as usize).min(k - 1);
+    // t ≥ 0 (or NaN, which casts to 0): the cast truncates, which is the floor here.
+    let i = (t as usize).min(k - 1);
     if i + 1 >= k {
         return verg[k - 1];
     }
