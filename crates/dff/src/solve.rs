@@ -1036,9 +1036,14 @@ enum AifPlane {
 
 impl AifPlane {
     /// The samples as f32 (exact).
-    fn into_f32(self) -> Vec<f32> {
+    /// The samples as f32, written into `buf` (cleared; its allocation reused) for byte ones.
+    fn into_f32(self, mut buf: Vec<f32>) -> Vec<f32> {
         match self {
-            Self::U8(v) => v.into_iter().map(f32::from).collect(),
+            Self::U8(v) => {
+                buf.clear();
+                buf.extend(v.iter().map(|&b| f32::from(b)));
+                buf
+            }
             Self::F32(v) => v,
         }
     }
@@ -1520,11 +1525,18 @@ fn fold_stack(
         }
         start += n;
     }
+    // A lane's FM_c plane holds the f32 AIF samples (grown where it is too small: its mapped
+    // pages are kept).
+    let buf = lanes
+        .iter_mut()
+        .map(|l| std::mem::take(&mut l.q))
+        .max_by_key(Vec::capacity)
+        .unwrap_or_default();
     drop(lanes);
     if let Folded::Full(st) = &mut fold_state {
         st.last_frame();
     }
-    Ok((fold_state, aif.into_f32()))
+    Ok((fold_state, aif.into_f32(buf)))
 }
 
 /// One pixel's sub-frame index (the winning frame, or its Gaussian-interpolated peak when
@@ -1759,6 +1771,9 @@ pub fn solve_for(
 
     // Interpolation, curvature and confidence.
     let t1 = Instant::now();
+    // Planes of the fold's state that are free once its labels are taken, reused for the
+    // per-pixel outputs below (their pages are already mapped; same values either way).
+    let mut spare: Vec<Vec<f32>> = Vec::new();
     let (label_initial, label_aggregated, index_subframe, confidence) = match state {
         Folded::Full(state) => {
             let per_px: Vec<(f32, f32)> = (0..state.len())
@@ -1780,14 +1795,25 @@ pub fn solve_for(
                 confidence,
             )
         }
-        Folded::Wta { idx, .. } => {
+        Folded::Wta { idx, best } => {
             let labels = idx.iter().map(|&v| v as u16).collect();
+            // u32 → f32 in place (the same layout: the allocation is kept).
+            spare.push(idx.into_iter().map(|_| 0.0f32).collect());
+            spare.push(best);
             (None, labels, None, None)
         }
     };
     let d0: Vec<f32> = match &index_subframe {
         Some(t) => t.clone(),
-        None => label_aggregated.iter().map(|&i| i as f32).collect(),
+        None => match spare.pop() {
+            Some(mut d) => {
+                for (d, &i) in d.iter_mut().zip(&label_aggregated) {
+                    *d = i as f32;
+                }
+                d
+            }
+            None => label_aggregated.iter().map(|&i| i as f32).collect(),
+        },
     };
     let aif = Frame {
         width,
@@ -1824,11 +1850,21 @@ pub fn solve_for(
             )
         }
     };
-    let depth_m: Vec<f32> = depth_index
-        .par_iter()
-        .enumerate()
-        .map(|(i, &t)| calibration.depth_at_row(i / width, t as f64) as f32)
-        .collect();
+    let depth_at = |i: usize, t: f32| calibration.depth_at_row(i / width, t as f64) as f32;
+    let depth_m: Vec<f32> = match spare.pop() {
+        Some(mut d) if d.len() == depth_index.len() => {
+            d.par_iter_mut()
+                .zip(&depth_index)
+                .enumerate()
+                .for_each(|(i, (d, &t))| *d = depth_at(i, t));
+            d
+        }
+        _ => depth_index
+            .par_iter()
+            .enumerate()
+            .map(|(i, &t)| depth_at(i, t))
+            .collect(),
+    };
     let refine_s = t2.elapsed().as_secs_f64();
     Ok(DepthResult {
         width,
