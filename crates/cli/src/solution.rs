@@ -161,8 +161,7 @@ fn write_jobs(dir: &Path, s: &Solution<'_>, jobs: &[Job<'_>]) -> Result<()> {
     Ok(summary(s).write(dir)?)
 }
 
-/// An 8-bit sample: `v` rounded and clamped to 0–255.
-/// `v` rounded half away from zero (as `f32::round`) and clamped to 0–255 (NaN → 0), in inline
+/// An 8-bit sample: `v` rounded half away from zero (as `f32::round`) and clamped to 0–255 (NaN → 0), in inline
 /// arithmetic: on the value clamped to [−1, 256] the cast truncates exactly and `v − trunc(v)`
 /// is exact, so the rounding is that of `f32::round` (a library call on baseline x86-64).
 fn to_u8(v: f32) -> u8 {
@@ -196,7 +195,7 @@ fn write_aif(path: &Path, r: &DepthResult) -> Result<()> {
 }
 
 /// What each output file holds (the `outputs` of `solve.json`).
-pub const OUTPUTS: [(&str, &str); 7] = [
+const OUTPUTS: [(&str, &str); 7] = [
     ("depth.exr", "Z, f32, metres"),
     ("depth.npy", "float32 [H, W], metres"),
     ("index.npy", "float32 [H, W], fractional frame index"),

@@ -880,14 +880,14 @@ fn add_n<const N: usize>(a: &mut [f32; N], b: &[f32; N]) {
     }
 }
 
-/// Clipped window sums of radius `r` along one row of each of the `N` rows of column sums
-/// `col` into `out` (interleaved: `out[x][c]` for row `c`; `diff`: scratch of the same length):
+/// Clipped window sums of radius `r` along one row of each of `N` planes' column sums `col`
+/// into `out` (interleaved: `out[x][c]` for plane `c`; `diff`: scratch of the same length):
 /// direct sums where the window is clipped, sliding sums in between — the differences
 /// `col[x + r + 1] − col[x − r]` first (a loop that vectorises), then four equal pieces summed
-/// as interleaved independent chains, each started from a direct sum (the `N` rows of one
+/// as interleaved independent chains, each started from a direct sum (the `N` planes of one
 /// piece in one register: the chains' additions are vector additions); the remainder
-/// continues the last chain. Each row's sums are the same operations in the same order as for
-/// that row alone.
+/// continues the last chain. Each plane's sums are the same operations in the same order as
+/// for that plane alone.
 #[inline(always)]
 fn window_sums_f32<const N: usize>(
     col: [&[f32]; N],

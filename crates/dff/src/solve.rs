@@ -1035,8 +1035,7 @@ enum AifPlane {
 }
 
 impl AifPlane {
-    /// The samples as f32 (exact).
-    /// The samples as f32, written into `buf` (cleared; its allocation reused) for byte ones.
+    /// The samples as f32 (exact), written into `buf` (cleared; its allocation reused) for byte ones.
     fn into_f32(self, mut buf: Vec<f32>) -> Vec<f32> {
         match self {
             Self::U8(v) => {
@@ -1771,8 +1770,8 @@ pub fn solve_for(
 
     // Interpolation, curvature and confidence.
     let t1 = Instant::now();
-    // Planes of the fold's state that are free once its labels are taken, reused for the
-    // per-pixel outputs below (their pages are already mapped; same values either way).
+    // Planes of the winner-only fold's state, free once its labels are taken: their
+    // allocations (pages already mapped) hold the per-pixel outputs below.
     let mut spare: Vec<Vec<f32>> = Vec::new();
     let (label_initial, label_aggregated, index_subframe, confidence) = match state {
         Folded::Full(state) => {
@@ -1805,15 +1804,12 @@ pub fn solve_for(
     };
     let d0: Vec<f32> = match &index_subframe {
         Some(t) => t.clone(),
-        None => match spare.pop() {
-            Some(mut d) => {
-                for (d, &i) in d.iter_mut().zip(&label_aggregated) {
-                    *d = i as f32;
-                }
-                d
-            }
-            None => label_aggregated.iter().map(|&i| i as f32).collect(),
-        },
+        None => {
+            let mut d = spare.pop().unwrap_or_default();
+            d.clear();
+            d.extend(label_aggregated.iter().map(|&i| i as f32));
+            d
+        }
     };
     let aif = Frame {
         width,
@@ -1850,21 +1846,14 @@ pub fn solve_for(
             )
         }
     };
-    let depth_at = |i: usize, t: f32| calibration.depth_at_row(i / width, t as f64) as f32;
-    let depth_m: Vec<f32> = match spare.pop() {
-        Some(mut d) if d.len() == depth_index.len() => {
-            d.par_iter_mut()
-                .zip(&depth_index)
-                .enumerate()
-                .for_each(|(i, (d, &t))| *d = depth_at(i, t));
-            d
-        }
-        _ => depth_index
+    let mut depth_m = spare.pop().unwrap_or_default();
+    depth_m.clear();
+    depth_m.par_extend(
+        depth_index
             .par_iter()
             .enumerate()
-            .map(|(i, &t)| depth_at(i, t))
-            .collect(),
-    };
+            .map(|(i, &t)| calibration.depth_at_row(i / width, t as f64) as f32),
+    );
     let refine_s = t2.elapsed().as_secs_f64();
     Ok(DepthResult {
         width,
